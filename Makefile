@@ -1,0 +1,69 @@
+# hexa: one-command set-up, build and checks.
+# Without ROS installed, every target creates .venv (ROS 2 Jazzy PyPI wheels) when needed.
+# With ROS 2 Jazzy from apt, use colcon directly (see README).
+SHELL := /bin/bash
+.SHELLFLAGS := -eo pipefail -c
+.ONESHELL:
+.DEFAULT_GOAL := build
+
+PYTHON ?= python3
+VENV := .venv
+VENV_STAMP := $(VENV)/.requirements.stamp
+BUILD_STAMP := install/.hexa_build.stamp
+# Rebuild when any source file changed (colcon itself then rebuilds only what changed).
+SRC_FILES := $(shell find src -type f -not -path '*/.*' -not -path '*/__pycache__/*' -not -name '*.pyc')
+ENV := source tools/env.sh
+
+.PHONY: venv build test lint bench workspace demo clean distclean
+
+venv: $(VENV_STAMP)
+
+$(VENV_STAMP): requirements.txt
+	PYTHON=$(PYTHON) tools/setup_venv.sh
+
+build: $(BUILD_STAMP)
+
+$(BUILD_STAMP): $(VENV_STAMP) $(SRC_FILES) colcon.meta
+	$(ENV)
+	# The stamp gets the time the build started, so edits made during the build are not missed.
+	mkdir -p build && touch build/.hexa_build.started
+	# colcon warns that the venv root in AMENT_PREFIX_PATH has no local_setup.* files: harmless,
+	# and the build needs it there (rosidl finds its typesupports through the ament index).
+	colcon build --symlink-install --base-paths src
+	source install/setup.bash
+	python -c "from hexa_msgs_py.srv import SolveIK, SolveFK; from hexa_msgs_py.msg import CanFrame"
+	mv build/.hexa_build.started $@
+
+lint: $(VENV_STAMP)
+	$(ENV)
+	rc=0
+	ruff check src test tools || rc=1
+	mypy || rc=1
+	exit $$rc
+
+# Everything CI checks. Runs all three steps, then fails if any failed
+# (pytest's exit code 5, "no tests collected", counts as a failure).
+test: $(BUILD_STAMP)
+	$(ENV)
+	rc=0
+	ruff check src test tools || rc=1
+	mypy || rc=1
+	pytest || rc=1
+	exit $$rc
+
+bench: $(BUILD_STAMP)
+	$(ENV)
+	python -m hexa_kinematics.bench
+
+workspace: $(BUILD_STAMP)
+	$(ENV)
+	python -m hexa_kinematics.workspace --out out
+
+# For now the demo is the workspace report; the bringup issue replaces it.
+demo: workspace
+
+clean:
+	rm -rf build install log out
+
+distclean: clean
+	rm -rf $(VENV)
