@@ -1,0 +1,240 @@
+"""Kinematics benchmark: ``make bench`` (or ``python -m hexa_kinematics.bench``).
+
+Prints, for the default geometry, each figure with its goal and a reference measured in the same
+run (ratios, not absolute numbers, are what carries across machines):
+
+- ``inverse_batch`` poses/s, against a per-pose Python loop over :func:`inverse`;
+- ``inverse`` microseconds per call;
+- ``forward`` warm-started microseconds per call, against ``scipy.optimize.fsolve`` on the same
+  three equations from the same start;
+- ``forward_all`` milliseconds per configuration.
+
+Timings are the best of several repeats (the least disturbed by other load on a shared machine).
+Exit status is 0 when every goal is met, 1 otherwise (``--no-fail`` always exits 0).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import platform
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .forward import (
+    _newton,
+    _pairs,
+    _phis_from_pose,
+    _vertices,
+    forward,
+    forward_all,
+    pose_from_vertices,
+)
+from .geometry import Geometry
+from .inverse import inverse, inverse_batch
+from .pose import Pose, quaternion_from_rpy
+
+
+def _best(fn: Callable[[], Any], repeat: int) -> float:
+    best = math.inf
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def _workspace_poses(g: Geometry, n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    rng = np.random.default_rng(seed)
+    P_all, Q_all = [], []
+    count = 0
+    while count < n:
+        m = 4 * n
+        P = np.column_stack(
+            [rng.uniform(-0.04, 0.04, m), rng.uniform(-0.04, 0.04, m), rng.uniform(0.17, 0.26, m)]
+        )
+        rpy = np.column_stack(
+            [rng.uniform(-0.2, 0.2, m), rng.uniform(-0.2, 0.2, m), rng.uniform(-np.pi, np.pi, m)]
+        )
+        Q = np.array([quaternion_from_rpy(*r) for r in rpy])
+        _, ok = inverse_batch(g, P, Q)
+        P_all.append(P[ok])
+        Q_all.append(Q[ok])
+        count += int(ok.sum())
+    return np.concatenate(P_all)[:n], np.concatenate(Q_all)[:n]
+
+
+def _circle_path(g: Geometry, n: int, rate_hz: float = 500.0) -> list[Pose]:
+    """A 2 cm circle at 0.5 Hz with a 5 degree tilt, sampled at the control rate."""
+    t = np.arange(n) / rate_hz
+    w = 2 * np.pi * 0.5
+    return [
+        Pose.from_rpy(
+            0.02 * math.cos(w * s),
+            0.02 * math.sin(w * s),
+            g.home_height,
+            math.radians(5) * math.sin(w * s),
+            math.radians(5) * math.cos(w * s),
+            0.0,
+        )
+        for s in t
+    ]
+
+
+def run(quick: bool = False) -> dict[str, Any]:
+    g = Geometry.default()
+    repeat = 3 if quick else 7
+    results: dict[str, Any] = {
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "machine": platform.machine(),
+        "quick": quick,
+    }
+
+    # inverse_batch vs a Python loop over inverse()
+    n_batch = 50_000 if quick else 400_000
+    P, Q = _workspace_poses(g, 2000)
+    reps = n_batch // len(P)
+    Pb, Qb = np.tile(P, (reps, 1)), np.tile(Q, (reps, 1))
+    t_batch = _best(lambda: inverse_batch(g, Pb, Qb), repeat)
+    poses = [Pose(tuple(p), tuple(q)) for p, q in zip(P, Q, strict=True)]
+
+    def loop() -> None:
+        for pose in poses:
+            inverse(g, pose)
+
+    t_loop = _best(loop, repeat)
+    batch_rate = len(Pb) / t_batch
+    loop_rate = len(poses) / t_loop
+    results["inverse_batch_poses_per_s"] = batch_rate
+    results["inverse_loop_poses_per_s"] = loop_rate
+    results["inverse_batch_vs_loop"] = batch_rate / loop_rate
+    results["inverse_us"] = 1e6 / loop_rate
+
+    # forward, warm-started from the previous sample of a 500 Hz trajectory, vs fsolve
+    path = _circle_path(g, 500 if quick else 2000)
+    angles = []
+    ref = None
+    for pose in path:
+        ref = inverse(g, pose, ref)
+        angles.append(ref)
+    seeds = [path[0], *path[:-1]]
+    work = list(zip(angles, seeds, strict=True))
+
+    def fwd() -> None:
+        for q, s in work:
+            forward(g, q, s)
+
+    t_fwd = _best(fwd, repeat) / len(work)
+    for (q, _s), truth in zip(work, path, strict=True):  # sanity: the benchmark computes the truth
+        dt, dr = forward(g, q, _s).distance(truth)
+        assert dt < 1e-9 and dr < 1e-9
+
+    from scipy.optimize import fsolve
+
+    a2 = g.platform_side**2
+
+    def fsolve_one(q: tuple[float, ...], seed: Pose) -> Pose:
+        pairs = _pairs(g, q)
+
+        def F(phi: np.ndarray) -> list[float]:
+            c = _vertices(pairs, phi)
+            return [
+                sum((c[i][k] - c[j][k]) ** 2 for k in range(3)) - a2
+                for i, j in ((0, 1), (1, 2), (2, 0))
+            ]
+
+        phi = fsolve(F, _phis_from_pose(pairs, g, seed), xtol=1e-12)
+        return pose_from_vertices(*_vertices(pairs, phi.tolist()))
+
+    sub = work[:: 4 if quick else 2]
+
+    def ref_fsolve() -> None:
+        for q, s in sub:
+            fsolve_one(q, s)
+
+    t_fsolve = _best(ref_fsolve, max(1, repeat // 2)) / len(sub)
+    results["forward_us"] = t_fwd * 1e6
+    results["forward_fsolve_us"] = t_fsolve * 1e6
+    results["forward_vs_fsolve"] = t_fsolve / t_fwd
+    # Newton iterations, for the record: the same solve without the pose construction
+    results["forward_newton_only_us"] = (
+        _best(
+            lambda: [
+                _newton(_pairs(g, q), a2, _phis_from_pose(_pairs(g, q), g, s)) for q, s in work
+            ],
+            repeat,
+        )
+        / len(work)
+        * 1e6
+    )
+
+    # forward_all
+    cfg = [tuple(inverse(g, Pose(tuple(p), tuple(q)))) for p, q in zip(P[:50], Q[:50], strict=True)]
+    if quick:
+        cfg = cfg[:10]
+
+    def fall() -> None:
+        for q in cfg:
+            forward_all(g, q)
+
+    t_all = _best(fall, repeat) / len(cfg)
+    results["forward_all_ms"] = t_all * 1e3
+    results["forward_all_modes_mean"] = float(np.mean([len(forward_all(g, q)) for q in cfg]))
+    return results
+
+
+GOALS = [
+    ("inverse_batch_poses_per_s", ">=", 3e6, "inverse_batch poses/s (one core)"),
+    ("inverse_us", "<=", 5.0, "inverse us/call"),
+    ("forward_us", "<=", 20.0, "forward warm-started us/call"),
+    ("forward_vs_fsolve", ">=", 20.0, "forward speed-up vs scipy fsolve"),
+    ("forward_all_ms", "<=", 2.0, "forward_all ms/configuration"),
+]
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="hexa_kinematics.bench", description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="fewer samples (seconds, for smoke tests)")
+    ap.add_argument("--json", type=Path, help="also write the results to this JSON file")
+    ap.add_argument("--no-fail", action="store_true", help="exit 0 even if a goal is missed")
+    args = ap.parse_args(argv)
+    r = run(quick=args.quick)
+    print(f"hexa_kinematics benchmark (Python {r['python']}, numpy {r['numpy']}, default geometry)")
+    print(
+        f"  inverse_batch : {r['inverse_batch_poses_per_s'] / 1e6:8.2f} M poses/s   "
+        f"({r['inverse_batch_vs_loop']:.0f}x the per-pose loop at "
+        f"{r['inverse_loop_poses_per_s'] / 1e3:.0f} k poses/s)"
+    )
+    print(f"  inverse       : {r['inverse_us']:8.2f} us/call")
+    print(
+        f"  forward       : {r['forward_us']:8.2f} us/call warm-started "
+        f"({r['forward_vs_fsolve']:.0f}x scipy fsolve at {r['forward_fsolve_us']:.0f} us; "
+        f"Newton alone {r['forward_newton_only_us']:.1f} us)"
+    )
+    print(
+        f"  forward_all   : {r['forward_all_ms']:8.3f} ms/configuration "
+        f"({r['forward_all_modes_mean']:.1f} modes above the base on average)"
+    )
+    ok_all = True
+    print("goals:")
+    for key, op, goal, label in GOALS:
+        v = r[key]
+        ok = v >= goal if op == ">=" else v <= goal
+        ok_all &= ok
+        print(f"  [{'PASS' if ok else 'MISS'}] {label}: {v:.4g} (goal {op} {goal:g})")
+    r["goals_met"] = ok_all
+    if args.json:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(r, indent=2))
+    return 0 if ok_all or args.no_fail else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
