@@ -15,7 +15,7 @@ import rclpy
 from geometry_msgs.msg import Pose as PoseMsg
 from rclpy.executors import SingleThreadedExecutor
 
-from hexa_kinematics import Geometry, Pose, inverse
+from hexa_kinematics import Geometry, Pose, condition_number, inverse
 from hexa_msgs_py.srv import SolveIK
 
 HELPER = Path(__file__).resolve().parent / "helpers" / "solve_ik_server.py"
@@ -93,6 +93,18 @@ def test_home_pose_matches_library(dds):
 
     assert response.success, response.message
     assert list(response.positions) == pytest.approx(expected, abs=1e-12)
+    assert response.condition_number == pytest.approx(condition_number(geometry, home), rel=1e-12)
+
+
+def test_reference_unwraps_the_answer(dds):
+    geometry = Geometry.default()
+    home = geometry.home_pose()
+    reference = [q + 2 * 3.141592653589793 for q in geometry.home_angles]
+
+    response = _call(*dds, SolveIK.Request(pose=_pose_msg(home), reference=reference))
+
+    assert response.success, response.message
+    assert list(response.positions) == pytest.approx(reference, abs=1e-12)
 
 
 def test_unreachable_pose_reports_why(dds):

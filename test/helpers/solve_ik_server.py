@@ -5,14 +5,13 @@ temporary ROS_LOG_DIR. Exits on SIGINT/SIGTERM, or by itself after --max-seconds
 """
 
 import argparse
-import math
 import sys
 import time
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
-from hexa_kinematics import Geometry, Pose, UnreachableError, inverse
+from hexa_kinematics import Geometry, Pose, UnreachableError, condition_number, inverse
 from hexa_msgs_py.srv import SolveIK
 
 SERVICE = "/hexa/solve_ik"
@@ -39,7 +38,7 @@ def main() -> int:
             return response
         response.success = True
         response.positions = [float(q) for q in positions]
-        response.condition_number = math.nan  # this helper does not compute the Jacobian
+        response.condition_number = condition_number(geometry, pose, positions)
         return response
 
     node.create_service(SolveIK, SERVICE, handle)
