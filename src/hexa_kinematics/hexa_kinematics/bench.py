@@ -28,7 +28,6 @@ from typing import Any
 import numpy as np
 
 from .forward import (
-    _newton,
     _pairs,
     _phis_from_pose,
     _vertices,
@@ -140,11 +139,31 @@ def run(quick: bool = False) -> dict[str, Any]:
 
     a2 = g.platform_side**2
 
-    def fsolve_one(q: tuple[float, ...], seed: Pose) -> Pose:
+    zhat = np.array([0.0, 0.0, 1.0])
+    side_i, side_j = np.array([0, 1, 2]), np.array([1, 2, 0])
+
+    def fsolve_numpy(q: tuple[float, ...], seed: Pose) -> Pose:
+        """The usual way to write it: numpy vectors for N_i, e_i, C_i; fsolve's own Jacobian."""
+        pairs = np.array(_pairs(g, q))
+        N = np.column_stack([pairs[:, 0], pairs[:, 1], np.zeros(3)])
+        e = np.column_stack([pairs[:, 2], pairs[:, 3], np.zeros(3)])
+        r = pairs[:, 4:5]
+
+        def F(phi: np.ndarray) -> np.ndarray:
+            C = N + r * (np.cos(phi)[:, None] * e + np.sin(phi)[:, None] * zhat)
+            d = C[side_i] - C[side_j]
+            return np.einsum("ij,ij->i", d, d) - a2
+
+        phi = fsolve(F, _phis_from_pose(_pairs(g, q), g, seed), xtol=1e-12)
+        C = N + r * (np.cos(phi)[:, None] * e + np.sin(phi)[:, None] * zhat)
+        return pose_from_vertices(*C.tolist())
+
+    def fsolve_python(q: tuple[float, ...], seed: Pose) -> Pose:
+        """The strongest reference: fsolve on this module's own pure-Python residual."""
         pairs = _pairs(g, q)
 
         def F(phi: np.ndarray) -> list[float]:
-            c = _vertices(pairs, phi)
+            c = _vertices(pairs, phi.tolist())
             return [
                 sum((c[i][k] - c[j][k]) ** 2 for k in range(3)) - a2
                 for i, j in ((0, 1), (1, 2), (2, 0))
@@ -154,26 +173,18 @@ def run(quick: bool = False) -> dict[str, Any]:
         return pose_from_vertices(*_vertices(pairs, phi.tolist()))
 
     sub = work[:: 4 if quick else 2]
+    for (q, s), truth in zip(sub[:20], path[:: 4 if quick else 2], strict=False):
+        for solver in (fsolve_numpy, fsolve_python):  # the references must be right too
+            dt, dr = solver(q, s).distance(truth)
+            assert dt < 1e-9 and dr < 1e-9, solver.__name__
 
-    def ref_fsolve() -> None:
-        for q, s in sub:
-            fsolve_one(q, s)
-
-    t_fsolve = _best(ref_fsolve, max(1, repeat // 2)) / len(sub)
+    t_np = _best(lambda: [fsolve_numpy(q, s) for q, s in sub], max(1, repeat // 2)) / len(sub)
+    t_py = _best(lambda: [fsolve_python(q, s) for q, s in sub], max(1, repeat // 2)) / len(sub)
     results["forward_us"] = t_fwd * 1e6
-    results["forward_fsolve_us"] = t_fsolve * 1e6
-    results["forward_vs_fsolve"] = t_fsolve / t_fwd
-    # Newton iterations, for the record: the same solve without the pose construction
-    results["forward_newton_only_us"] = (
-        _best(
-            lambda: [
-                _newton(_pairs(g, q), a2, _phis_from_pose(_pairs(g, q), g, s)) for q, s in work
-            ],
-            repeat,
-        )
-        / len(work)
-        * 1e6
-    )
+    results["forward_fsolve_numpy_us"] = t_np * 1e6
+    results["forward_fsolve_python_us"] = t_py * 1e6
+    results["forward_vs_fsolve_numpy"] = t_np / t_fwd
+    results["forward_vs_fsolve_python"] = t_py / t_fwd
 
     # forward_all
     cfg = [tuple(inverse(g, Pose(tuple(p), tuple(q)))) for p, q in zip(P[:50], Q[:50], strict=True)]
@@ -194,7 +205,8 @@ GOALS = [
     ("inverse_batch_poses_per_s", ">=", 3e6, "inverse_batch poses/s (one core)"),
     ("inverse_us", "<=", 5.0, "inverse us/call"),
     ("forward_us", "<=", 20.0, "forward warm-started us/call"),
-    ("forward_vs_fsolve", ">=", 20.0, "forward speed-up vs scipy fsolve"),
+    ("forward_vs_fsolve_numpy", ">=", 20.0, "forward speed-up vs fsolve, numpy residual"),
+    ("forward_vs_fsolve_python", ">=", 20.0, "forward speed-up vs fsolve, pure-Python residual"),
     ("forward_all_ms", "<=", 2.0, "forward_all ms/configuration"),
 ]
 
@@ -214,9 +226,16 @@ def main(argv: list[str] | None = None) -> int:
     )
     print(f"  inverse       : {r['inverse_us']:8.2f} us/call")
     print(
-        f"  forward       : {r['forward_us']:8.2f} us/call warm-started "
-        f"({r['forward_vs_fsolve']:.0f}x scipy fsolve at {r['forward_fsolve_us']:.0f} us; "
-        f"Newton alone {r['forward_newton_only_us']:.1f} us)"
+        f"  forward       : {r['forward_us']:8.2f} us/call warm-started from the previous "
+        "sample of a 500 Hz trajectory"
+    )
+    print(
+        f"    vs fsolve   : {r['forward_vs_fsolve_numpy']:8.1f}x  numpy residual "
+        f"({r['forward_fsolve_numpy_us']:.0f} us/call)"
+    )
+    print(
+        f"    vs fsolve   : {r['forward_vs_fsolve_python']:8.1f}x  this module's pure-Python "
+        f"residual ({r['forward_fsolve_python_us']:.0f} us/call)"
     )
     print(
         f"  forward_all   : {r['forward_all_ms']:8.3f} ms/configuration "

@@ -45,31 +45,41 @@ def _check_angles_input(angles: Sequence[float]) -> tuple[float, ...]:
 
 
 def _pairs(g: Geometry, q: Sequence[float]) -> tuple[Pair, Pair, Pair]:
-    """Midpoint, horizontal normal and circle radius of each carriage pair."""
+    """Midpoint, horizontal normal and circle radius of each carriage pair.
+
+    With ``m = (qa + qb) / 2`` and ``s = (qa - qb) / 2``: ``N = R cos s (cos m, sin m)``,
+    ``h = R |sin s|`` and ``e = sign(sin s) (cos m, sin m)``.
+    """
     R = g.ring_radius
     rod2 = g.rod_length * g.rod_length
-    out = []
     cos, sin, sqrt = math.cos, math.sin, math.sqrt
-    for i in range(3):
-        qa, qb = q[2 * i], q[2 * i + 1]
-        ax, ay = R * cos(qa), R * sin(qa)
-        bx, by = R * cos(qb), R * sin(qb)
-        ux, uy = ax - bx, ay - by
-        w2 = ux * ux + uy * uy
-        h2 = 0.25 * w2
-        if h2 >= rod2:
-            raise UnreachableError(
-                "rod reach",
-                f"carriages {2 * sqrt(h2):.6g} m apart, more than two rods (2 l = "
-                f"{2 * g.rod_length:.6g} m)",
-                vertex=i + 1,
-            )
-        if w2 < 1e-24:
-            raise UnreachableError("carriage gap", "both carriages at the same place", vertex=i + 1)
-        w = sqrt(w2)
-        # e = u x z = (uy, -ux, 0) / |u|
-        out.append((0.5 * (ax + bx), 0.5 * (ay + by), uy / w, -ux / w, sqrt(rod2 - h2)))
+    out = []
+    for i in (0, 2, 4):
+        qa = q[i]
+        qb = q[i + 1]
+        m = 0.5 * (qa + qb)
+        s = 0.5 * (qa - qb)
+        cm, sm, cs, ss = cos(m), sin(m), cos(s), sin(s)
+        h2 = R * R * ss * ss
+        if h2 >= rod2 or h2 < 1e-24:
+            _raise_pair(g, i // 2 + 1, h2)
+        k = R * cs
+        if ss < 0.0:
+            cm, sm = -cm, -sm
+            k = -k
+        out.append((k * cm, k * sm, cm, sm, sqrt(rod2 - h2)))
     return out[0], out[1], out[2]
+
+
+def _raise_pair(g: Geometry, vertex: int, h2: float) -> None:
+    if h2 < 1e-24:
+        raise UnreachableError("carriage gap", "both carriages at the same place", vertex=vertex)
+    raise UnreachableError(
+        "rod reach",
+        f"carriages {2 * math.sqrt(h2):.6g} m apart, more than two rods "
+        f"(2 l = {2 * g.rod_length:.6g} m)",
+        vertex=vertex,
+    )
 
 
 def _phis_from_pose(pairs: tuple[Pair, Pair, Pair], g: Geometry, seed: Pose) -> list[float]:
@@ -223,8 +233,13 @@ def _pose_from_xyz(
     zx, zy, zz = uy * vz - uz * vy, uz * vx - ux * vz, ux * vy - uy * vx
     k = 1.0 / math.sqrt(zx * zx + zy * zy + zz * zz)
     zx, zy, zz = zx * k, zy * k, zz * k
-    # x = y cross z; matrix columns are the platform axes.
+    # x = y cross z; the rotation matrix has the platform axes x, y, z as its columns.
     xx, xy, xz = yy * zz - yz * zy, yz * zx - yx * zz, yx * zy - yy * zx
+    tr = xx + yy + zz
+    if tr > 0.0:  # the usual case (|rotation| < 180 deg about any axis): Shepperd, w largest
+        s = 2.0 * math.sqrt(tr + 1.0)
+        k = 1.0 / s
+        return Pose._trusted((px, py, pz), ((yz - zy) * k, (zx - xz) * k, (xy - yx) * k, 0.25 * s))
     return Pose._trusted(
         (px, py, pz), quaternion_from_matrix(((xx, yx, zx), (xy, yy, zy), (xz, yz, zz)))
     )

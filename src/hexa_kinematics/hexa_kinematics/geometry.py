@@ -268,20 +268,25 @@ class Geometry:
             "ring_radius": self.ring_radius,
             "rod_length": self.rod_length,
             "platform_side": self.platform_side,
-            "min_carriage_gap_deg": math.degrees(self.min_carriage_gap),
+            "min_carriage_gap_deg": _deg(self.min_carriage_gap),
             "joint_cone_limit_deg": (
-                None if self.joint_cone_limit is None else math.degrees(self.joint_cone_limit)
+                None if self.joint_cone_limit is None else _deg(self.joint_cone_limit)
             ),
             "drive_limits_deg": (
                 None
                 if self.drive_limits is None
-                else [[math.degrees(lo), math.degrees(hi)] for lo, hi in self.drive_limits]
+                else [[_deg(lo), _deg(hi)] for lo, hi in self.drive_limits]
             ),
         }
 
     def home_pose(self) -> Pose:
         """Level pose at ``(0, 0, home_height)`` with yaw 0, where every gamma is 90 degrees."""
         return Pose((0.0, 0.0, self.home_height), (0.0, 0.0, 0.0, 1.0))
+
+
+def _deg(rad: float) -> float:
+    """Degrees for the YAML form, without radian round-off (15.0, not 14.999999999999998)."""
+    return round(math.degrees(rad), 9)
 
 
 def default_geometry_path() -> Path:

@@ -283,8 +283,10 @@ def _inverse_chunk(
     n = P.shape[0]
     R = g.ring_radius
     rod = g.rod_length
-    px, py, pz = np.ascontiguousarray(P.T)
-    qx, qy, qz, qw = np.ascontiguousarray(Q.T)
+    # Copies (also for one row, where .T of a contiguous row is already contiguous): the caller's
+    # arrays are never written to.
+    px, py, pz = np.array(P.T, order="C", copy=True)
+    qx, qy, qz, qw = np.array(Q.T, order="C", copy=True)
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
         norm = np.sqrt(qx * qx + qy * qy + qz * qz + qw * qw)
         valid = np.isfinite(px + py + pz) & (np.abs(norm - 1.0) <= 1e-2)

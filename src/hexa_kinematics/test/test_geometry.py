@@ -89,3 +89,9 @@ def test_drive_limits_in_degrees_are_converted(tmp_path: Path) -> None:
     g = hk.Geometry.from_yaml(write(tmp_path, GOOD + f"drive_limits_deg: {limits}\n"))
     assert g.drive_limits is not None
     assert math.isclose(g.drive_limits[0][0], math.radians(150))
+
+
+def test_to_mapping_gives_clean_degrees() -> None:
+    m = hk.Geometry.default().to_mapping()
+    assert m["min_carriage_gap_deg"] == 15.0
+    assert m["joint_cone_limit_deg"] == 80.0

@@ -246,3 +246,16 @@ def test_batch_marks_malformed_rows_invalid(geometry: hk.Geometry) -> None:
         hk.inverse_batch(geometry, np.zeros((3, 2)), np.zeros((3, 4)))
     with pytest.raises(ValueError, match="rows"):
         hk.inverse_batch(geometry, np.zeros((3, 3)), np.zeros((2, 4)))
+
+
+def test_batch_never_writes_to_its_inputs(geometry: hk.Geometry) -> None:
+    h = geometry.home_height
+    for n in (1, 2, 5):
+        P = np.tile([0.0, 0.0, h], (n, 1))
+        Q = np.tile([0.0, 0.0, 0.0, 1.005], (n, 1))  # accepted, normalised internally
+        P0, Q0 = P.copy(), Q.copy()
+        q, ok = hk.inverse_batch(geometry, P, Q)
+        assert ok.all()
+        assert np.array_equal(P, P0) and np.array_equal(Q, Q0)
+    ro = np.broadcast_to(np.array([[0.0, 0.0, 0.0, 1.0]]), (3, 4))  # read-only view
+    assert hk.inverse_batch(geometry, np.tile([0.0, 0.0, h], (3, 1)), ro)[1].all()
