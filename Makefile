@@ -11,7 +11,7 @@ VENV := .venv
 VENV_STAMP := $(VENV)/.requirements.stamp
 BUILD_STAMP := install/.hexa_build.stamp
 # Rebuild when any source file changed (colcon itself then rebuilds only what changed).
-SRC_FILES := $(shell find src -type f -not -path '*/.*' -not -path '*/__pycache__/*' -not -name '*.pyc')
+SRC_FILES := $(shell find src -type f -not -path '*/.*' -not -path '*/__pycache__/*' -not -name '*.pyc' -not -name '*.so')
 ENV := source tools/env.sh
 
 .PHONY: venv build test lint bench workspace demo clean distclean

@@ -1,6 +1,6 @@
 from glob import glob
 
-from setuptools import find_packages, setup
+from setuptools import Extension, find_packages, setup
 
 package_name = "hexa_kinematics"
 
@@ -13,8 +13,19 @@ setup(
         ("share/" + package_name, ["package.xml"]),
         ("share/" + package_name + "/config", glob("config/*.yaml")),
     ],
+    # Compiled fast path of inverse()/forward(). Optional: if it does not build, the pure-Python
+    # code (the reference implementation) is used. -ffp-contract=off: no fused multiply-add, so
+    # the C results match the Python ones to the last bits on every architecture.
+    ext_modules=[
+        Extension(
+            "hexa_kinematics._fastkin",
+            ["hexa_kinematics/_fastkin.c"],
+            extra_compile_args=["-O2", "-ffp-contract=off", "-std=c99"],
+            optional=True,
+        )
+    ],
     install_requires=["setuptools"],
-    zip_safe=True,
+    zip_safe=False,
     maintainer="hexa maintainers",
     maintainer_email="hexa@example.com",
     description="Kinematics of the hexa 6-DOF parallel mechanism",

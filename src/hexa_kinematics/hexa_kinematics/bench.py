@@ -3,8 +3,9 @@
 Prints, for the default geometry, each figure with its goal and a reference measured in the same
 run (ratios, not absolute numbers, are what carries across machines):
 
-- ``inverse_batch`` poses/s, against a per-pose Python loop over :func:`inverse`;
-- ``inverse`` microseconds per call;
+- ``inverse_batch`` poses/s, against a per-pose Python loop over :func:`inverse_py`;
+- ``inverse`` microseconds per call (the compiled fast path when built, and the pure-Python
+  reference ``inverse_py`` beside it);
 - ``forward`` warm-started microseconds per call, against ``scipy.optimize.fsolve`` on the same
   three equations from the same start;
 - ``forward_all`` milliseconds per configuration.
@@ -33,10 +34,11 @@ from .forward import (
     _vertices,
     forward,
     forward_all,
+    forward_py,
     pose_from_vertices,
 )
 from .geometry import Geometry
-from .inverse import inverse, inverse_batch
+from .inverse import COMPILED, inverse, inverse_batch, inverse_py
 from .pose import Pose, quaternion_from_rpy
 
 
@@ -108,13 +110,20 @@ def run(quick: bool = False) -> dict[str, Any]:
         for pose in poses:
             inverse(g, pose)
 
+    def loop_py() -> None:
+        for pose in poses:
+            inverse_py(g, pose)
+
     t_loop = _best(loop, repeat)
+    t_loop_py = _best(loop_py, repeat)
     batch_rate = len(Pb) / t_batch
-    loop_rate = len(poses) / t_loop
+    loop_rate = len(poses) / t_loop_py
+    results["compiled_fast_path"] = COMPILED
     results["inverse_batch_poses_per_s"] = batch_rate
     results["inverse_loop_poses_per_s"] = loop_rate
     results["inverse_batch_vs_loop"] = batch_rate / loop_rate
-    results["inverse_us"] = 1e6 / loop_rate
+    results["inverse_us"] = t_loop / len(poses) * 1e6
+    results["inverse_py_us"] = t_loop_py / len(poses) * 1e6
 
     # forward, warm-started from the previous sample of a 500 Hz trajectory, vs fsolve
     path = _circle_path(g, 500 if quick else 2000)
@@ -130,10 +139,17 @@ def run(quick: bool = False) -> dict[str, Any]:
         for q, s in work:
             forward(g, q, s)
 
+    def fwd_py() -> None:
+        for q, s in work:
+            forward_py(g, q, s)
+
     t_fwd = _best(fwd, repeat) / len(work)
+    t_fwd_py = _best(fwd_py, repeat) / len(work)
+    results["forward_py_us"] = t_fwd_py * 1e6
     for (q, _s), truth in zip(work, path, strict=True):  # sanity: the benchmark computes the truth
-        dt, dr = forward(g, q, _s).distance(truth)
-        assert dt < 1e-9 and dr < 1e-9
+        for fk in (forward, forward_py):
+            dt, dr = fk(g, q, _s).distance(truth)
+            assert dt < 1e-9 and dr < 1e-9
 
     from scipy.optimize import fsolve
 
@@ -185,6 +201,8 @@ def run(quick: bool = False) -> dict[str, Any]:
     results["forward_fsolve_python_us"] = t_py * 1e6
     results["forward_vs_fsolve_numpy"] = t_np / t_fwd
     results["forward_vs_fsolve_python"] = t_py / t_fwd
+    results["forward_py_vs_fsolve_numpy"] = t_np / t_fwd_py
+    results["forward_py_vs_fsolve_python"] = t_py / t_fwd_py
 
     # forward_all
     cfg = [tuple(inverse(g, Pose(tuple(p), tuple(q)))) for p, q in zip(P[:50], Q[:50], strict=True)]
@@ -219,23 +237,29 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     r = run(quick=args.quick)
     print(f"hexa_kinematics benchmark (Python {r['python']}, numpy {r['numpy']}, default geometry)")
+    path = "compiled (_fastkin)" if r["compiled_fast_path"] else "pure Python (no _fastkin)"
+    print(f"  single-pose fast path: {path}")
     print(
         f"  inverse_batch : {r['inverse_batch_poses_per_s'] / 1e6:8.2f} M poses/s   "
-        f"({r['inverse_batch_vs_loop']:.0f}x the per-pose loop at "
+        f"({r['inverse_batch_vs_loop']:.0f}x a per-pose loop over inverse_py at "
         f"{r['inverse_loop_poses_per_s'] / 1e3:.0f} k poses/s)"
     )
-    print(f"  inverse       : {r['inverse_us']:8.2f} us/call")
     print(
-        f"  forward       : {r['forward_us']:8.2f} us/call warm-started from the previous "
-        "sample of a 500 Hz trajectory"
+        f"  inverse       : {r['inverse_us']:8.2f} us/call   (pure Python {r['inverse_py_us']:.2f})"
+    )
+    print(
+        f"  forward       : {r['forward_us']:8.2f} us/call   (pure Python "
+        f"{r['forward_py_us']:.2f}), warm-started from the previous sample of a 500 Hz trajectory"
     )
     print(
         f"    vs fsolve   : {r['forward_vs_fsolve_numpy']:8.1f}x  numpy residual "
-        f"({r['forward_fsolve_numpy_us']:.0f} us/call)"
+        f"({r['forward_fsolve_numpy_us']:.0f} us/call; pure Python forward "
+        f"{r['forward_py_vs_fsolve_numpy']:.1f}x)"
     )
     print(
         f"    vs fsolve   : {r['forward_vs_fsolve_python']:8.1f}x  this module's pure-Python "
-        f"residual ({r['forward_fsolve_python_us']:.0f} us/call)"
+        f"residual ({r['forward_fsolve_python_us']:.0f} us/call; pure Python forward "
+        f"{r['forward_py_vs_fsolve_python']:.1f}x)"
     )
     print(
         f"  forward_all   : {r['forward_all_ms']:8.3f} ms/configuration "

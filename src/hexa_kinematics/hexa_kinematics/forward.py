@@ -22,6 +22,7 @@ import numpy.typing as npt
 
 from .errors import UnreachableError
 from .geometry import Geometry
+from .inverse import _fast, c_constants
 from .pose import Pose, quaternion_from_matrix
 
 #: Newton stops once the largest angle step is below this (rad); one more step would be ~1e-20.
@@ -253,8 +254,25 @@ def forward(geometry: Geometry, angles: Sequence[float], seed: Pose | None = Non
     offset from home (the working mode that a yaw turn of home reaches). If Newton does not
     converge to a mode above the base, every mode is computed (:func:`forward_all`) and the nearest
     to the seed is returned. Raises :class:`UnreachableError` when no assembly exists,
-    ``ValueError`` on malformed angles.
+    ``ValueError`` on malformed angles. Uses the compiled fast path when available;
+    :func:`forward_py` is the reference.
     """
+    if _fast is not None:
+        start = seed
+        if seed is None:
+            try:
+                start = _home_like_seed(geometry, angles)
+            except (TypeError, ValueError):
+                start = None  # malformed angles: the Python path says why
+        if type(start) is Pose:
+            r = _fast.forward(c_constants(geometry), angles, start.position, start.quaternion)
+            if r is not None:
+                return Pose._trusted((r[0], r[1], r[2]), (r[3], r[4], r[5], r[6]))
+    return forward_py(geometry, angles, seed)
+
+
+def forward_py(geometry: Geometry, angles: Sequence[float], seed: Pose | None = None) -> Pose:
+    """Pure-Python :func:`forward` (the reference implementation)."""
     q = _check_angles_input(angles)
     g = geometry
     pairs = _pairs(g, q)

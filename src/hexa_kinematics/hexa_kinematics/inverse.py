@@ -13,6 +13,7 @@ folded into (-pi, pi]. :func:`inverse` is pure-Python float math (a few microsec
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Sequence
 
 import numpy as np
@@ -24,6 +25,16 @@ from .pose import Pose
 
 TAU = 2.0 * math.pi
 PI = math.pi
+
+try:  # the compiled fast path (see _fastkin.c); HEXA_KINEMATICS_PURE=1 turns it off
+    from . import _fastkin as _fast
+except ImportError:  # pragma: no cover - the extension is optional
+    _fast = None  # type: ignore[assignment]
+if os.environ.get("HEXA_KINEMATICS_PURE", "") not in ("", "0"):
+    _fast = None  # type: ignore[assignment]
+
+#: True when the compiled fast path of inverse() and forward() is in use.
+COMPILED = _fast is not None
 _ORDER_NAMES = tuple(JOINT_NAMES[i] for i in CYCLIC_ORDER)
 
 FloatArray = npt.NDArray[np.float64]
@@ -137,6 +148,26 @@ def _raise_gap(g: Geometry, steps: tuple[float, ...]) -> None:
     )
 
 
+def c_constants(g: Geometry) -> tuple[float, ...]:
+    """The geometry as the flat tuple of floats that ``_fastkin`` reads (cached on ``g``)."""
+    c = g.__dict__.get("_c_constants")
+    if c is None:
+        cone = g.joint_cone_limit
+        rod = g.rod_length
+        limits = g.drive_limits or ((-math.inf, math.inf),) * 6
+        c = (
+            g.ring_radius,
+            rod,
+            g.min_carriage_gap,
+            -2.0 * rod if cone is None else rod * math.cos(cone),
+            g.platform_side * g.platform_side,
+            *(v for xy in g.vertices_local for v in xy),
+            *(v for lohi in limits for v in lohi),
+        )
+        object.__setattr__(g, "_c_constants", c)
+    return c
+
+
 def inverse(
     geometry: Geometry, pose: Pose, reference: Sequence[float] | None = None
 ) -> tuple[float, float, float, float, float, float]:
@@ -145,7 +176,24 @@ def inverse(
     Each angle is unwrapped to within pi of ``reference`` (6 angles; home when ``None``). Raises
     :class:`UnreachableError` naming the vertex and the constraint (height, circle intersection,
     joint cone, carriage gap, carriage order, drive limits), and ``ValueError`` on malformed input.
+    Uses the compiled fast path when available; :func:`inverse_py` is the reference.
     """
+    if _fast is not None and type(pose) is Pose:
+        q = _fast.inverse(
+            c_constants(geometry),
+            pose.position,
+            pose.quaternion,
+            geometry.home_angles if reference is None else reference,
+        )
+        if q is not None:
+            return q
+    return inverse_py(geometry, pose, reference)
+
+
+def inverse_py(
+    geometry: Geometry, pose: Pose, reference: Sequence[float] | None = None
+) -> tuple[float, float, float, float, float, float]:
+    """Pure-Python :func:`inverse` (the reference implementation; also what raises the errors)."""
     if not isinstance(pose, Pose):
         raise TypeError(f"pose must be a hexa_kinematics.Pose, got {type(pose).__name__}")
     ref = _reference(geometry, reference)

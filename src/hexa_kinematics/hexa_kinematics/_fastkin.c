@@ -1,0 +1,360 @@
+/*
+ * hexa_kinematics._fastkin: compiled fast path of inverse() and forward().
+ *
+ * The pure-Python implementations in inverse.py and forward.py are the reference: this file
+ * computes the same thing in C for single poses, so that one call costs well under a
+ * microsecond instead of several. It never raises for bad input or an unreachable pose: it
+ * returns None, and the Python caller re-runs the pure-Python code, which raises the detailed
+ * error (vertex, constraint, numbers). Tests check both paths agree to the last few ulps.
+ *
+ * Conventions as in the Python modules: metres, radians, quaternions (x, y, z, w), drive order
+ * A1 B1 A2 B2 A3 B3, cyclic order on the ring B1 A3 B2 A1 B3 A2.
+ */
+#define PY_SSIZE_T_CLEAN
+#include <Python.h>
+#include <math.h>
+
+/* Layout of the constants tuple built by inverse._c_constants(). */
+enum {
+    K_R, K_ROD, K_GAP, K_CONE_MIN, K_A2,
+    K_V1X, K_V1Y, K_V2X, K_V2Y, K_V3X, K_V3Y,
+    K_LIM0, /* 12 values: lo0, hi0, lo1, hi1, ... (+-inf without limits) */
+    K_COUNT = K_LIM0 + 12
+};
+
+static const double TAU = 6.283185307179586476925286766559;
+static const double PI_ = 3.1415926535897932384626433832795;
+
+static int read_doubles(PyObject *seq, double *out, Py_ssize_t n)
+{
+    /* 0 on success; -1 (with the Python error cleared) on anything else. */
+    if (PyTuple_CheckExact(seq) && PyTuple_GET_SIZE(seq) == n) {
+        for (Py_ssize_t i = 0; i < n; i++) {
+            PyObject *o = PyTuple_GET_ITEM(seq, i);
+            out[i] = PyFloat_CheckExact(o) ? PyFloat_AS_DOUBLE(o) : PyFloat_AsDouble(o);
+            if (out[i] == -1.0 && PyErr_Occurred()) {
+                PyErr_Clear();
+                return -1;
+            }
+        }
+        return 0;
+    }
+    PyObject *fast = PySequence_Fast(seq, "");
+    if (fast == NULL) {
+        PyErr_Clear();
+        return -1;
+    }
+    if (PySequence_Fast_GET_SIZE(fast) != n) {
+        Py_DECREF(fast);
+        return -1;
+    }
+    PyObject **items = PySequence_Fast_ITEMS(fast);
+    for (Py_ssize_t i = 0; i < n; i++) {
+        out[i] = PyFloat_AsDouble(items[i]);
+        if (out[i] == -1.0 && PyErr_Occurred()) {
+            PyErr_Clear();
+            Py_DECREF(fast);
+            return -1;
+        }
+    }
+    Py_DECREF(fast);
+    return 0;
+}
+
+static int read_constants(PyObject *o, double *k)
+{
+    if (!PyTuple_CheckExact(o) || PyTuple_GET_SIZE(o) != K_COUNT) {
+        PyErr_SetString(PyExc_TypeError, "_fastkin: bad constants tuple");
+        return -1;
+    }
+    for (Py_ssize_t i = 0; i < K_COUNT; i++) {
+        k[i] = PyFloat_AsDouble(PyTuple_GET_ITEM(o, i));
+        if (k[i] == -1.0 && PyErr_Occurred()) {
+            return -1;
+        }
+    }
+    return 0;
+}
+
+static PyObject *float_tuple(const double *v, Py_ssize_t n)
+{
+    PyObject *t = PyTuple_New(n);
+    if (t == NULL) {
+        return NULL;
+    }
+    for (Py_ssize_t i = 0; i < n; i++) {
+        PyObject *f = PyFloat_FromDouble(v[i]);
+        if (f == NULL) {
+            Py_DECREF(t);
+            return NULL;
+        }
+        PyTuple_SET_ITEM(t, i, f);
+    }
+    return t;
+}
+
+/* Gap, order and drive limits on six unwrapped angles; 1 if all hold. */
+static int angles_ok(const double *k, const double *q)
+{
+    static const int order[6] = {1, 4, 3, 0, 5, 2};
+    double total = 0.0;
+    for (int i = 0; i < 6; i++) {
+        double d = fmod(q[order[(i + 1) % 6]] - q[order[i]], TAU);
+        if (d < 0.0) {
+            d += TAU;
+        }
+        if (d < k[K_GAP]) {
+            return 0;
+        }
+        total += d;
+    }
+    if (fabs(total - TAU) > 1e-6) {
+        return 0;
+    }
+    for (int i = 0; i < 6; i++) {
+        if (!(q[i] >= k[K_LIM0 + 2 * i] && q[i] <= k[K_LIM0 + 2 * i + 1])) {
+            return 0;
+        }
+    }
+    return 1;
+}
+
+/* inverse(constants, position, quaternion, reference) -> 6 angles, or None */
+static PyObject *fk_inverse(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    (void)self;
+    double k[K_COUNT], p[3], qu[4], ref[6], out[6];
+    if (nargs != 4) {
+        PyErr_SetString(PyExc_TypeError, "inverse(constants, position, quaternion, reference)");
+        return NULL;
+    }
+    if (read_constants(args[0], k) < 0) {
+        return NULL;
+    }
+    if (read_doubles(args[1], p, 3) < 0 || read_doubles(args[2], qu, 4) < 0 ||
+        read_doubles(args[3], ref, 6) < 0) {
+        Py_RETURN_NONE;
+    }
+    for (int i = 0; i < 6; i++) {
+        if (!isfinite(ref[i])) {
+            Py_RETURN_NONE;
+        }
+    }
+    const double qx = qu[0], qy = qu[1], qz = qu[2], qw = qu[3];
+    const double r00 = 1.0 - 2.0 * (qy * qy + qz * qz), r10 = 2.0 * (qx * qy + qw * qz);
+    const double r20 = 2.0 * (qx * qz - qw * qy), r01 = 2.0 * (qx * qy - qw * qz);
+    const double r11 = 1.0 - 2.0 * (qx * qx + qz * qz), r21 = 2.0 * (qy * qz + qw * qx);
+    const double n0 = 2.0 * (qx * qz + qw * qy), n1 = 2.0 * (qy * qz - qw * qx);
+    const double n2 = 1.0 - 2.0 * (qx * qx + qy * qy);
+    const double R = k[K_R], rod = k[K_ROD], cone_min = k[K_CONE_MIN];
+    for (int i = 0; i < 3; i++) {
+        const double cx = k[K_V1X + 2 * i], cy = k[K_V1Y + 2 * i];
+        const double x = p[0] + r00 * cx + r01 * cy;
+        const double y = p[1] + r10 * cx + r11 * cy;
+        const double z = p[2] + r20 * cx + r21 * cy;
+        const double d2 = x * x + y * y;
+        if (!(z > 0.0 && z < rod) || !(d2 >= 1e-24)) {
+            Py_RETURN_NONE;
+        }
+        const double d = sqrt(d2);
+        const double cg = (R * R + d2 - rod * rod + z * z) / (2.0 * R * d);
+        if (!(cg > -1.0 && cg < 1.0)) {
+            Py_RETURN_NONE;
+        }
+        const double sg = sqrt(1.0 - cg * cg);
+        const double ca = x * cg - y * sg, sa = y * cg + x * sg;
+        const double cb = x * cg + y * sg, sb = y * cg - x * sg;
+        const double kk = R / d;
+        const double base_dot = x * n0 + y * n1 + z * n2;
+        if (z < cone_min || base_dot - kk * (ca * n0 + sa * n1) < cone_min ||
+            base_dot - kk * (cb * n0 + sb * n1) < cone_min) {
+            Py_RETURN_NONE;
+        }
+        double qa = atan2(sa, ca), qb = atan2(sb, cb);
+        double dq = ref[2 * i] - qa;
+        if (!(dq >= -PI_ && dq < PI_)) {
+            qa += TAU * nearbyint(dq / TAU);
+        }
+        dq = ref[2 * i + 1] - qb;
+        if (!(dq >= -PI_ && dq < PI_)) {
+            qb += TAU * nearbyint(dq / TAU);
+        }
+        out[2 * i] = qa;
+        out[2 * i + 1] = qb;
+    }
+    if (!angles_ok(k, out)) {
+        Py_RETURN_NONE;
+    }
+    return float_tuple(out, 6);
+}
+
+/* Quaternion (x, y, z, w), w >= 0, of the rotation with columns (x, y, z axes). */
+static void quat_from_axes(const double *ax, const double *ay, const double *az, double *q)
+{
+    const double m00 = ax[0], m10 = ax[1], m20 = ax[2];
+    const double m01 = ay[0], m11 = ay[1], m21 = ay[2];
+    const double m02 = az[0], m12 = az[1], m22 = az[2];
+    const double tr = m00 + m11 + m22;
+    double w, x, y, z, s;
+    if (tr > 0.0) {
+        s = 2.0 * sqrt(tr + 1.0);
+        w = 0.25 * s; x = (m21 - m12) / s; y = (m02 - m20) / s; z = (m10 - m01) / s;
+    } else if (m00 > m11 && m00 > m22) {
+        s = 2.0 * sqrt(1.0 + m00 - m11 - m22);
+        w = (m21 - m12) / s; x = 0.25 * s; y = (m01 + m10) / s; z = (m02 + m20) / s;
+    } else if (m11 > m22) {
+        s = 2.0 * sqrt(1.0 + m11 - m00 - m22);
+        w = (m02 - m20) / s; x = (m01 + m10) / s; y = 0.25 * s; z = (m12 + m21) / s;
+    } else {
+        s = 2.0 * sqrt(1.0 + m22 - m00 - m11);
+        w = (m10 - m01) / s; x = (m02 + m20) / s; y = (m12 + m21) / s; z = 0.25 * s;
+    }
+    if (w < 0.0) {
+        x = -x; y = -y; z = -z; w = -w;
+    }
+    const double n = sqrt(x * x + y * y + z * z + w * w);
+    q[0] = x / n; q[1] = y / n; q[2] = z / n; q[3] = w / n;
+}
+
+/* forward(constants, angles, seed_position, seed_quaternion) -> (x, y, z, qx, qy, qz, qw) or None */
+static PyObject *fk_forward(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    (void)self;
+    double k[K_COUNT], q[6], sp[3], sq[4];
+    if (nargs != 4) {
+        PyErr_SetString(PyExc_TypeError, "forward(constants, angles, seed_position, seed_quaternion)");
+        return NULL;
+    }
+    if (read_constants(args[0], k) < 0) {
+        return NULL;
+    }
+    if (read_doubles(args[1], q, 6) < 0 || read_doubles(args[2], sp, 3) < 0 ||
+        read_doubles(args[3], sq, 4) < 0) {
+        Py_RETURN_NONE;
+    }
+    for (int i = 0; i < 6; i++) {
+        if (!isfinite(q[i])) {
+            Py_RETURN_NONE;
+        }
+    }
+    const double R = k[K_R], rod2 = k[K_ROD] * k[K_ROD], a2 = k[K_A2];
+    double nx[3], ny[3], ex[3], ey[3], r[3], phi[3];
+    /* Carriage pairs: N = R cos s (cos m, sin m), h = R |sin s|, e = sign(sin s) (cos m, sin m). */
+    for (int i = 0; i < 3; i++) {
+        const double m = 0.5 * (q[2 * i] + q[2 * i + 1]);
+        const double s = 0.5 * (q[2 * i] - q[2 * i + 1]);
+        double cm = cos(m), sm = sin(m), kk = R * cos(s);
+        const double ss = sin(s);
+        const double h2 = R * R * ss * ss;
+        if (!(h2 < rod2) || h2 < 1e-24) {
+            Py_RETURN_NONE;
+        }
+        if (ss < 0.0) {
+            cm = -cm; sm = -sm; kk = -kk;
+        }
+        nx[i] = kk * cm; ny[i] = kk * sm; ex[i] = cm; ey[i] = sm;
+        r[i] = sqrt(rod2 - h2);
+    }
+    /* Start angles from the seed pose's vertices. */
+    {
+        const double qx = sq[0], qy = sq[1], qz = sq[2], qw = sq[3];
+        const double r00 = 1.0 - 2.0 * (qy * qy + qz * qz), r10 = 2.0 * (qx * qy + qw * qz);
+        const double r20 = 2.0 * (qx * qz - qw * qy), r01 = 2.0 * (qx * qy - qw * qz);
+        const double r11 = 1.0 - 2.0 * (qx * qx + qz * qz), r21 = 2.0 * (qy * qz + qw * qx);
+        for (int i = 0; i < 3; i++) {
+            const double cx = k[K_V1X + 2 * i], cy = k[K_V1Y + 2 * i];
+            const double x = sp[0] + r00 * cx + r01 * cy - nx[i];
+            const double y = sp[1] + r10 * cx + r11 * cy - ny[i];
+            phi[i] = atan2(sp[2] + r20 * cx + r21 * cy, x * ex[i] + y * ey[i]);
+        }
+    }
+    /* Newton on |Ci - Cj|^2 = a^2 (same iteration as forward._newton_vertices). */
+    double C[3][3];
+    int converged = 0;
+    for (int it = 0; it < 40 && !converged; it++) {
+        double t[3][3], f[3], A[3], B[3];
+        for (int i = 0; i < 3; i++) {
+            const double c = cos(phi[i]), s = sin(phi[i]);
+            const double rc = r[i] * c, rs = r[i] * s;
+            C[i][0] = nx[i] + rc * ex[i]; C[i][1] = ny[i] + rc * ey[i]; C[i][2] = rs;
+            t[i][0] = -rs * ex[i]; t[i][1] = -rs * ey[i]; t[i][2] = rc;
+        }
+        for (int e = 0; e < 3; e++) {
+            const int i = e, j = (e + 1) % 3;
+            const double dx = C[i][0] - C[j][0], dy = C[i][1] - C[j][1], dz = C[i][2] - C[j][2];
+            f[e] = dx * dx + dy * dy + dz * dz - a2;
+            A[e] = dx * t[i][0] + dy * t[i][1] + dz * t[i][2];
+            B[e] = -(dx * t[j][0] + dy * t[j][1] + dz * t[j][2]);
+        }
+        /* (J / 2) = [[A0, B0, 0], [0, A1, B1], [B2, 0, A2]]; J d = -f */
+        const double det = 2.0 * (A[0] * A[1] * A[2] + B[0] * B[1] * B[2]);
+        if (det == 0.0 || !isfinite(det)) {
+            Py_RETURN_NONE;
+        }
+        double d1 = (B[0] * (f[1] * A[2] - B[1] * f[2]) - f[0] * A[1] * A[2]) / det;
+        double d2 = (A[0] * (B[1] * f[2] - f[1] * A[2]) - f[0] * B[1] * B[2]) / det;
+        double d3 = (f[0] * A[1] * B[2] - A[0] * A[1] * f[2] - B[0] * B[2] * f[1]) / det;
+        double big = fmax(fabs(d1), fmax(fabs(d2), fabs(d3)));
+        if (big < 1e-6) {
+            const double d[3] = {d1, d2, d3};
+            for (int i = 0; i < 3; i++) {
+                for (int c = 0; c < 3; c++) {
+                    C[i][c] += d[i] * t[i][c];
+                }
+            }
+            converged = 1;
+            break;
+        }
+        if (big > 0.5) {
+            const double sc = 0.5 / big;
+            d1 *= sc; d2 *= sc; d3 *= sc;
+        }
+        phi[0] += d1; phi[1] += d2; phi[2] += d3;
+    }
+    if (!converged || !(C[0][2] > 0.0 && C[1][2] > 0.0 && C[2][2] > 0.0)) {
+        Py_RETURN_NONE;
+    }
+    /* Pose: centroid; +y towards C1; z along (C2 - C1) x (C3 - C1); x = y cross z. */
+    double out[7], ax[3], ay[3], az[3], u[3], v[3];
+    for (int c = 0; c < 3; c++) {
+        out[c] = (C[0][c] + C[1][c] + C[2][c]) / 3.0;
+        ay[c] = C[0][c] - out[c];
+        u[c] = C[1][c] - C[0][c];
+        v[c] = C[2][c] - C[0][c];
+    }
+    double n = sqrt(ay[0] * ay[0] + ay[1] * ay[1] + ay[2] * ay[2]);
+    for (int c = 0; c < 3; c++) {
+        ay[c] /= n;
+    }
+    az[0] = u[1] * v[2] - u[2] * v[1];
+    az[1] = u[2] * v[0] - u[0] * v[2];
+    az[2] = u[0] * v[1] - u[1] * v[0];
+    n = sqrt(az[0] * az[0] + az[1] * az[1] + az[2] * az[2]);
+    for (int c = 0; c < 3; c++) {
+        az[c] /= n;
+    }
+    ax[0] = ay[1] * az[2] - ay[2] * az[1];
+    ax[1] = ay[2] * az[0] - ay[0] * az[2];
+    ax[2] = ay[0] * az[1] - ay[1] * az[0];
+    quat_from_axes(ax, ay, az, out + 3);
+    return float_tuple(out, 7);
+}
+
+static PyMethodDef methods[] = {
+    {"inverse", (PyCFunction)(void (*)(void))fk_inverse, METH_FASTCALL,
+     "inverse(constants, position, quaternion, reference) -> 6 angles, or None if any check fails"},
+    {"forward", (PyCFunction)(void (*)(void))fk_forward, METH_FASTCALL,
+     "forward(constants, angles, seed_position, seed_quaternion) -> 7-tuple pose, or None"},
+    {NULL, NULL, 0, NULL},
+};
+
+static struct PyModuleDef module = {
+    PyModuleDef_HEAD_INIT, "_fastkin",
+    "Compiled fast path of hexa_kinematics.inverse and forward (None means: ask Python).",
+    -1, methods, NULL, NULL, NULL, NULL,
+};
+
+PyMODINIT_FUNC PyInit__fastkin(void)
+{
+    return PyModule_Create(&module);
+}
