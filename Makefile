@@ -67,3 +67,9 @@ clean:
 
 distclean: clean
 	rm -rf $(VENV)
+
+# docs/protocol.md is generated from src/hexa_hil_bridge/protocol/hexa.dbc.
+.PHONY: protocol-doc
+protocol-doc: $(VENV_STAMP)
+	$(ENV)
+	python tools/gen_protocol_doc.py

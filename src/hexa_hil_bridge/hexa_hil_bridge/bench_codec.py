@@ -1,0 +1,88 @@
+"""Benchmark of the CAN codec: fast path vs cantools, per message type, in one run.
+
+    python -m hexa_hil_bridge.bench_codec [--seconds 0.3]
+
+Prints encodes/s and decodes/s of ``encode``/``decode`` and ``encode_cantools``/
+``decode_cantools`` for every message type, and their ratios. The column "bare cantools" is
+cantools' own ``Message.encode``/``decode`` of a ready signal dict (no CRC, no range checks, no
+dataclass), the floor of any cantools-based codec.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from collections.abc import Callable
+
+from hexa_hil_bridge import protocol as P
+
+SAMPLES: dict[str, P.Message] = {
+    "Heartbeat": P.Heartbeat(7, P.Mode.ENABLE),
+    "Command": P.Command(0, 3, (1.234, -5.678, 0.5)),
+    "Feedback": P.Feedback(2, 9, P.AxisFlag.ENABLED, -1234567, 3.141),
+    "Status": P.Status(1, P.State.ENABLED, P.Fault.REBOOTED, 5, 2, 0, 0, 17),
+    "Effort": P.Effort(4, (1.0, -2.5, 3.05, 0.0, -25.6, 25.55)),
+}
+
+
+def rate(fn: Callable[[], object], seconds: float) -> float:
+    """Calls per second of ``fn`` (best of 3 timed batches of about ``seconds`` / 3 each)."""
+    n = 1
+    while True:  # calibrate a batch size
+        t0 = time.perf_counter()
+        for _ in range(n):
+            fn()
+        dt = time.perf_counter() - t0
+        if dt > 0.02:
+            break
+        n *= 4
+    batch = max(1, int(n * (seconds / 3) / dt))
+    best = float("inf")
+    for _ in range(3):
+        t0 = time.perf_counter()
+        for _ in range(batch):
+            fn()
+        best = min(best, time.perf_counter() - t0)
+    return batch / best
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description="hexa CAN codec benchmark")
+    parser.add_argument("--seconds", type=float, default=0.3, help="time per measurement")
+    args = parser.parse_args(argv)
+    db = P.load_database()  # load the DBC outside the timing
+    header = (
+        f"{'message':10s} {'op':6s} {'fast /s':>12s} {'cantools /s':>12s} {'ratio':>7s}"
+        f" {'bare cantools /s':>17s} {'ratio':>7s}"
+    )
+    print(header)
+    print("-" * len(header))
+    for name, msg in SAMPLES.items():
+        frame_id, data = P.encode(msg)
+        assert (frame_id, data) == P.encode_cantools(msg)
+        message = db.get_message_by_frame_id(frame_id)
+        signals = message.decode(data, decode_choices=False)
+        for op, fast, slow, bare in (
+            (
+                "encode",
+                lambda m=msg: P.encode(m),
+                lambda m=msg: P.encode_cantools(m),
+                lambda s=signals, mm=message: mm.encode(s),
+            ),
+            (
+                "decode",
+                lambda i=frame_id, d=data: P.decode(i, d),
+                lambda i=frame_id, d=data: P.decode_cantools(i, d),
+                lambda d=data, mm=message: mm.decode(d),
+            ),
+        ):
+            rf, rs, rb = (rate(f, args.seconds) for f in (fast, slow, bare))
+            print(
+                f"{name:10s} {op:6s} {rf:12,.0f} {rs:12,.0f} {rf / rs:6.1f}x"
+                f" {rb:17,.0f} {rf / rb:6.1f}x"
+            )
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

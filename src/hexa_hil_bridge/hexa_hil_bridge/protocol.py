@@ -1,0 +1,814 @@
+"""The hexa CAN protocol v1: message types, a fast codec, and the same through cantools.
+
+ROS-free. The protocol itself lives in one DBC file (``protocol/hexa.dbc``, installed to
+``share/hexa_hil_bridge/protocol/hexa.dbc``); ``docs/protocol.md`` is generated from it.
+
+Conventions
+-----------
+* Classic CAN 2.0A, 11-bit ids, 1 Mbit/s, every signal little-endian (Intel), 500 Hz cycle.
+* Host = ROS bridge (hil_bridge), target = C2000 DSP board (or target_sim).
+* Units: torques (``efforts``) in N·m (joint-side torque about the ring axis), velocities in
+  rad/s, positions in encoder counts with ``COUNTS_PER_REV`` = 2**20 counts per revolution of the
+  drive angle q.
+* Host frames (heartbeat, commands) carry a CRC-8/AUTOSAR in byte 0, computed over the two bytes
+  of the id (little-endian) followed by bytes 1..DLC-1 (see :func:`frame_crc`).
+* Every frame carries a 4-bit rolling counter (see :func:`counter_ok`, :func:`next_counter`).
+* Reserved bits are sent as 0; a frame with a reserved bit set does not decode (RangeError), so
+  every frame that decodes re-encodes to exactly the same bytes.
+
+Two codecs with identical results (the tests prove it byte for byte):
+
+* :func:`encode` / :func:`decode`: the fast path, precompiled ``struct``/int arithmetic, for the
+  500 Hz loop.
+* :func:`encode_cantools` / :func:`decode_cantools`: the same through cantools and the DBC.
+
+Encoding rounds each value to its signal's scale exactly like cantools does
+(``round(value / scale)``, ties to even); a value whose raw integer does not fit the signal, a
+non-finite value, or an enum/counter out of range raises :class:`RangeError`. Decoding raises
+only :class:`ProtocolError` subclasses for malformed input.
+"""
+
+from __future__ import annotations
+
+import enum
+import functools
+import math
+import pathlib
+import struct
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, Union
+
+if TYPE_CHECKING:  # pragma: no cover - typing only; cantools is imported lazily
+    import cantools.database.can
+
+__all__ = [
+    "COUNTS_PER_REV",
+    "CYCLE_HZ",
+    "HOST_IDS",
+    "ID_COMMAND",
+    "ID_EFFORT",
+    "ID_FEEDBACK",
+    "ID_HEARTBEAT",
+    "ID_STATUS",
+    "PROTOCOL_VERSION",
+    "TARGET_IDS",
+    "AxisFlag",
+    "Command",
+    "CrcError",
+    "Effort",
+    "Fault",
+    "Feedback",
+    "Heartbeat",
+    "LengthError",
+    "Message",
+    "Mode",
+    "PositionUnwrapper",
+    "ProtocolError",
+    "RangeError",
+    "State",
+    "Status",
+    "UnknownIdError",
+    "counter_ok",
+    "counts_to_rad",
+    "crc8",
+    "dbc_path",
+    "decode",
+    "decode_cantools",
+    "encode",
+    "encode_cantools",
+    "frame_crc",
+    "load_database",
+    "next_counter",
+    "rad_to_counts",
+    "wrap24",
+]
+
+# --------------------------------------------------------------------------------------------
+# Constants
+# --------------------------------------------------------------------------------------------
+
+PROTOCOL_VERSION = 1
+"""Value of the heartbeat's protocol_version signal."""
+CYCLE_HZ = 500
+"""Control cycle: commands and feedback are sent every 1/CYCLE_HZ s (2 ms)."""
+COUNTS_PER_REV = 1 << 20
+"""Encoder counts per revolution of the drive angle q."""
+
+ID_HEARTBEAT = 0x080
+ID_COMMAND = (0x100, 0x101)
+ID_FEEDBACK = (0x200, 0x201, 0x202, 0x203, 0x204, 0x205)
+ID_STATUS = 0x280
+ID_EFFORT = 0x281
+HOST_IDS = frozenset({ID_HEARTBEAT, *ID_COMMAND})
+"""Ids sent by the host (CRC-protected)."""
+TARGET_IDS = frozenset({*ID_FEEDBACK, ID_STATUS, ID_EFFORT})
+"""Ids sent by the target."""
+
+_EFFORT_CMD_SCALE = 0.001  # N·m per raw unit, HOST_CMD_A/B (int16)
+_VELOCITY_SCALE = 0.001  # rad/s per raw unit, TARGET_FB_k (int16)
+_EFFORT_FB_SCALE = 0.05  # N·m per raw unit, TARGET_EFFORT (int10)
+_INT24_MIN, _INT24_MAX = -(1 << 23), (1 << 23) - 1
+_TWO_PI = 2.0 * math.pi
+
+# --------------------------------------------------------------------------------------------
+# Errors
+# --------------------------------------------------------------------------------------------
+
+
+class ProtocolError(ValueError):
+    """Base of every codec error: a frame that does not decode, or a value that cannot be sent."""
+
+
+class UnknownIdError(ProtocolError):
+    """The arbitration id is not part of the protocol."""
+
+
+class LengthError(ProtocolError):
+    """The frame's length differs from the DBC's DLC for its id (or the data is not bytes)."""
+
+
+class CrcError(ProtocolError):
+    """A host frame whose CRC byte does not match :func:`frame_crc`."""
+
+
+class RangeError(ProtocolError):
+    """A value not representable in its signal, an enum value out of range, or a reserved bit."""
+
+
+# --------------------------------------------------------------------------------------------
+# Enums and flags
+# --------------------------------------------------------------------------------------------
+
+
+class Mode(enum.IntEnum):
+    """hb_mode_request: the mode the host requests (4..15 are invalid on the wire)."""
+
+    DISABLE = 0
+    ENABLE = 1
+    ESTOP = 2
+    FAULT_RESET = 3
+
+
+class State(enum.IntEnum):
+    """st_state: the target's state machine (5..15 are invalid on the wire)."""
+
+    BOOT = 0
+    IDLE = 1
+    ENABLED = 2
+    FAULT = 3
+    ESTOP = 4
+
+
+class Fault(enum.IntFlag):
+    """st_faults: latched fault bits of the target (bits 12..15 unused, kept if set)."""
+
+    COMMAND_TIMEOUT = 1 << 0
+    HEARTBEAT_TIMEOUT = 1 << 1
+    CRC_ERRORS = 1 << 2
+    COUNTER_ERRORS = 1 << 3
+    RANGE_ERRORS = 1 << 4
+    AXIS_STUCK = 1 << 5
+    ENCODER_FAULT = 1 << 6
+    REBOOTED = 1 << 7
+    BUS_ERROR = 1 << 8
+    VERSION_MISMATCH = 1 << 9
+    ESTOP = 1 << 10
+    OVERLOAD = 1 << 11
+
+
+class AxisFlag(enum.IntFlag):
+    """Feedback axis flags (bits 4..7 of byte 0 of TARGET_FB_k, shifted down by 4)."""
+
+    ENABLED = 1
+    FAULT = 2
+    BRAKE = 4
+    SATURATED = 8
+
+
+# --------------------------------------------------------------------------------------------
+# Messages
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, slots=True)
+class Heartbeat:
+    """HOST_HEARTBEAT (0x080, host→target, 20 ms and at once on a mode change).
+
+    counter: 4-bit rolling counter; mode: requested mode; version: protocol version (uint8).
+    """
+
+    counter: int
+    mode: Mode
+    version: int = PROTOCOL_VERSION
+
+
+@dataclass(frozen=True, slots=True)
+class Command:
+    """HOST_CMD_A/B (0x100 + group, host→target, 2 ms).
+
+    group: 0 = axes 0..2 (drive_a1, drive_b1, drive_a2) on 0x100, 1 = axes 3..5 (drive_b2,
+    drive_a3, drive_b3) on 0x101; counter: 4-bit; efforts: three joint-side torques in N·m,
+    resolution 0.001 N·m, range -32.768..32.767.
+    """
+
+    group: int
+    counter: int
+    efforts: tuple[float, float, float]
+
+
+@dataclass(frozen=True, slots=True)
+class Feedback:
+    """TARGET_FB_k (0x200 + axis, target→host, 2 ms).
+
+    axis: 0..5; counter: 4-bit; flags: axis flags; position_counts: the signed 24-bit wire
+    value (low 24 bits of the multi-turn count, 2**20 counts/rev; see :class:`PositionUnwrapper`);
+    velocity: rad/s, resolution 0.001, range -32.768..32.767.
+    """
+
+    axis: int
+    counter: int
+    flags: AxisFlag
+    position_counts: int
+    velocity: float
+
+
+@dataclass(frozen=True, slots=True)
+class Status:
+    """TARGET_STATUS (0x280, target→host, 40 ms).
+
+    counter: 4-bit; state; faults: latched fault bits; last_command_counter: counter of the last
+    accepted HOST_CMD (4-bit); rejected: wrapping count of rejected host frames (uint8);
+    tec/rec: CAN error counters (uint8); boot_count: wrapping boot counter (uint8).
+    """
+
+    counter: int
+    state: State
+    faults: Fault
+    last_command_counter: int
+    rejected: int
+    tec: int
+    rec: int
+    boot_count: int
+
+
+@dataclass(frozen=True, slots=True)
+class Effort:
+    """TARGET_EFFORT (0x281, target→host, 40 ms).
+
+    counter: 4-bit; efforts: the applied torques of axes 0..5 in N·m (6 values), resolution
+    0.05 N·m, range -25.6..25.55.
+    """
+
+    counter: int
+    efforts: tuple[float, ...]
+
+
+Message = Union[Heartbeat, Command, Feedback, Status, Effort]  # noqa: UP007 (runtime alias, py3.10)
+
+# --------------------------------------------------------------------------------------------
+# DBC
+# --------------------------------------------------------------------------------------------
+
+_PACKAGE = "hexa_hil_bridge"
+_DBC_RELATIVE = pathlib.Path("protocol") / "hexa.dbc"
+
+
+def dbc_path() -> pathlib.Path:
+    """Path of hexa.dbc: the installed share/ copy (ament index) if present, else the source."""
+    try:
+        from ament_index_python.packages import get_package_share_directory
+
+        installed = pathlib.Path(get_package_share_directory(_PACKAGE)) / _DBC_RELATIVE
+        if installed.is_file():
+            return installed
+    except (ImportError, LookupError, ValueError):  # not built / not installed / no ament
+        pass
+    return pathlib.Path(__file__).resolve().parents[1] / _DBC_RELATIVE
+
+
+@functools.lru_cache(maxsize=1)
+def load_database() -> cantools.database.can.Database:
+    """The DBC loaded with cantools (cached: loaded once per process)."""
+    import cantools.database
+
+    db = cantools.database.load_file(str(dbc_path()), database_format="dbc")
+    if not isinstance(db, cantools.database.can.Database):  # pragma: no cover
+        raise TypeError(f"{dbc_path()} is not a CAN database")
+    return db
+
+
+# --------------------------------------------------------------------------------------------
+# CRC and counters
+# --------------------------------------------------------------------------------------------
+
+_CRC_POLY = 0x2F
+_CRC_INIT = 0xFF
+_CRC_XOROUT = 0xFF
+
+
+def _make_crc_table() -> bytes:
+    table = bytearray(256)
+    for i in range(256):
+        c = i
+        for _ in range(8):
+            c = ((c << 1) ^ _CRC_POLY) & 0xFF if c & 0x80 else (c << 1) & 0xFF
+        table[i] = c
+    return bytes(table)
+
+
+_CRC_TABLE = _make_crc_table()
+
+
+def _crc_update(crc: int, data: bytes | bytearray | memoryview) -> int:
+    """Run the (not yet xor-ed) CRC-8/AUTOSAR register ``crc`` over ``data``."""
+    table = _CRC_TABLE
+    for b in data:
+        crc = table[crc ^ b]
+    return crc
+
+
+def crc8(data: bytes | bytearray | memoryview) -> int:
+    """CRC-8/AUTOSAR of ``data``: poly 0x2F, init 0xFF, no reflection, xorout 0xFF.
+
+    Check value: ``crc8(b"123456789") == 0xDF``.
+    """
+    return _crc_update(_CRC_INIT, data) ^ _CRC_XOROUT
+
+
+def _id_bytes(arbitration_id: int) -> bytes:
+    return bytes((arbitration_id & 0xFF, (arbitration_id >> 8) & 0xFF))
+
+
+def frame_crc(arbitration_id: int, payload_without_crc: bytes | bytearray | memoryview) -> int:
+    """CRC byte of a host frame: crc8 over (id & 0xFF, id >> 8) + bytes 1..DLC-1 of the frame."""
+    return crc8(_id_bytes(arbitration_id) + bytes(payload_without_crc))
+
+
+# CRC register after the two id bytes, per host id: the per-frame work is then only the payload.
+_CRC_AFTER_ID = {i: _crc_update(_CRC_INIT, _id_bytes(i)) for i in HOST_IDS}
+
+
+def next_counter(c: int) -> int:
+    """The counter after ``c``: (c + 1) mod 16."""
+    return (c + 1) & 0xF
+
+
+def counter_ok(last: int | None, new: int, max_gap: int = 3) -> bool:
+    """Whether a receiver accepts counter ``new`` after the last accepted ``last`` on that id.
+
+    Accepted: ``new`` is 1..max_gap ahead of ``last`` (mod 16), or ``last`` is None (first frame
+    after boot/reset). Equal (repeated) or further ahead (stale/jump) is rejected.
+    """
+    if not 0 <= new <= 0xF:
+        return False
+    if last is None:
+        return True
+    return 1 <= ((new - last) & 0xF) <= max_gap
+
+
+# --------------------------------------------------------------------------------------------
+# Positions
+# --------------------------------------------------------------------------------------------
+
+
+def counts_to_rad(counts: int) -> float:
+    """Multi-turn encoder counts → drive angle in rad (2π per 2**20 counts)."""
+    return counts * _TWO_PI / COUNTS_PER_REV
+
+
+def rad_to_counts(rad: float) -> int:
+    """Drive angle in rad → multi-turn encoder counts (rounded to the nearest count)."""
+    return round(rad * COUNTS_PER_REV / _TWO_PI)
+
+
+def wrap24(counts: int) -> int:
+    """The signed 24-bit wire value (-2**23..2**23-1) of a multi-turn count: its low 24 bits."""
+    return ((counts + (1 << 23)) & 0xFFFFFF) - (1 << 23)
+
+
+class PositionUnwrapper:
+    """Host side: rebuilds the continuous multi-turn count from the wrapping 24-bit wire value.
+
+    Each update adds the shortest signed 24-bit step from the previous wire value, so it stays
+    exact while a drive moves less than 2**23 counts (8 turns) between two frames. Without
+    ``initial_counts`` the first update returns the wire value itself; with it, the first update
+    returns the multi-turn count nearest to ``initial_counts`` whose low 24 bits match.
+    """
+
+    __slots__ = ("_initial", "_last_wire", "_counts")
+
+    def __init__(self, initial_counts: int | None = None) -> None:
+        self._initial = initial_counts
+        self._last_wire: int | None = None
+        self._counts = 0
+
+    def update(self, wire_counts: int) -> int:
+        """Feed one wire value (signed 24-bit; other ints are wrapped first); returns counts."""
+        wire = wrap24(wire_counts)
+        if self._last_wire is None:
+            if self._initial is None:
+                self._counts = wire
+            else:
+                self._counts = self._initial + wrap24(wire - self._initial)
+        else:
+            self._counts += wrap24(wire - self._last_wire)
+        self._last_wire = wire
+        return self._counts
+
+    def reset(self) -> None:
+        """Forget the history: the next update starts as after construction."""
+        self._last_wire = None
+        self._counts = 0
+
+
+# --------------------------------------------------------------------------------------------
+# Fast path
+# --------------------------------------------------------------------------------------------
+
+_CMD_BODY = struct.Struct("<Bhhh")  # bytes 1..7 of HOST_CMD_A/B
+_FB = struct.Struct("<BHbh")  # counter|flags, position low 16, position high 8 (signed), velocity
+_STATUS = struct.Struct("<BHBBBBB")
+_MODES: tuple[Mode, ...] = tuple(Mode)
+_STATES: tuple[State, ...] = tuple(State)
+_AXIS_FLAGS: tuple[AxisFlag, ...] = tuple(AxisFlag(i) for i in range(16))
+_FAULT_CACHE: dict[int, Fault] = {}
+
+
+def _fault(raw: int) -> Fault:
+    f = _FAULT_CACHE.get(raw)
+    if f is None:
+        f = _FAULT_CACHE[raw] = Fault(raw)
+    return f
+
+
+def _uint(value: int, bits: int, name: str) -> int:
+    if not isinstance(value, int) or not 0 <= value < (1 << bits):
+        raise RangeError(f"{name}={value!r} is not an unsigned {bits}-bit integer")
+    return value
+
+
+def _raw(value: float, scale: float, lo: int, hi: int, name: str) -> int:
+    """round(value / scale) (as cantools does), checked against the raw range lo..hi."""
+    try:
+        raw = round(value / scale)
+    except (ValueError, OverflowError):  # NaN, ±inf
+        raise RangeError(f"{name}={value!r} is not a finite number") from None
+    if not lo <= raw <= hi:
+        raise RangeError(f"{name}={value!r} is outside {lo * scale:g}..{hi * scale:g}")
+    return raw
+
+
+def _encode_heartbeat(m: Heartbeat) -> tuple[int, bytes]:
+    mode = int(m.mode)
+    if not 0 <= mode < len(_MODES):
+        raise RangeError(f"mode={m.mode!r} is not a Mode")
+    body = bytes((_uint(m.counter, 4, "counter") | (mode << 4), _uint(m.version, 8, "version")))
+    crc = _crc_update(_CRC_AFTER_ID[ID_HEARTBEAT], body) ^ _CRC_XOROUT
+    return ID_HEARTBEAT, bytes((crc,)) + body
+
+
+def _encode_command(m: Command) -> tuple[int, bytes]:
+    group = m.group
+    if group != 0 and group != 1:
+        raise RangeError(f"group={group!r} is not 0 or 1")
+    efforts = m.efforts
+    if len(efforts) != 3:
+        raise RangeError(f"a Command carries 3 efforts, got {len(efforts)}")
+    s = _EFFORT_CMD_SCALE
+    body = _CMD_BODY.pack(
+        _uint(m.counter, 4, "counter"),
+        _raw(efforts[0], s, -32768, 32767, "efforts[0]"),
+        _raw(efforts[1], s, -32768, 32767, "efforts[1]"),
+        _raw(efforts[2], s, -32768, 32767, "efforts[2]"),
+    )
+    arbitration_id = ID_COMMAND[group]
+    crc = _crc_update(_CRC_AFTER_ID[arbitration_id], body) ^ _CRC_XOROUT
+    return arbitration_id, bytes((crc,)) + body
+
+
+def _encode_feedback(m: Feedback) -> tuple[int, bytes]:
+    axis = m.axis
+    if not isinstance(axis, int) or not 0 <= axis <= 5:
+        raise RangeError(f"axis={axis!r} is not 0..5")
+    pos = m.position_counts
+    if not isinstance(pos, int) or not _INT24_MIN <= pos <= _INT24_MAX:
+        raise RangeError(f"position_counts={pos!r} is not signed 24-bit (use wrap24)")
+    data = _FB.pack(
+        _uint(m.counter, 4, "counter") | (_uint(int(m.flags), 4, "flags") << 4),
+        pos & 0xFFFF,
+        pos >> 16,
+        _raw(m.velocity, _VELOCITY_SCALE, -32768, 32767, "velocity"),
+    )
+    return ID_FEEDBACK[axis], data
+
+
+def _encode_status(m: Status) -> tuple[int, bytes]:
+    state = int(m.state)
+    if not 0 <= state < len(_STATES):
+        raise RangeError(f"state={m.state!r} is not a State")
+    data = _STATUS.pack(
+        _uint(m.counter, 4, "counter") | (state << 4),
+        _uint(int(m.faults), 16, "faults"),
+        _uint(m.last_command_counter, 4, "last_command_counter"),
+        _uint(m.rejected, 8, "rejected"),
+        _uint(m.tec, 8, "tec"),
+        _uint(m.rec, 8, "rec"),
+        _uint(m.boot_count, 8, "boot_count"),
+    )
+    return ID_STATUS, data
+
+
+_EFFORT_SHIFTS = (4, 14, 24, 34, 44, 54)
+_EFFORT_NAMES = tuple(f"efforts[{i}]" for i in range(6))
+
+
+def _encode_effort(m: Effort) -> tuple[int, bytes]:
+    efforts = m.efforts
+    if len(efforts) != 6:
+        raise RangeError(f"an Effort carries 6 efforts, got {len(efforts)}")
+    v = _uint(m.counter, 4, "counter")
+    s = _EFFORT_FB_SCALE
+    for e, shift, name in zip(efforts, _EFFORT_SHIFTS, _EFFORT_NAMES, strict=True):
+        v |= (_raw(e, s, -512, 511, name) & 0x3FF) << shift
+    return ID_EFFORT, v.to_bytes(8, "little")
+
+
+_ENCODERS: dict[type, Callable[[Any], tuple[int, bytes]]] = {
+    Heartbeat: _encode_heartbeat,
+    Command: _encode_command,
+    Feedback: _encode_feedback,
+    Status: _encode_status,
+    Effort: _encode_effort,
+}
+
+
+def encode(msg: Message) -> tuple[int, bytes]:
+    """Encode ``msg`` → (arbitration id, frame bytes), fast path; fills the CRC of host frames.
+
+    Raises RangeError for a value that cannot be represented, TypeError for a non-message.
+    """
+    try:
+        encoder = _ENCODERS[type(msg)]
+    except KeyError:
+        raise TypeError(f"not a protocol message: {type(msg).__name__}") from None
+    try:
+        return encoder(msg)
+    except struct.error as e:  # pragma: no cover - every field is range-checked first
+        raise RangeError(str(e)) from None
+
+
+def _check_crc(arbitration_id: int, data: bytes) -> None:
+    crc = _crc_update(_CRC_AFTER_ID[arbitration_id], data[1:]) ^ _CRC_XOROUT
+    if crc != data[0]:
+        raise CrcError(f"id 0x{arbitration_id:03X}: CRC byte 0x{data[0]:02X}, expected 0x{crc:02X}")
+
+
+def _decode_heartbeat(arbitration_id: int, data: bytes) -> Heartbeat:
+    _check_crc(arbitration_id, data)
+    b1 = data[1]
+    mode = b1 >> 4
+    if mode >= len(_MODES):
+        raise RangeError(f"heartbeat mode_request {mode} is not a Mode")
+    return Heartbeat(b1 & 0xF, _MODES[mode], data[2])
+
+
+def _decode_command(arbitration_id: int, data: bytes) -> Command:
+    _check_crc(arbitration_id, data)
+    b1, r0, r1, r2 = _CMD_BODY.unpack_from(data, 1)
+    if b1 >> 4:
+        raise RangeError(f"id 0x{arbitration_id:03X}: reserved bits {b1 >> 4:#x} are not 0")
+    s = _EFFORT_CMD_SCALE
+    return Command(arbitration_id - 0x100, b1 & 0xF, (r0 * s, r1 * s, r2 * s))
+
+
+def _decode_feedback(arbitration_id: int, data: bytes) -> Feedback:
+    b0, lo, hi, vel = _FB.unpack(data)
+    return Feedback(
+        arbitration_id - 0x200,
+        b0 & 0xF,
+        _AXIS_FLAGS[b0 >> 4],
+        (hi << 16) | lo,
+        vel * _VELOCITY_SCALE,
+    )
+
+
+def _decode_status(arbitration_id: int, data: bytes) -> Status:
+    b0, faults, b3, rejected, tec, rec, boot = _STATUS.unpack(data)
+    state = b0 >> 4
+    if state >= len(_STATES):
+        raise RangeError(f"status state {state} is not a State")
+    if b3 >> 4:
+        raise RangeError(f"status reserved bits {b3 >> 4:#x} are not 0")
+    return Status(b0 & 0xF, _STATES[state], _fault(faults), b3 & 0xF, rejected, tec, rec, boot)
+
+
+def _decode_effort(arbitration_id: int, data: bytes) -> Effort:
+    v = int.from_bytes(data, "little")
+    s = _EFFORT_FB_SCALE
+    efforts = []
+    for shift in _EFFORT_SHIFTS:
+        raw = (v >> shift) & 0x3FF
+        efforts.append((raw - 1024 if raw & 0x200 else raw) * s)
+    return Effort(v & 0xF, tuple(efforts))
+
+
+_DECODERS: dict[int, tuple[int, Callable[[int, bytes], Message]]] = {
+    ID_HEARTBEAT: (3, _decode_heartbeat),
+    **{i: (8, _decode_command) for i in ID_COMMAND},
+    **{i: (6, _decode_feedback) for i in ID_FEEDBACK},
+    ID_STATUS: (8, _decode_status),
+    ID_EFFORT: (8, _decode_effort),
+}
+
+
+def _as_bytes(data: object) -> bytes:
+    if isinstance(data, bytes):
+        return data
+    if isinstance(data, (bytearray, memoryview)):
+        return bytes(data)
+    raise LengthError(f"frame data must be bytes-like, got {type(data).__name__}")
+
+
+def _lookup(arbitration_id: int) -> tuple[int, Callable[[int, bytes], Message]]:
+    try:
+        return _DECODERS[arbitration_id]
+    except (KeyError, TypeError):
+        raise UnknownIdError(f"unknown arbitration id {arbitration_id!r}") from None
+
+
+def decode(arbitration_id: int, data: bytes | bytearray) -> Message:
+    """Decode one frame, fast path.
+
+    Raises UnknownIdError (id not in the protocol), LengthError (length != the DBC's DLC),
+    CrcError (host frames), RangeError (enum value out of range, reserved bit set), and
+    nothing else for any input.
+    """
+    length, decoder = _lookup(arbitration_id)
+    data = _as_bytes(data)
+    if len(data) != length:
+        raise LengthError(
+            f"id 0x{arbitration_id:03X}: {len(data)} data bytes, the DBC says {length}"
+        )
+    return decoder(arbitration_id, data)
+
+
+# --------------------------------------------------------------------------------------------
+# cantools path (reference; the tests check the fast path against it)
+# --------------------------------------------------------------------------------------------
+
+_CMD_SIGNALS = (
+    ("cmd_a", ("effort_drive_a1", "effort_drive_b1", "effort_drive_a2")),
+    ("cmd_b", ("effort_drive_b2", "effort_drive_a3", "effort_drive_b3")),
+)
+_FB_FLAG_SIGNALS = (("enabled", 1), ("fault", 2), ("brake", 4), ("saturated", 8))
+
+
+def _signals_of(msg: Message) -> tuple[int, dict[str, int | float]]:
+    """Arbitration id and the DBC signal values (physical units) of a message, CRC 0."""
+    if isinstance(msg, Heartbeat):
+        return ID_HEARTBEAT, {
+            "hb_crc": 0,
+            "hb_counter": msg.counter,
+            "hb_mode_request": int(msg.mode),
+            "hb_protocol_version": msg.version,
+        }
+    if isinstance(msg, Command):
+        if msg.group not in (0, 1):
+            raise RangeError(f"group={msg.group!r} is not 0 or 1")
+        if len(msg.efforts) != 3:
+            raise RangeError(f"a Command carries 3 efforts, got {len(msg.efforts)}")
+        p, names = _CMD_SIGNALS[msg.group]
+        sig: dict[str, int | float] = {f"{p}_crc": 0, f"{p}_counter": msg.counter}
+        sig[f"{p}_reserved"] = 0
+        sig.update({f"{p}_{n}": e for n, e in zip(names, msg.efforts, strict=True)})
+        return ID_COMMAND[msg.group], sig
+    if isinstance(msg, Feedback):
+        if not isinstance(msg.axis, int) or not 0 <= msg.axis <= 5:
+            raise RangeError(f"axis={msg.axis!r} is not 0..5")
+        p = f"fb{msg.axis}"
+        flags = int(msg.flags)
+        if not 0 <= flags <= 15:
+            raise RangeError(f"flags={msg.flags!r} is not 4-bit")
+        sig = {f"{p}_counter": msg.counter}
+        sig.update({f"{p}_{n}": int(bool(flags & bit)) for n, bit in _FB_FLAG_SIGNALS})
+        sig[f"{p}_position"] = msg.position_counts
+        sig[f"{p}_velocity"] = msg.velocity
+        return ID_FEEDBACK[msg.axis], sig
+    if isinstance(msg, Status):
+        return ID_STATUS, {
+            "st_counter": msg.counter,
+            "st_state": int(msg.state),
+            "st_faults": int(msg.faults),
+            "st_last_cmd_counter": msg.last_command_counter,
+            "st_reserved": 0,
+            "st_rejected_frames": msg.rejected,
+            "st_tec": msg.tec,
+            "st_rec": msg.rec,
+            "st_boot_count": msg.boot_count,
+        }
+    if isinstance(msg, Effort):
+        if len(msg.efforts) != 6:
+            raise RangeError(f"an Effort carries 6 efforts, got {len(msg.efforts)}")
+        sig = {"eff_counter": msg.counter}
+        sig.update({f"eff_applied_{i}": e for i, e in enumerate(msg.efforts)})
+        return ID_EFFORT, sig
+    raise TypeError(f"not a protocol message: {type(msg).__name__}")
+
+
+def encode_cantools(msg: Message) -> tuple[int, bytes]:
+    """:func:`encode` through cantools and the DBC (slow; the reference for the tests).
+
+    Each value is rounded like cantools does and checked against the raw range of its signal
+    (so the edges behave exactly as in the fast path), then cantools packs the frame; the CRC
+    of host frames is computed over the packed bytes and written into the CRC signal.
+    """
+    arbitration_id, sig = _signals_of(msg)
+    db = load_database()
+    message = db.get_message_by_frame_id(arbitration_id)
+    for s in message.signals:
+        value = sig[s.name]
+        if isinstance(value, enum.Enum) or not isinstance(value, (int, float)):
+            raise RangeError(f"{s.name}={value!r} is not a number")
+        try:
+            raw = s.conversion.numeric_scaled_to_raw(value)
+        except (ValueError, OverflowError):
+            raise RangeError(f"{s.name}={value!r} is not a finite number") from None
+        lo, hi = (
+            (-(1 << (s.length - 1)), (1 << (s.length - 1)) - 1)
+            if s.is_signed
+            else (
+                0,
+                (1 << s.length) - 1,
+            )
+        )
+        if s.choices is not None and raw not in s.choices:
+            raise RangeError(f"{s.name}={value!r} is not one of {dict(s.choices)}")
+        if not isinstance(raw, int) or not lo <= raw <= hi:
+            raise RangeError(f"{s.name}={value!r} is not representable")
+    data = message.encode(sig, scaling=True, strict=False)
+    if arbitration_id in HOST_IDS:
+        crc_signal = message.signals[0]  # the CRC: byte 0, sorted by start bit
+        sig[crc_signal.name] = frame_crc(arbitration_id, data[1:])
+        data = message.encode(sig, scaling=True, strict=False)
+    return arbitration_id, bytes(data)
+
+
+def decode_cantools(arbitration_id: int, data: bytes | bytearray) -> Message:
+    """:func:`decode` through cantools and the DBC (slow; the reference for the tests)."""
+    data = _as_bytes(data)
+    db = load_database()
+    try:
+        message = db.get_message_by_frame_id(arbitration_id)
+    except (KeyError, TypeError):
+        raise UnknownIdError(f"unknown arbitration id {arbitration_id!r}") from None
+    if len(data) != message.length:
+        raise LengthError(
+            f"id 0x{arbitration_id:03X}: {len(data)} data bytes, the DBC says {message.length}"
+        )
+    sig = message.decode(data, decode_choices=False, scaling=True)
+    if not isinstance(sig, dict):  # pragma: no cover - no container messages in the DBC
+        raise UnknownIdError(f"id 0x{arbitration_id:03X} is a container message")
+    if arbitration_id in HOST_IDS:
+        crc = frame_crc(arbitration_id, data[1:])
+        if sig[message.signals[0].name] != crc:
+            raise CrcError(f"id 0x{arbitration_id:03X}: CRC mismatch, expected 0x{crc:02X}")
+    try:
+        return _message_of(arbitration_id, sig)
+    except ValueError as e:  # enum out of range
+        raise RangeError(f"id 0x{arbitration_id:03X}: {e}") from None
+
+
+def _message_of(arbitration_id: int, sig: dict[str, Any]) -> Message:
+    if arbitration_id == ID_HEARTBEAT:
+        return Heartbeat(
+            sig["hb_counter"], Mode(sig["hb_mode_request"]), sig["hb_protocol_version"]
+        )
+    if arbitration_id in ID_COMMAND:
+        group = arbitration_id - ID_COMMAND[0]
+        p, names = _CMD_SIGNALS[group]
+        if sig[f"{p}_reserved"]:
+            raise ValueError("reserved bits are not 0")
+        e = tuple(sig[f"{p}_{n}"] for n in names)
+        return Command(group, sig[f"{p}_counter"], (e[0], e[1], e[2]))
+    if arbitration_id in ID_FEEDBACK:
+        axis = arbitration_id - ID_FEEDBACK[0]
+        p = f"fb{axis}"
+        flags = sum(bit for n, bit in _FB_FLAG_SIGNALS if sig[f"{p}_{n}"])
+        return Feedback(
+            axis, sig[f"{p}_counter"], AxisFlag(flags), sig[f"{p}_position"], sig[f"{p}_velocity"]
+        )
+    if arbitration_id == ID_STATUS:
+        if sig["st_reserved"]:
+            raise ValueError("reserved bits are not 0")
+        return Status(
+            sig["st_counter"],
+            State(sig["st_state"]),
+            Fault(sig["st_faults"]),
+            sig["st_last_cmd_counter"],
+            sig["st_rejected_frames"],
+            sig["st_tec"],
+            sig["st_rec"],
+            sig["st_boot_count"],
+        )
+    return Effort(sig["eff_counter"], tuple(sig[f"eff_applied_{i}"] for i in range(6)))
