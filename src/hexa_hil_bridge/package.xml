@@ -10,6 +10,14 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>hexa_kinematics</exec_depend>
   <exec_depend>hexa_msgs_py</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>std_srvs</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>python3-can</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-cantools</exec_depend>
 
   <test_depend>ament_index_python</test_depend>
   <test_depend>python3-pytest</test_depend>

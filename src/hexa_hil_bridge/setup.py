@@ -12,6 +12,7 @@ setup(
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
         ("share/" + package_name + "/config", glob("config/*.yaml")),
+        ("share/" + package_name + "/protocol", ["protocol/hexa.dbc"]),
     ],
     install_requires=["setuptools"],
     zip_safe=True,
@@ -20,5 +21,10 @@ setup(
     description="Hardware-in-the-loop bridge (CAN) of the hexa 6-DOF parallel mechanism.",
     license="Apache-2.0",
     tests_require=["pytest"],
-    entry_points={"console_scripts": []},
+    entry_points={
+        "console_scripts": [
+            "target_sim = hexa_hil_bridge.target_sim:main",
+            "hil_bridge = hexa_hil_bridge.hil_bridge_node:main",
+        ]
+    },
 )

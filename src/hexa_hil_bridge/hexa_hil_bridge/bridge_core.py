@@ -1,0 +1,388 @@
+"""Host side of the hexa CAN protocol, without ROS: the functional core of ``hil_bridge``.
+
+:class:`BridgeCore` turns drive effort commands into the cyclic host frames (heartbeat, HOST_CMD_A
+and HOST_CMD_B) and received target frames into drive states (continuous multi-turn positions in
+rad, velocities in rad/s, applied efforts in N·m), and watches the link: target silent, CAN error
+frames (bus-off, error passive), bursts of malformed frames, the target's own state and faults.
+
+It never sleeps and never reads a clock: every call takes the time (seconds, any monotonic
+origin), so the same code runs in real time (the node's cycle thread) and in lockstep (tests,
+bag regression). It is not thread-safe; the node serialises calls with one lock.
+
+Safety rules (what "ends commanding" means): while the bridge has a fault, or its effort command
+is older than ``command_timeout``, or the bridge is not active, it sends no HOST_CMD frames and
+asks the target for DISABLE in its heartbeat; the target's own watchdog then brakes. A bridge
+fault stays until :meth:`BridgeCore.reset` (an explicit reset), which also sends FAULT_RESET.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from collections import deque
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+from . import protocol as p
+
+JOINT_NAMES: tuple[str, ...] = (
+    "drive_a1",
+    "drive_b1",
+    "drive_a2",
+    "drive_b2",
+    "drive_a3",
+    "drive_b3",
+)
+
+# Linux CAN error frame classes (linux/can/error.h), as python-can reports them in the id.
+CAN_ERR_CRTL = 0x00000004
+CAN_ERR_BUSOFF = 0x00000040
+CAN_ERR_CRTL_RX_PASSIVE = 0x10
+CAN_ERR_CRTL_TX_PASSIVE = 0x20
+
+
+class BridgeError(ValueError):
+    """A command or parameter given to the bridge is malformed; the message says what is allowed."""
+
+
+class BridgeFault(enum.IntFlag):
+    """Faults the host side detects (latched until :meth:`BridgeCore.reset`)."""
+
+    NONE = 0
+    TARGET_SILENT = 1 << 0  #: no feedback for ``silent_cycles`` cycles
+    BUS_OFF = 1 << 1  #: a CAN bus-off error frame (or bus state) was seen
+    ERROR_PASSIVE = 1 << 2  #: the controller went error passive
+    MALFORMED_BURST = 1 << 3  #: more than ``malformed_limit`` bad frames within a second
+    TARGET_REBOOTED = 1 << 4  #: the target's boot count changed while active
+
+
+@dataclass(frozen=True)
+class BridgeConfig:
+    """Parameters of the host side (SI units)."""
+
+    cycle_hz: float = float(p.CYCLE_HZ)
+    heartbeat_period: float = 0.020  #: s, as in the DBC (also sent at once on a mode change)
+    command_timeout: float = 0.050  #: s; an older effort command is not sent
+    silent_cycles: int = 5  #: cycles without any feedback frame -> TARGET_SILENT
+    malformed_limit: int = 20  #: malformed frames within one second -> MALFORMED_BURST
+    max_effort: float = 30.0  #: N·m; a larger commanded effort is rejected (not clamped)
+
+    def __post_init__(self) -> None:
+        rules = (
+            ("cycle_hz", 1.0 <= self.cycle_hz <= 2000.0, "in [1, 2000] Hz"),
+            ("heartbeat_period", 0.0 < self.heartbeat_period <= 0.1, "in (0, 0.1] s"),
+            ("command_timeout", 0.0 < self.command_timeout <= 1.0, "in (0, 1] s"),
+            ("silent_cycles", 1 <= self.silent_cycles <= 1000, "an integer in [1, 1000]"),
+            ("malformed_limit", 1 <= self.malformed_limit <= 100000, "an integer in [1, 100000]"),
+            ("max_effort", 0.0 < self.max_effort <= 32.767, "in (0, 32.767] N·m (wire range)"),
+        )
+        for name, ok, rule in rules:
+            if not ok:
+                raise BridgeError(f"parameter {name} = {getattr(self, name)!r} must be {rule}")
+
+
+@dataclass
+class Stats:
+    """Counters for diagnostics (monotonic, never reset by a fault reset)."""
+
+    tx_frames: int = 0
+    rx_frames: int = 0
+    rx_feedback: int = 0
+    rx_malformed: int = 0  #: decode failed (unknown id, length, CRC, range)
+    rx_host_ids: int = 0  #: frames on host ids seen on the bus (another host? a loop-back?)
+    rx_counter_errors: int = 0  #: target frames with a repeated or jumping counter
+    rx_error_frames: int = 0
+    commands_rejected: int = 0  #: malformed effort commands refused by set_command
+    cycles: int = 0
+    cycles_without_feedback: int = 0
+    late_feedback: int = 0  #: cycles where the feedback set was incomplete at the next cycle
+    states_published: int = 0
+
+
+@dataclass(frozen=True)
+class DriveState:
+    """One complete set of drive feedback (order :data:`JOINT_NAMES`)."""
+
+    stamp: float  #: receive time of the frame that completed the set (s, the caller's clock)
+    positions: tuple[float, ...]  #: rad, continuous (unwrapped multi-turn)
+    velocities: tuple[float, ...]  #: rad/s
+    #: N·m, applied torque as last reported by the target (NaN until the first report)
+    efforts: tuple[float, ...]
+    flags: tuple[p.AxisFlag, ...]
+
+
+@dataclass
+class _Link:
+    last_counter: dict[int, int | None] = field(default_factory=dict)
+    unwrap: list[p.PositionUnwrapper] = field(
+        default_factory=lambda: [p.PositionUnwrapper() for _ in range(6)]
+    )
+    positions: list[float] = field(default_factory=lambda: [math.nan] * 6)
+    velocities: list[float] = field(default_factory=lambda: [math.nan] * 6)
+    flags: list[p.AxisFlag] = field(default_factory=lambda: [p.AxisFlag(0)] * 6)
+    fresh: set[int] = field(default_factory=set)  #: axes received since the last complete set
+    efforts: tuple[float, ...] = (math.nan,) * 6
+    status: p.Status | None = None
+    boot_count: int | None = None
+    last_rx: float | None = None
+
+
+class BridgeCore:
+    """Host side of the protocol (see the module docstring)."""
+
+    def __init__(self, config: BridgeConfig | None = None) -> None:
+        self.config = config or BridgeConfig()
+        self.stats = Stats()
+        self.faults = BridgeFault.NONE
+        self.fault_reasons: list[str] = []
+        self.active = False
+        self._mode = p.Mode.DISABLE
+        self._mode_changed = False
+        self._reset_pending = False
+        self._hb_counter = 0
+        self._cmd_counter = 0
+        self._last_hb: float | None = None
+        self._efforts: tuple[float, ...] | None = None
+        self._efforts_stamp = -math.inf
+        self._link = _Link()
+        self._malformed_times: deque[float] = deque()
+        self._silent = 0
+        self._last_state: DriveState | None = None
+
+    # ------------------------------------------------------------------ inputs
+    def activate(self) -> None:
+        """Start cyclic exchange: heartbeats; commands once the mode is ENABLE and efforts fresh."""
+        self.active = True
+
+    def deactivate(self) -> list[tuple[int, bytes]]:
+        """Stop commanding; returns the last frame to send: a heartbeat asking for DISABLE."""
+        was_active = self.active
+        self.active = False
+        self._efforts = None
+        self._set_mode(p.Mode.DISABLE)
+        self._mode_changed = False
+        if not was_active:
+            return []
+        frame = p.encode(p.Heartbeat(self._hb_counter, p.Mode.DISABLE))
+        self._hb_counter = p.next_counter(self._hb_counter)
+        self.stats.tx_frames += 1
+        return [frame]
+
+    def request_mode(self, mode: p.Mode) -> None:
+        """Ask the target for DISABLE, ENABLE or ESTOP (FAULT_RESET goes through :meth:`reset`)."""
+        if mode not in (p.Mode.DISABLE, p.Mode.ENABLE, p.Mode.ESTOP):
+            raise BridgeError(f"mode {mode!r}: allowed are DISABLE, ENABLE, ESTOP (reset: reset())")
+        if mode == p.Mode.ENABLE and self.faults:
+            raise BridgeError(f"cannot enable with bridge faults {self.faults!r}; reset first")
+        self._set_mode(mode)
+
+    def reset(self) -> None:
+        """Explicit fault reset: clear the bridge's latched faults and send FAULT_RESET once."""
+        self.faults = BridgeFault.NONE
+        self.fault_reasons.clear()
+        self._silent = 0
+        self._malformed_times.clear()
+        if self._link.status is not None:
+            self._link.boot_count = self._link.status.boot_count
+        self._reset_pending = True
+        self._mode = p.Mode.DISABLE
+        self._mode_changed = True
+
+    def set_command(self, efforts: Sequence[float], stamp: float) -> None:
+        """Efforts (N·m, order JOINT_NAMES) to send from now on; raises BridgeError if malformed.
+
+        A malformed command is counted and changes nothing: the previous command ages out after
+        ``command_timeout`` and commanding stops.
+        """
+        try:
+            vals = tuple(float(v) for v in efforts)
+        except (TypeError, ValueError):
+            self.stats.commands_rejected += 1
+            raise BridgeError(f"efforts must be 6 numbers (N·m), got {efforts!r}") from None
+        if len(vals) != 6:
+            self.stats.commands_rejected += 1
+            raise BridgeError(f"efforts must have 6 values (drive_a1..drive_b3), got {len(vals)}")
+        limit = self.config.max_effort
+        for name, v in zip(JOINT_NAMES, vals, strict=True):
+            if not math.isfinite(v) or abs(v) > limit:
+                self.stats.commands_rejected += 1
+                raise BridgeError(
+                    f"effort of {name} = {v!r} must be finite and within ±{limit} N·m"
+                )
+        self._efforts = vals
+        self._efforts_stamp = stamp
+
+    def on_frame(
+        self, arbitration_id: int, data: bytes | bytearray, stamp: float, *, is_error: bool = False
+    ) -> DriveState | None:
+        """Feed one received frame; returns a new complete :class:`DriveState` when one is ready."""
+        st = self.stats
+        st.rx_frames += 1
+        if is_error:
+            st.rx_error_frames += 1
+            self._on_error_frame(arbitration_id, bytes(data))
+            return None
+        if arbitration_id in p.HOST_IDS:
+            st.rx_host_ids += 1  # our own frames echoed, or a second host: ignore, count
+            return None
+        try:
+            msg = p.decode(arbitration_id, data)
+        except p.ProtocolError:
+            self._malformed(stamp, "malformed frame")
+            return None
+        link = self._link
+        last = link.last_counter.get(arbitration_id)
+        if last is not None and not p.counter_ok(last, msg.counter, max_gap=15):
+            st.rx_counter_errors += 1  # repeated frame: ignore it
+            return None
+        link.last_counter[arbitration_id] = msg.counter
+        link.last_rx = stamp
+        self._silent = 0
+        if isinstance(msg, p.Feedback):
+            st.rx_feedback += 1
+            a = msg.axis
+            counts = link.unwrap[a].update(msg.position_counts)
+            link.positions[a] = p.counts_to_rad(counts)
+            link.velocities[a] = msg.velocity
+            link.flags[a] = msg.flags
+            link.fresh.add(a)
+            if len(link.fresh) == 6:
+                link.fresh.clear()
+                st.states_published += 1
+                self._last_state = DriveState(
+                    stamp,
+                    tuple(link.positions),
+                    tuple(link.velocities),
+                    link.efforts,
+                    tuple(link.flags),
+                )
+                return self._last_state
+        elif isinstance(msg, p.Status):
+            link.status = msg
+            if link.boot_count is None:
+                link.boot_count = msg.boot_count
+            elif msg.boot_count != link.boot_count and self.active:
+                link.boot_count = msg.boot_count
+                self._fault(BridgeFault.TARGET_REBOOTED, "the target rebooted (boot count changed)")
+        elif isinstance(msg, p.Effort):
+            link.efforts = tuple(msg.efforts)
+        return None
+
+    def on_bus_state(self, state: str) -> None:
+        """Bus state polled from the interface (python-can BusState name: ACTIVE/PASSIVE/ERROR)."""
+        if state == "ERROR":
+            self._fault(BridgeFault.BUS_OFF, "CAN controller reports bus-off (BusState.ERROR)")
+        elif state == "PASSIVE":
+            self._fault(BridgeFault.ERROR_PASSIVE, "CAN controller is error passive")
+
+    # ------------------------------------------------------------------ the cycle
+    def cycle(self, now: float) -> list[tuple[int, bytes]]:
+        """One control cycle at time ``now``: the frames to send (may be empty)."""
+        st = self.stats
+        st.cycles += 1
+        link = self._link
+        if link.fresh:
+            st.late_feedback += 1  # a set started but did not complete within a cycle
+        if link.last_rx is None or now - link.last_rx > 1.5 / self.config.cycle_hz:
+            st.cycles_without_feedback += 1
+            self._silent += 1
+            if self.active and self._silent >= self.config.silent_cycles:
+                self._fault(
+                    BridgeFault.TARGET_SILENT,
+                    f"no frame from the target for {self._silent} cycles",
+                )
+        out: list[tuple[int, bytes]] = []
+        if not self.active:
+            return out
+        hb_due = self._last_hb is None or now - self._last_hb >= self.config.heartbeat_period - 1e-9
+        if hb_due or self._mode_changed or self._reset_pending:
+            mode = p.Mode.FAULT_RESET if self._reset_pending else self._mode
+            out.append(p.encode(p.Heartbeat(self._hb_counter, mode)))
+            self._hb_counter = p.next_counter(self._hb_counter)
+            self._last_hb = now
+            self._mode_changed = False
+            self._reset_pending = False
+        if self.commanding(now):
+            e = self._efforts
+            assert e is not None
+            c = self._cmd_counter
+            out.append(p.encode(p.Command(0, c, (e[0], e[1], e[2]))))
+            out.append(p.encode(p.Command(1, c, (e[3], e[4], e[5]))))
+            self._cmd_counter = p.next_counter(c)
+        st.tx_frames += len(out)
+        return out
+
+    def commanding(self, now: float) -> bool:
+        """True when this cycle sends effort commands."""
+        return (
+            self.active
+            and not self.faults
+            and self._mode == p.Mode.ENABLE
+            and self._efforts is not None
+            and now - self._efforts_stamp <= self.config.command_timeout
+        )
+
+    # ------------------------------------------------------------------ outputs
+    @property
+    def mode(self) -> p.Mode:
+        return self._mode
+
+    @property
+    def target_status(self) -> p.Status | None:
+        return self._link.status
+
+    @property
+    def last_state(self) -> DriveState | None:
+        return self._last_state
+
+    def summary(self, now: float) -> dict[str, object]:
+        """Key values for /diagnostics."""
+        st = self.stats
+        status = self._link.status
+        return {
+            "active": self.active,
+            "mode_request": self._mode.name,
+            "commanding": self.commanding(now),
+            "bridge_faults": self.faults.name if self.faults else "none",
+            "fault_reasons": "; ".join(self.fault_reasons) or "none",
+            "target_state": status.state.name if status else "unknown",
+            "target_faults": (status.faults.name or "none") if status else "unknown",
+            "target_rejected_frames": status.rejected if status else -1,
+            "target_tec": status.tec if status else -1,
+            "target_rec": status.rec if status else -1,
+            "target_boot_count": status.boot_count if status else -1,
+            **{k: v for k, v in vars(st).items()},
+        }
+
+    # ------------------------------------------------------------------ internals
+    def _set_mode(self, mode: p.Mode) -> None:
+        if mode != self._mode:
+            self._mode = mode
+            self._mode_changed = True
+
+    def _fault(self, fault: BridgeFault, reason: str) -> None:
+        if not fault & self.faults:
+            self.faults |= fault
+            self.fault_reasons.append(reason)
+        self._efforts = None
+        if self._mode == p.Mode.ENABLE:
+            self._set_mode(p.Mode.DISABLE)
+
+    def _malformed(self, stamp: float, reason: str) -> None:
+        self.stats.rx_malformed += 1
+        q = self._malformed_times
+        q.append(stamp)
+        while q and stamp - q[0] > 1.0:
+            q.popleft()
+        if len(q) > self.config.malformed_limit:
+            self._fault(
+                BridgeFault.MALFORMED_BURST,
+                f"{len(q)} malformed frames within 1 s (limit {self.config.malformed_limit})",
+            )
+
+    def _on_error_frame(self, arbitration_id: int, data: bytes) -> None:
+        if arbitration_id & CAN_ERR_BUSOFF:
+            self._fault(BridgeFault.BUS_OFF, "CAN bus-off (error frame)")
+        if arbitration_id & CAN_ERR_CRTL and len(data) > 1:
+            if data[1] & (CAN_ERR_CRTL_RX_PASSIVE | CAN_ERR_CRTL_TX_PASSIVE):
+                self._fault(BridgeFault.ERROR_PASSIVE, "CAN controller error passive (error frame)")

@@ -1,0 +1,124 @@
+"""Real-time shell of :class:`BridgeCore` on a python-can bus, still without ROS.
+
+Two threads: python-can's Notifier receives frames and hands them to the core (a complete feedback
+set goes straight to ``on_state``, for the lowest latency), and a cycle thread sleeping to absolute
+deadlines sends the core's frames every cycle (DESIGN.md §4: rclpy timers drop ticks). One lock
+serialises every call into the core. The ``hil_bridge`` node is this plus ROS topics.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Callable
+
+import can
+
+from .bridge_core import BridgeCore, DriveState
+
+StateCallback = Callable[[DriveState, float], None]  # (state, CAN receive timestamp)
+FrameCallback = Callable[[can.Message, bool], None]  # (frame, is_rx)
+
+
+class BridgeRunner:
+    """Runs a :class:`BridgeCore` on ``bus`` in real time (see the module docstring)."""
+
+    def __init__(
+        self,
+        bus: can.BusABC,
+        core: BridgeCore,
+        on_state: StateCallback | None = None,
+        on_frame: FrameCallback | None = None,
+        send_timeout: float = 0.002,
+        lock: threading.Lock | None = None,
+    ) -> None:
+        self.bus = bus
+        self.core = core
+        self.on_state = on_state
+        self.on_frame = on_frame
+        self.send_timeout = send_timeout
+        self.lock = lock if lock is not None else threading.Lock()  #: guards every core call
+        self.loop_overruns = 0
+        self.tx_errors = 0
+        self.handler_errors = 0
+        self.last_handler_error: BaseException | None = None
+        self.periods: list[float] = []  #: measured cycle periods (s), bounded
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self._notifier: can.Notifier | None = None
+
+    def start(self) -> None:
+        with self.lock:
+            self.core.activate()
+        self._notifier = can.Notifier(self.bus, [self._on_message], timeout=0.05)
+        self._stop.clear()
+        self._thread = threading.Thread(target=self._loop, name="hil_bridge_cycle", daemon=True)
+        self._thread.start()
+
+    def stop(self) -> None:
+        """Stop the cycle, send the core's last frames (DISABLE), stop receiving."""
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=2.0)
+            self._thread = None
+        with self.lock:
+            frames = self.core.deactivate()
+        self._send(frames)
+        if self._notifier is not None:
+            self._notifier.stop(timeout=1.0)
+            self._notifier = None
+
+    @property
+    def running(self) -> bool:
+        return self._thread is not None and self._thread.is_alive()
+
+    def _loop(self) -> None:
+        period = 1.0 / self.core.config.cycle_hz
+        deadline = time.monotonic()
+        last = None
+        while not self._stop.is_set():
+            deadline += period
+            delay = deadline - time.monotonic()
+            if delay > 0:
+                time.sleep(delay)
+            elif delay < -period:
+                self.loop_overruns += 1
+                deadline = time.monotonic()  # too late: skip ahead rather than burst
+            now = time.monotonic()
+            if last is not None and len(self.periods) < 200_000:
+                self.periods.append(now - last)
+            last = now
+            with self.lock:
+                frames = self.core.cycle(now)
+            self._send(frames)
+            state = getattr(self.bus, "state", None)
+            name = getattr(state, "name", "ACTIVE")
+            if name != "ACTIVE":
+                with self.lock:
+                    self.core.on_bus_state(name)
+
+    def _send(self, frames: list[tuple[int, bytes]]) -> None:
+        for arb, data in frames:
+            msg = can.Message(arbitration_id=arb, data=data, is_extended_id=False)
+            try:
+                self.bus.send(msg, timeout=self.send_timeout)
+            except can.CanError:
+                self.tx_errors += 1
+                continue
+            if self.on_frame is not None:
+                msg.timestamp = time.time()
+                self.on_frame(msg, False)
+
+    def _on_message(self, msg: can.Message) -> None:
+        try:
+            if self.on_frame is not None:
+                self.on_frame(msg, True)
+            with self.lock:
+                state = self.core.on_frame(
+                    msg.arbitration_id, msg.data, time.monotonic(), is_error=msg.is_error_frame
+                )
+            if state is not None and self.on_state is not None:
+                self.on_state(state, msg.timestamp)
+        except Exception as exc:  # noqa: BLE001 - a bad frame must never kill the receive thread
+            self.handler_errors += 1
+            self.last_handler_error = exc

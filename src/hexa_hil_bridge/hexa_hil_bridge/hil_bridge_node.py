@@ -1,0 +1,336 @@
+"""``hil_bridge``: the ROS side of the CAN link to the C2000 target (a thin lifecycle node).
+
+Lifecycle: configure opens the bus from parameters, activate starts the cyclic exchange (a thread
+sleeping to absolute deadlines; CAN receive runs on python-can's Notifier thread), deactivate
+stops commanding, cleanup closes the bus. With ``autostart`` (default) the node configures and
+activates itself, for installs without a lifecycle manager.
+
+Topics: subscribes ``/hexa/drive_commands`` (sensor_msgs/JointState, effort in N·m, names
+drive_a1..drive_b3 in any order); publishes ``/hexa/drive_states`` (JointState: position rad,
+velocity rad/s, effort N·m; header stamp = CAN receive time of the frame that completed the set),
+``/diagnostics``, and with ``publish_can_frames`` ``/hexa/can/rx`` and ``/hexa/can/tx``
+(hexa_msgs_py/CanFrame). Services: ``/hexa/hil_bridge/enable`` (std_srvs/SetBool: ask the target
+to enable or disable), ``/hexa/hil_bridge/estop`` and ``/hexa/hil_bridge/reset``
+(std_srvs/Trigger). The protocol logic is in :mod:`hexa_hil_bridge.bridge_core`.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import threading
+import time
+from typing import Any
+
+import can
+import rclpy
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
+from sensor_msgs.msg import JointState
+from std_srvs.srv import SetBool, Trigger
+
+from hexa_msgs_py.msg import CanFrame
+
+from . import protocol as p
+from .bridge_core import JOINT_NAMES, BridgeConfig, BridgeCore, BridgeError, DriveState
+from .bridge_runner import BridgeRunner
+
+PARAMETERS: dict[str, tuple[Any, str]] = {
+    "interface": ("socketcan", "python-can interface: socketcan, virtual, or any python-can name"),
+    "channel": ("vcan0", "CAN channel (socketcan: the network interface, e.g. vcan0 or can0)"),
+    "bitrate": (1000000, "bit/s, for interfaces that set it (socketcan takes it from ip link)"),
+    "fd": (False, "open the bus in CAN FD mode (the protocol itself is classic CAN)"),
+    "cycle_rate": (500.0, "Hz: rate of the command frames and of the link supervision"),
+    "heartbeat_period": (0.02, "s: host heartbeat period (also sent at once on a mode change)"),
+    "command_timeout": (0.05, "s: an effort command older than this is not sent"),
+    "silent_cycles": (5, "cycles without any target frame before TARGET_SILENT"),
+    "malformed_limit": (20, "malformed frames within 1 s before MALFORMED_BURST"),
+    "max_effort": (30.0, "N·m: a command beyond this is rejected (the target has its own limit)"),
+    "publish_can_frames": (False, "publish every frame on /hexa/can/rx and /hexa/can/tx"),
+    "diagnostics_period": (1.0, "s: period of /diagnostics"),
+    "autostart": (True, "configure and activate at start (no lifecycle manager needed)"),
+}
+
+
+def _stamp(t: float) -> Time:
+    sec = math.floor(t)
+    return Time(sec=int(sec), nanosec=int((t - sec) * 1e9))
+
+
+class HilBridgeNode(LifecycleNode):
+    """Lifecycle node around :class:`BridgeCore`."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__("hil_bridge", **kwargs)
+        for name, (default, description) in PARAMETERS.items():
+            self.declare_parameter(name, default, ParameterDescriptor(description=description))
+        self._lock = threading.Lock()  # every call into the core, here and in the runner
+        self.core: BridgeCore | None = None
+        self.bus: can.BusABC | None = None
+        self.runner: BridgeRunner | None = None
+        self._publish_frames = False
+        self._pub_state: Any = None
+        self._pub_diag: Any = None
+        self._pub_rx: Any = None
+        self._pub_tx: Any = None
+        self._entities: list[Any] = []
+
+    # ------------------------------------------------------------------ lifecycle
+    def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
+        param = {n: self.get_parameter(n).value for n in PARAMETERS}
+        try:
+            config = BridgeConfig(
+                cycle_hz=float(param["cycle_rate"]),
+                heartbeat_period=float(param["heartbeat_period"]),
+                command_timeout=float(param["command_timeout"]),
+                silent_cycles=int(param["silent_cycles"]),
+                malformed_limit=int(param["malformed_limit"]),
+                max_effort=float(param["max_effort"]),
+            )
+        except (BridgeError, TypeError, ValueError) as exc:
+            self.get_logger().error(f"configure failed: {exc}")
+            return TransitionCallbackReturn.FAILURE
+        try:
+            kwargs: dict[str, Any] = {"interface": param["interface"], "channel": param["channel"]}
+            if param["interface"] != "socketcan":
+                kwargs["bitrate"] = int(param["bitrate"])
+            if param["fd"]:
+                kwargs["fd"] = True
+            self.bus = can.Bus(**kwargs)
+        except Exception as exc:  # noqa: BLE001 - any interface error ends configure cleanly
+            self.get_logger().error(
+                f"configure failed: cannot open CAN bus {param['interface']}:{param['channel']}: "
+                f"{exc}"
+            )
+            return TransitionCallbackReturn.FAILURE
+        self.core = BridgeCore(config)
+        self._publish_frames = bool(param["publish_can_frames"])
+        self._pub_state = self.create_lifecycle_publisher(JointState, "/hexa/drive_states", 10)
+        self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        if self._publish_frames:
+            self._pub_rx = self.create_publisher(CanFrame, "/hexa/can/rx", 100)
+            self._pub_tx = self.create_publisher(CanFrame, "/hexa/can/tx", 100)
+        self._entities = [
+            self.create_subscription(JointState, "/hexa/drive_commands", self._on_command, 10),
+            self.create_service(SetBool, "/hexa/hil_bridge/enable", self._srv_enable),
+            self.create_service(Trigger, "/hexa/hil_bridge/estop", self._srv_estop),
+            self.create_service(Trigger, "/hexa/hil_bridge/reset", self._srv_reset),
+            self.create_timer(float(param["diagnostics_period"]), self._publish_diagnostics),
+        ]
+        self.get_logger().info(
+            f"configured: {param['interface']}:{param['channel']} at {config.cycle_hz:g} Hz"
+        )
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        assert self.core is not None and self.bus is not None
+        self.runner = BridgeRunner(
+            self.bus,
+            self.core,
+            on_state=self._publish_state,
+            on_frame=self._publish_frame if self._publish_frames else None,
+            lock=self._lock,
+        )
+        self.runner.start()
+        return super().on_activate(state)
+
+    def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self._stop_cycle()
+        return super().on_deactivate(state)
+
+    def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self._teardown()
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self._teardown()
+        return TransitionCallbackReturn.SUCCESS
+
+    def _stop_cycle(self) -> None:
+        if self.runner is not None:
+            self.runner.stop()
+            self.runner = None
+
+    def _teardown(self) -> None:
+        self._stop_cycle()
+        for e in self._entities:
+            if hasattr(e, "cancel"):
+                e.cancel()
+        for e in self._entities:
+            for destroy in (
+                self.destroy_subscription,
+                self.destroy_service,
+                self.destroy_timer,
+            ):
+                try:
+                    if destroy(e):
+                        break
+                except Exception:  # noqa: BLE001 - wrong entity kind for this destroy_*
+                    continue
+        self._entities = []
+        for pub in (self._pub_rx, self._pub_tx, self._pub_diag):
+            if pub is not None:
+                self.destroy_publisher(pub)
+        if self._pub_state is not None:
+            self.destroy_lifecycle_publisher(self._pub_state)
+        self._pub_state = self._pub_rx = self._pub_tx = self._pub_diag = None
+        if self.bus is not None:
+            self.bus.shutdown()
+            self.bus = None
+        self.core = None
+
+    # ------------------------------------------------------------------ ROS I/O
+    def _publish_state(self, state: DriveState, can_time: float) -> None:
+        """Runner's receive thread: one complete feedback set -> /hexa/drive_states."""
+        js = JointState()
+        js.header.stamp = _stamp(can_time)
+        js.header.frame_id = ""
+        js.name = list(JOINT_NAMES)
+        js.position = list(state.positions)
+        js.velocity = list(state.velocities)
+        js.effort = list(state.efforts)
+        if self._pub_state is not None:
+            self._pub_state.publish(js)
+
+    def _publish_frame(self, msg: can.Message, rx: bool) -> None:
+        pub = self._pub_rx if rx else self._pub_tx
+        if pub is not None:
+            pub.publish(self._frame_msg(msg, rx))
+
+    @staticmethod
+    def _frame_msg(msg: can.Message, rx: bool) -> CanFrame:
+        f = CanFrame()
+        f.header.stamp = _stamp(msg.timestamp)
+        f.id = int(msg.arbitration_id)
+        f.is_rtr = bool(msg.is_remote_frame)
+        f.is_extended = bool(msg.is_extended_id)
+        f.is_error = bool(msg.is_error_frame)
+        f.is_rx = rx
+        f.is_fd = bool(msg.is_fd)
+        f.dlc = int(msg.dlc)
+        f.data = bytes(msg.data)
+        return f
+
+    def _on_command(self, msg: JointState) -> None:
+        core = self.core
+        if core is None:
+            return
+        try:
+            efforts = command_efforts(msg)
+        except BridgeError as exc:
+            with self._lock:
+                core.stats.commands_rejected += 1
+            self.get_logger().warning(
+                f"/hexa/drive_commands rejected: {exc}", throttle_duration_sec=1.0
+            )
+            return
+        try:
+            with self._lock:
+                core.set_command(efforts, time.monotonic())
+        except BridgeError as exc:  # counted by the core
+            self.get_logger().warning(
+                f"/hexa/drive_commands rejected: {exc}", throttle_duration_sec=1.0
+            )
+
+    def _srv_enable(self, req: SetBool.Request, res: SetBool.Response) -> SetBool.Response:
+        return self._mode_service(p.Mode.ENABLE if req.data else p.Mode.DISABLE, res)
+
+    def _srv_estop(self, req: Trigger.Request, res: Trigger.Response) -> Trigger.Response:
+        return self._mode_service(p.Mode.ESTOP, res)
+
+    def _mode_service(self, mode: p.Mode, res: Any) -> Any:
+        core = self.core
+        if core is None or not core.active:
+            res.success, res.message = False, "the bridge is not active"
+            return res
+        try:
+            with self._lock:
+                core.request_mode(mode)
+        except BridgeError as exc:
+            res.success, res.message = False, str(exc)
+            return res
+        res.success, res.message = True, f"requested {mode.name}"
+        return res
+
+    def _srv_reset(self, req: Trigger.Request, res: Trigger.Response) -> Trigger.Response:
+        core = self.core
+        if core is None:
+            res.success, res.message = False, "the bridge is not configured"
+            return res
+        with self._lock:
+            core.reset()
+        res.success, res.message = True, "bridge faults cleared; FAULT_RESET sent to the target"
+        return res
+
+    def _publish_diagnostics(self) -> None:
+        core = self.core
+        if core is None or self._pub_diag is None:
+            return
+        with self._lock:
+            values = core.summary(time.monotonic())
+            faults = core.faults
+            status = core.target_status
+        r = self.runner
+        values["loop_overruns"] = r.loop_overruns if r else 0
+        values["tx_errors"] = r.tx_errors if r else 0
+        values["rx_handler_errors"] = r.handler_errors if r else 0
+        d = DiagnosticStatus()
+        d.name = "hexa/hil_bridge"
+        d.hardware_id = "can"
+        if faults:
+            d.level, d.message = DiagnosticStatus.ERROR, f"bridge fault: {values['fault_reasons']}"
+        elif status is None:
+            d.level, d.message = DiagnosticStatus.WARN, "no status from the target yet"
+        elif status.state in (p.State.FAULT, p.State.ESTOP):
+            d.level, d.message = DiagnosticStatus.ERROR, f"target in {status.state.name}"
+        else:
+            d.level, d.message = DiagnosticStatus.OK, f"target {status.state.name}"
+        d.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
+        arr = DiagnosticArray()
+        arr.header.stamp = self.get_clock().now().to_msg()
+        arr.status = [d]
+        self._pub_diag.publish(arr)
+
+
+def command_efforts(msg: JointState) -> list[float]:
+    """Efforts (N·m) in JOINT_NAMES order from a JointState; raises BridgeError if malformed."""
+    names = list(msg.name)
+    efforts = list(msg.effort)
+    if sorted(names) != sorted(JOINT_NAMES):
+        raise BridgeError(
+            f"names must be exactly {', '.join(JOINT_NAMES)} (any order), got {names}"
+        )
+    if len(efforts) != len(names):
+        raise BridgeError(f"effort has {len(efforts)} values for {len(names)} names")
+    by_name = dict(zip(names, efforts, strict=True))
+    return [float(by_name[n]) for n in JOINT_NAMES]
+
+
+def main(args: list[str] | None = None) -> int:
+    rclpy.init(args=args)
+    node = HilBridgeNode()
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    try:
+        if node.get_parameter("autostart").value:
+            if node.trigger_configure() != TransitionCallbackReturn.SUCCESS:
+                return 1
+            node.trigger_activate()
+        # spin_once loop (DESIGN.md: spin variants with timers + subscriptions misbehave here)
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node._teardown()
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

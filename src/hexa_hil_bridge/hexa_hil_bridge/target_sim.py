@@ -1,0 +1,413 @@
+"""Simulated C2000 target on a python-can bus: firmware + plant, lockstep or real time (ROS-free).
+
+:class:`TargetSim` wraps any ``can.BusABC`` (SocketCAN ``vcan0``, python-can ``virtual``, ...):
+
+* lockstep: :meth:`TargetSim.step` drains every frame already received (non-blocking), runs
+  one firmware cycle (which advances the plant by ``dt``) and sends that cycle's frames. Tests and
+  replays call it directly: deterministic for a given configuration and seed.
+* real time: :meth:`TargetSim.start` / :meth:`TargetSim.stop` run the same step on a thread of
+  its own, from absolute deadlines ``t0 + k/rate`` (``time.monotonic()``, sleep to the deadline;
+  no rclpy here, DESIGN.md section 4). A step that starts more than one period late skips the
+  missed deadlines (counted in :attr:`PeriodStats.missed`) instead of running a burst; simulated
+  time advances one ``dt`` per step, so it lags wall time by the missed cycles.
+
+Console script ``target_sim`` (``ros2 run hexa_hil_bridge target_sim``): see :func:`main`.
+Configuration: ``config/target_sim.yaml`` (plain YAML, not ROS parameters; this is not a node).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import math
+import signal
+import sys
+import threading
+import time
+from collections import deque
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import FrameType
+from typing import Any
+
+import can
+
+from . import protocol as p
+from .firmware import REJECT_REASONS, FaultInjection, Firmware, FirmwareConfig
+from .plant import Plant, PlantParams
+
+# Linux <linux/can/error.h>: error-class bits in the id of an error frame, data[1] and counters.
+_CAN_ERR_CRTL = 0x004
+_CAN_ERR_BUSOFF = 0x040
+_CAN_ERR_CNT = 0x200
+_CAN_ERR_CRTL_PASSIVE = 0x10 | 0x20  # RX_PASSIVE | TX_PASSIVE
+
+_TOP_KEYS = ("rate_hz", "initial_positions_deg", "plant", "firmware", "faults")
+
+
+class TargetConfigError(ValueError):
+    """The target_sim configuration (YAML or arguments) is invalid."""
+
+
+@dataclass(frozen=True)
+class TargetConfig:
+    """Everything a TargetSim needs; the YAML file has the same sections."""
+
+    rate_hz: float = float(p.CYCLE_HZ)
+    initial_positions_deg: tuple[float, ...] | None = None  # None: home of the default geometry
+    plant: PlantParams = field(default_factory=PlantParams)
+    firmware: FirmwareConfig = field(default_factory=FirmwareConfig)
+    faults: FaultInjection = field(default_factory=FaultInjection)
+
+    def __post_init__(self) -> None:
+        r = self.rate_hz
+        if isinstance(r, bool) or not isinstance(r, (int, float)) or not 1.0 <= r <= 10000.0:
+            raise TargetConfigError(f"rate_hz: must be a number in 1..10000 Hz, got {r!r}")
+        q0 = self.initial_positions_deg
+        if q0 is not None:
+            try:
+                values = tuple(float(x) for x in q0)
+            except (TypeError, ValueError):
+                raise TargetConfigError("initial_positions_deg: need null or six angles") from None
+            if len(values) != 6 or not all(math.isfinite(x) for x in values):
+                raise TargetConfigError("initial_positions_deg: need null or six finite angles")
+            object.__setattr__(self, "initial_positions_deg", values)
+
+    @classmethod
+    def from_mapping(cls, data: Mapping[str, Any] | None) -> TargetConfig:
+        """Build from the parsed YAML; unknown keys are errors (they are typos)."""
+        if data is None:
+            return cls()
+        if not isinstance(data, Mapping):
+            raise TargetConfigError(f"<root>: must be a mapping, got {type(data).__name__}")
+        unknown = sorted(set(data) - set(_TOP_KEYS))
+        if unknown:
+            raise TargetConfigError(f"unknown keys {unknown}; known: {list(_TOP_KEYS)}")
+        kwargs: dict[str, Any] = {}
+        if "rate_hz" in data:
+            kwargs["rate_hz"] = data["rate_hz"]
+        if "initial_positions_deg" in data:
+            kwargs["initial_positions_deg"] = data["initial_positions_deg"]
+        try:
+            kwargs["plant"] = PlantParams.from_mapping(data.get("plant"))
+            kwargs["firmware"] = FirmwareConfig.from_mapping(data.get("firmware"))
+            kwargs["faults"] = FaultInjection.from_mapping(data.get("faults"))
+        except ValueError as exc:
+            raise TargetConfigError(str(exc)) from None
+        return cls(**kwargs)
+
+    @classmethod
+    def from_yaml(cls, path: str | Path) -> TargetConfig:
+        import yaml
+
+        path = Path(path)
+        try:
+            data = yaml.safe_load(path.read_text(encoding="utf-8"))
+        except OSError as exc:
+            raise TargetConfigError(f"{path}: cannot read: {exc.strerror}") from None
+        except yaml.YAMLError as exc:
+            raise TargetConfigError(f"{path}: not valid YAML: {exc}") from None
+        try:
+            return cls.from_mapping(data)
+        except TargetConfigError as exc:
+            raise TargetConfigError(f"{path}: {exc}") from None
+
+
+@dataclass
+class PeriodStats:
+    """Real-time loop statistics: lateness of each step's start behind its deadline [s]."""
+
+    cycles: int = 0
+    missed: int = 0  # deadlines skipped because a step started more than a period late
+    max_step_time: float = 0.0  # longest step() [s]
+    lateness: deque[float] = field(default_factory=lambda: deque(maxlen=100_000))
+
+    def percentile(self, q: float) -> float:
+        if not self.lateness:
+            return 0.0
+        data = sorted(self.lateness)
+        return data[min(len(data) - 1, int(q / 100.0 * len(data)))]
+
+    def summary(self) -> str:
+        if not self.cycles:
+            return "no real-time cycles"
+        worst = max(self.lateness) if self.lateness else 0.0
+        return (
+            f"lateness p50 {self.percentile(50) * 1e3:.3f} ms, p99 {self.percentile(99) * 1e3:.3f}"
+            f" ms, max {worst * 1e3:.3f} ms, missed {self.missed}, "
+            f"longest step {self.max_step_time * 1e6:.0f} us"
+        )
+
+
+class TargetSim:
+    """Firmware + plant on a python-can bus. The bus stays owned by the caller (not closed)."""
+
+    def __init__(
+        self,
+        bus: can.BusABC,
+        config: TargetConfig | None = None,
+        *,
+        send_timeout: float = 0.0005,
+    ) -> None:
+        self.bus = bus
+        self.config = config if config is not None else TargetConfig()
+        c = self.config
+        self.period = 1.0 / c.rate_hz
+        q0 = None
+        if c.initial_positions_deg is not None:
+            q0 = [math.radians(x) for x in c.initial_positions_deg]
+        self.plant = Plant(c.plant, self.period, q0)
+        self.firmware = Firmware(self.plant, c.firmware, dataclasses.replace(c.faults))
+        self.send_timeout = send_timeout
+        self.frames_received = 0
+        self.frames_sent = 0
+        self.send_errors = 0
+        self.receive_errors = 0
+        self.error_frames = 0
+        self.error: BaseException | None = None  # what ended the real-time thread, if anything
+        self.stats = PeriodStats()
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self._tec = self._rec = 0
+        self._bus_off = False
+
+    # ---------------------------------------------------------------- lockstep
+
+    def step(self) -> None:
+        """Drain received frames (non-blocking), run one cycle, send the cycle's frames."""
+        with self._lock:
+            fw, bus = self.firmware, self.bus
+            while True:
+                try:
+                    msg = bus.recv(timeout=0.0)
+                except can.CanError:
+                    self.receive_errors += 1
+                    break
+                if msg is None:
+                    break
+                if msg.is_error_frame:
+                    self._error_frame(msg)
+                    continue
+                self.frames_received += 1
+                fw.receive(
+                    msg.arbitration_id,
+                    bytes(msg.data),
+                    is_extended_id=msg.is_extended_id,
+                    is_remote_frame=msg.is_remote_frame,
+                )
+            if fw.cycle % 20 == 0:
+                self._poll_bus_state()
+            for arbitration_id, data in fw.step():
+                try:
+                    bus.send(
+                        can.Message(arbitration_id=arbitration_id, data=data, is_extended_id=False),
+                        timeout=self.send_timeout,
+                    )
+                    self.frames_sent += 1
+                except can.CanError:
+                    self.send_errors += 1
+
+    def _error_frame(self, msg: can.Message) -> None:
+        self.error_frames += 1
+        cls, data = msg.arbitration_id, msg.data
+        if cls & _CAN_ERR_CNT and len(data) >= 8:
+            self._tec, self._rec = data[6], data[7]
+        passive = bool(cls & _CAN_ERR_CRTL and len(data) >= 2 and data[1] & _CAN_ERR_CRTL_PASSIVE)
+        self._bus_off = bool(cls & _CAN_ERR_BUSOFF) or passive
+        self.firmware.set_bus_state(self._tec, self._rec, self._bus_off)
+
+    def _poll_bus_state(self) -> None:
+        try:
+            state = self.bus.state
+        except (NotImplementedError, can.CanError, AttributeError):
+            return
+        bad = state in (can.BusState.PASSIVE, can.BusState.ERROR) or self._bus_off
+        self.firmware.set_bus_state(self._tec, self._rec, bad)
+
+    def run_steps(self, n: int) -> None:
+        for _ in range(n):
+            self.step()
+
+    # ---------------------------------------------------------------- run-time control
+
+    def set_faults(self, **changes: Any) -> None:
+        """Change fault-injection knobs at run time (validated; thread-safe)."""
+        with self._lock:
+            self.firmware.faults = dataclasses.replace(self.firmware.faults, **changes)
+
+    def reboot(self) -> None:
+        """Restart the target's firmware now (thread-safe)."""
+        with self._lock:
+            self.firmware.reboot()
+
+    # ---------------------------------------------------------------- real time
+
+    def start(self) -> None:
+        """Run :meth:`step` at ``rate_hz`` on a thread of its own, from absolute deadlines."""
+        if self._thread is not None and self._thread.is_alive():
+            raise RuntimeError("TargetSim is already running")
+        self._stop.clear()
+        self._thread = threading.Thread(target=self._run, name="target_sim", daemon=True)
+        self._thread.start()
+
+    def stop(self, timeout: float = 2.0) -> None:
+        """Stop the real-time thread (the bus stays open)."""
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout)
+            self._thread = None
+
+    @property
+    def running(self) -> bool:
+        return self._thread is not None and self._thread.is_alive()
+
+    def _run(self) -> None:
+        try:
+            self._loop()
+        except Exception as exc:  # noqa: BLE001 - reported by main() and .error
+            self.error = exc
+            print(f"target_sim: real-time loop stopped: {exc!r}", file=sys.stderr)
+
+    def _loop(self) -> None:
+        period, stats, stop = self.period, self.stats, self._stop
+        t0 = time.monotonic()
+        k = 0
+        while not stop.is_set():
+            deadline = t0 + k * period
+            now = time.monotonic()
+            if deadline > now:
+                if stop.wait(deadline - now):
+                    break
+                now = time.monotonic()
+            late = now - deadline
+            if late > period:
+                skipped = int(late / period)
+                stats.missed += skipped
+                k += skipped
+                late -= skipped * period
+            stats.lateness.append(late)
+            self.step()
+            stats.max_step_time = max(stats.max_step_time, time.monotonic() - now)
+            stats.cycles += 1
+            k += 1
+
+    # ---------------------------------------------------------------- reporting
+
+    def summary(self) -> str:
+        fw = self.firmware
+        reasons = ", ".join(f"{r} {fw.rejections[r]}" for r in REJECT_REASONS)
+        total_rejected = sum(fw.rejections.values())
+        return (
+            f"target_sim: {fw.cycle} cycles ({fw.time:.2f} s simulated at {self.config.rate_hz:g}"
+            f" Hz), frames sent {self.frames_sent}, received {self.frames_received}, rejected "
+            f"{total_rejected} ({reasons}), send errors {self.send_errors}, state "
+            f"{fw.state.name}, faults 0x{int(fw.faults_word):04X}, boot_count {fw.boot_count}"
+        )
+
+
+# -------------------------------------------------------------------- console script
+
+
+def _encoder_noise(text: str) -> tuple[int, int]:
+    try:
+        axis, counts = (int(x) for x in text.split(":"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected AXIS:COUNTS, got {text!r}") from None
+    return axis, counts
+
+
+def _parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(
+        prog="target_sim",
+        description="Simulated hexa C2000 target (firmware + six drives) on a CAN bus.",
+    )
+    ap.add_argument("--interface", default="socketcan", help="python-can interface (socketcan)")
+    ap.add_argument("--channel", default="vcan0", help="CAN channel (vcan0)")
+    ap.add_argument("--bitrate", type=int, default=None, help="bitrate, if the interface sets it")
+    ap.add_argument("--rate", type=float, default=None, help="cycle rate in Hz (config: 500)")
+    ap.add_argument("--config", type=Path, default=None, help="target_sim YAML (built-in defaults)")
+    ap.add_argument("--duration", type=float, default=0.0, help="seconds; 0 = until SIGINT/TERM")
+    fi = ap.add_argument_group("fault injection (override the config's faults: section)")
+    fi.add_argument("--rx-drop", type=float, help="fraction of received frames dropped")
+    fi.add_argument("--tx-drop", type=float, help="fraction of sent frames dropped")
+    fi.add_argument(
+        "--tx-delay", type=int, dest="tx_delay_cycles", help="delay sent frames (cycles)"
+    )
+    fi.add_argument("--tx-bit-flip", type=float, help="fraction of sent frames with a flipped bit")
+    fi.add_argument("--silent", action="store_true", default=None, help="send nothing")
+    fi.add_argument("--stuck-axis", type=int, help="this axis ignores torque")
+    fi.add_argument("--encoder-noise", type=_encoder_noise, metavar="AXIS:COUNTS")
+    fi.add_argument("--reboot-at", type=float, help="reboot the firmware at this time (s)")
+    fi.add_argument("--seed", type=int, help="seed of the fault injection")
+    return ap
+
+
+def _config_from_args(args: argparse.Namespace) -> TargetConfig:
+    config = TargetConfig.from_yaml(args.config) if args.config is not None else TargetConfig()
+    faults: dict[str, Any] = {}
+    for name in ("rx_drop", "tx_drop", "tx_delay_cycles", "tx_bit_flip", "silent"):
+        if getattr(args, name) is not None:
+            faults[name] = getattr(args, name)
+    for name in ("stuck_axis", "reboot_at", "seed"):
+        if getattr(args, name) is not None:
+            faults[name] = getattr(args, name)
+    if args.encoder_noise is not None:
+        faults["encoder_noise_axis"], faults["encoder_noise_counts"] = args.encoder_noise
+    try:
+        changes: dict[str, Any] = {"faults": dataclasses.replace(config.faults, **faults)}
+        if args.rate is not None:
+            changes["rate_hz"] = args.rate
+        return dataclasses.replace(config, **changes)
+    except ValueError as exc:
+        raise TargetConfigError(str(exc)) from None
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``target_sim [--interface I] [--channel C] [--rate HZ] [--config YAML] [--duration S] ...``
+
+    Runs the simulated target in real time until ``--duration`` elapsed or SIGINT/SIGTERM, then
+    closes the bus and prints a one-line summary. Exit status 0; 2 on a configuration or bus-open
+    error; 1 if the real-time loop stopped on an error.
+    """
+    args = _parser().parse_args(argv)
+    try:
+        config = _config_from_args(args)
+    except TargetConfigError as exc:
+        print(f"target_sim: configuration error: {exc}", file=sys.stderr)
+        return 2
+    kwargs: dict[str, Any] = {"interface": args.interface, "channel": args.channel}
+    if args.bitrate is not None:
+        kwargs["bitrate"] = args.bitrate
+    try:
+        bus = can.Bus(**kwargs)
+    except (can.CanError, OSError, ValueError, ImportError) as exc:
+        print(f"target_sim: cannot open {args.interface} {args.channel}: {exc}", file=sys.stderr)
+        return 2
+    done = threading.Event()
+
+    def _on_signal(signum: int, frame: FrameType | None) -> None:
+        done.set()
+
+    previous = {s: signal.signal(s, _on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    sim = TargetSim(bus, config)
+    try:
+        sim.start()
+        end = time.monotonic() + args.duration if args.duration > 0 else math.inf
+        while sim.running and not done.is_set():
+            remaining = end - time.monotonic()
+            if remaining <= 0.0:
+                break
+            done.wait(min(0.2, remaining))
+    finally:
+        sim.stop()
+        bus.shutdown()
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+    print(f"{sim.summary()}; {sim.stats.summary()}", flush=True)
+    return 0 if sim.error is None else 1
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,222 @@
+"""BridgeCore (the host side of the protocol) without ROS and without a bus."""
+
+from __future__ import annotations
+
+import math
+import random
+
+import pytest
+
+from hexa_hil_bridge import protocol as p
+from hexa_hil_bridge.bridge_core import (
+    CAN_ERR_BUSOFF,
+    CAN_ERR_CRTL,
+    CAN_ERR_CRTL_TX_PASSIVE,
+    BridgeConfig,
+    BridgeCore,
+    BridgeError,
+    BridgeFault,
+)
+
+DT = 0.002
+
+
+def feedback_frames(counter: int, counts: list[int], vel: float = 0.0) -> list[tuple[int, bytes]]:
+    return [
+        p.encode(p.Feedback(a, counter, p.AxisFlag.ENABLED, p.wrap24(counts[a]), vel))
+        for a in range(6)
+    ]
+
+
+def status_frame(counter: int, state: p.State = p.State.IDLE, boot: int = 1) -> tuple[int, bytes]:
+    return p.encode(p.Status(counter, state, p.Fault(0), 0, 0, 0, 0, boot))
+
+
+def ids(frames: list[tuple[int, bytes]]) -> list[int]:
+    return [f[0] for f in frames]
+
+
+@pytest.fixture
+def core() -> BridgeCore:
+    c = BridgeCore(BridgeConfig())
+    c.activate()
+    return c
+
+
+def run(core: BridgeCore, t0: float, cycles: int, feed: bool = True) -> list[list[int]]:
+    """Step the core, feeding a complete feedback set every cycle; returns sent ids per cycle."""
+    out = []
+    for k in range(cycles):
+        t = t0 + k * DT
+        if feed:
+            for arb, data in feedback_frames(k % 16, [1000 * (a + 1) for a in range(6)]):
+                core.on_frame(arb, data, t)
+        out.append(ids(core.cycle(t)))
+    return out
+
+
+def test_config_is_validated() -> None:
+    with pytest.raises(BridgeError, match="cycle_hz"):
+        BridgeConfig(cycle_hz=0.0)
+    with pytest.raises(BridgeError, match="max_effort"):
+        BridgeConfig(max_effort=40.0)
+    with pytest.raises(BridgeError, match="silent_cycles"):
+        BridgeConfig(silent_cycles=0)
+
+
+def test_heartbeat_rate_and_no_commands_until_enabled(core: BridgeCore) -> None:
+    sent = run(core, 0.0, 100)  # 0.2 s
+    hb = sum(i.count(p.ID_HEARTBEAT) for i in sent)
+    assert 10 <= hb <= 11  # every 20 ms
+    assert not any(p.ID_COMMAND[0] in i for i in sent)
+    # Enabled but no effort command yet: still no HOST_CMD frames.
+    core.request_mode(p.Mode.ENABLE)
+    sent = run(core, 0.2, 10)
+    assert sent[0].count(p.ID_HEARTBEAT) == 1  # the mode change goes out at once
+    assert not any(p.ID_COMMAND[0] in i for i in sent)
+
+
+def test_commands_flow_while_fresh_and_stop_when_stale(core: BridgeCore) -> None:
+    core.request_mode(p.Mode.ENABLE)
+    efforts = [0.1, -0.2, 0.3, -0.4, 0.5, -0.6]
+    core.set_command(efforts, 0.0)
+    frames = core.cycle(0.0)
+    cmds = [f for f in frames if f[0] in p.ID_COMMAND]
+    assert ids(cmds) == list(p.ID_COMMAND)
+    a, b = (p.decode(*f) for f in cmds)
+    assert isinstance(a, p.Command) and isinstance(b, p.Command)
+    assert a.counter == b.counter
+    assert list(a.efforts) + list(b.efforts) == pytest.approx(efforts, abs=5e-4)
+    # Counters roll per cycle.
+    nxt = [p.decode(*f) for f in core.cycle(DT) if f[0] == p.ID_COMMAND[0]][0]
+    assert isinstance(nxt, p.Command) and nxt.counter == p.next_counter(a.counter)
+    # After command_timeout (50 ms) without a new command, commanding stops.
+    late = ids(core.cycle(0.0 + 0.051))
+    assert p.ID_COMMAND[0] not in late and p.ID_COMMAND[1] not in late
+
+
+@pytest.mark.parametrize(
+    "bad",
+    [[0.0] * 5, [0.0] * 7, [math.nan] + [0.0] * 5, [31.0] + [0.0] * 5, ["x"] * 6, None],
+)
+def test_malformed_commands_are_rejected_and_change_nothing(core: BridgeCore, bad: object) -> None:
+    core.request_mode(p.Mode.ENABLE)
+    core.set_command([0.1] * 6, 0.0)
+    with pytest.raises(BridgeError):
+        core.set_command(bad, 0.001)  # type: ignore[arg-type]
+    assert core.stats.commands_rejected == 1
+    cmd = [p.decode(*f) for f in core.cycle(0.002) if f[0] == p.ID_COMMAND[0]][0]
+    assert isinstance(cmd, p.Command) and cmd.efforts == pytest.approx((0.1,) * 3, abs=5e-4)
+
+
+def test_feedback_sets_and_unwrapping(core: BridgeCore) -> None:
+    # Axis 0 turns forward through many 24-bit wraps; the state stays continuous.
+    step = 3_000_000  # counts per cycle (< 2^23)
+    prev = None
+    for k in range(40):
+        counts = [k * step, 0, 0, 0, 0, -k * step]
+        states = [core.on_frame(a, d, k * DT) for a, d in feedback_frames(k % 16, counts)]
+        assert all(s is None for s in states[:5])
+        s = states[5]
+        assert s is not None
+        assert s.positions[0] == pytest.approx(p.counts_to_rad(k * step))
+        assert s.positions[5] == pytest.approx(p.counts_to_rad(-k * step))
+        if prev is not None:
+            assert s.stamp > prev
+        prev = s.stamp
+    assert core.stats.states_published == 40
+
+
+def test_repeated_target_frames_are_ignored(core: BridgeCore) -> None:
+    f = feedback_frames(3, [5] * 6)
+    for arb, data in f:
+        core.on_frame(arb, data, 0.0)
+    assert core.on_frame(*f[0], 0.001) is None
+    assert core.stats.rx_counter_errors == 1
+
+
+def test_target_silent_ends_commanding_until_reset(core: BridgeCore) -> None:
+    core.request_mode(p.Mode.ENABLE)
+    run(core, 0.0, 5)
+    t = 5 * DT
+    core.set_command([0.0] * 6, t)
+    detected = None
+    for k in range(10):  # the target goes silent
+        core.set_command([0.0] * 6, t + k * DT)
+        frames = core.cycle(t + k * DT)
+        if core.faults:
+            detected = k
+            assert p.ID_COMMAND[0] not in ids(frames)
+            break
+    assert detected is not None and detected <= core.config.silent_cycles + 1
+    assert core.faults & BridgeFault.TARGET_SILENT
+    assert core.mode == p.Mode.DISABLE
+    with pytest.raises(BridgeError, match="reset first"):
+        core.request_mode(p.Mode.ENABLE)
+    # Feedback comes back: the fault stays latched until an explicit reset.
+    run(core, 1.0, 3)
+    assert core.faults
+    core.reset()
+    frames = core.cycle(1.01)
+    hb = [p.decode(*f) for f in frames if f[0] == p.ID_HEARTBEAT]
+    assert hb and isinstance(hb[0], p.Heartbeat) and hb[0].mode == p.Mode.FAULT_RESET
+    core.request_mode(p.Mode.ENABLE)
+
+
+def test_error_frames_raise_bus_faults(core: BridgeCore) -> None:
+    core.on_frame(
+        CAN_ERR_CRTL, bytes([0, CAN_ERR_CRTL_TX_PASSIVE, 0, 0, 0, 0, 0, 0]), 0.0, is_error=True
+    )
+    assert core.faults & BridgeFault.ERROR_PASSIVE
+    core.on_frame(CAN_ERR_BUSOFF, bytes(8), 0.0, is_error=True)
+    assert core.faults & BridgeFault.BUS_OFF
+    assert core.stats.rx_error_frames == 2
+    core2 = BridgeCore()
+    core2.activate()
+    core2.on_bus_state("ERROR")
+    assert core2.faults & BridgeFault.BUS_OFF
+
+
+def test_malformed_burst(core: BridgeCore) -> None:
+    for k in range(core.config.malformed_limit):
+        core.on_frame(0x7FF, b"\x00", k * 0.01)
+    assert not core.faults
+    core.on_frame(0x7FF, b"\x00", 0.5)
+    assert core.faults & BridgeFault.MALFORMED_BURST
+    assert core.stats.rx_malformed == core.config.malformed_limit + 1
+
+
+def test_reboot_is_detected(core: BridgeCore) -> None:
+    core.on_frame(*status_frame(0, boot=4), 0.0)
+    core.on_frame(*status_frame(1, boot=4), 0.04)
+    assert not core.faults
+    core.on_frame(*status_frame(0, boot=5), 0.08)
+    assert core.faults & BridgeFault.TARGET_REBOOTED
+
+
+def test_random_frames_never_crash_and_never_command() -> None:
+    core = BridgeCore(BridgeConfig(malformed_limit=10**5))
+    core.activate()
+    rng = random.Random(5)
+    n = 100_000
+    for k in range(n):
+        arb = rng.randrange(0x800)
+        data = bytes(rng.randrange(256) for _ in range(rng.randrange(9)))
+        core.on_frame(arb, data, k * 1e-5)
+    st = core.stats
+    assert st.rx_frames == n
+    accounted = st.rx_malformed + st.rx_host_ids + st.rx_counter_errors + st.rx_feedback
+    assert accounted <= n
+    assert st.rx_malformed > 0.95 * n
+    # Nothing there can make the bridge command: mode is still DISABLE and no efforts are set.
+    assert core.mode == p.Mode.DISABLE
+    assert not any(f[0] in p.ID_COMMAND for f in core.cycle(1.0))
+
+
+def test_deactivate_sends_a_final_disable(core: BridgeCore) -> None:
+    core.request_mode(p.Mode.ENABLE)
+    frames = core.deactivate()
+    assert len(frames) == 1
+    hb = p.decode(*frames[0])
+    assert isinstance(hb, p.Heartbeat) and hb.mode == p.Mode.DISABLE
+    assert core.cycle(0.1) == []

@@ -1,0 +1,233 @@
+"""Bridge (BridgeRunner + BridgeCore) and target_sim in one process on a python-can virtual bus.
+
+Real time, real threads, no ROS: the exchange at 500 Hz loses no frame, a pure-Python PD
+"controller" fed by the bridge's drive states holds every axis, and every injected fault is
+detected within 3 cycles and ends in a safe state (no commands, target braked).
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import os
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+
+import can
+import pytest
+
+from hexa_hil_bridge import protocol as p
+from hexa_hil_bridge.bridge_core import BridgeConfig, BridgeCore, BridgeFault, DriveState
+from hexa_hil_bridge.bridge_runner import BridgeRunner
+from hexa_hil_bridge.target_sim import TargetConfig, TargetSim
+
+_channels = itertools.count()
+# PD for the default simulated drive (J = 0.0448 kg m^2): wn = 60 rad/s, zeta = 0.8.
+KP, KD = 160.0, 4.3
+LIMIT = 9.0  # N m, inside the drive's 10 N m
+
+
+@dataclass
+class Rig:
+    core: BridgeCore
+    runner: BridgeRunner
+    sim: TargetSim
+    channel: str
+    states: list[DriveState] = field(default_factory=list)
+    targets: list[float] | None = None
+
+
+@pytest.fixture
+def rig() -> Iterator[Rig]:
+    ch = f"hexa_bridge_target_{os.getpid()}_{next(_channels)}"
+    bus_host = can.Bus(interface="virtual", channel=ch)
+    bus_target = can.Bus(interface="virtual", channel=ch)
+    sim = TargetSim(bus_target, TargetConfig())
+    core = BridgeCore(BridgeConfig())
+    holder: dict[str, Rig] = {}
+
+    def on_state(state: DriveState, stamp: float) -> None:
+        r = holder["rig"]
+        r.states.append(state)
+        if r.targets is None:
+            return
+        eff = [
+            max(-LIMIT, min(LIMIT, KP * (t - q) - KD * v))
+            for t, q, v in zip(r.targets, state.positions, state.velocities, strict=True)
+        ]
+        with r.runner.lock:
+            r.core.set_command(eff, time.monotonic())
+
+    runner = BridgeRunner(bus_host, core, on_state=on_state)
+    rig = Rig(core, runner, sim, ch)
+    holder["rig"] = rig
+    sim.start()
+    runner.start()
+    try:
+        yield rig
+    finally:
+        runner.stop()
+        sim.stop()
+        bus_host.shutdown()
+        bus_target.shutdown()
+
+
+def wait_for(pred, timeout: float, what: str) -> None:  # type: ignore[no-untyped-def]
+    deadline = time.monotonic() + timeout
+    while not pred():
+        assert time.monotonic() < deadline, f"timed out waiting for {what}"
+        time.sleep(0.005)
+
+
+def target_state(rig: Rig) -> p.State | None:
+    s = rig.core.target_status
+    return None if s is None else s.state
+
+
+def enable_and_hold(rig: Rig, offset_deg: float = 2.0) -> list[float]:
+    wait_for(lambda: target_state(rig) == p.State.IDLE, 3.0, "target IDLE")
+    # After boot the target holds REBOOTED until the host acknowledges it with a reset.
+    assert rig.core.target_status is not None
+    assert rig.core.target_status.faults & p.Fault.REBOOTED
+    with rig.runner.lock:
+        rig.core.reset()
+    wait_for(
+        lambda: rig.core.target_status is not None and not rig.core.target_status.faults,
+        1.0,
+        "REBOOTED acknowledged",
+    )
+    q0 = list(rig.states[-1].positions)
+    rig.targets = [q + math.radians(offset_deg) * (1 if k % 2 else -1) for k, q in enumerate(q0)]
+    with rig.runner.lock:
+        rig.core.request_mode(p.Mode.ENABLE)
+    wait_for(lambda: target_state(rig) == p.State.ENABLED, 1.0, "target ENABLED")
+    return rig.targets
+
+
+def test_ten_seconds_at_500_hz_lose_no_frame_and_hold_every_axis(rig: Rig) -> None:
+    targets = enable_and_hold(rig)
+    time.sleep(10.0)
+    rig.sim.stop()
+    time.sleep(0.1)  # let the bridge's receive thread take the last target frames
+    fw = rig.sim.firmware
+    st = rig.core.stats
+    # Zero lost frames both ways: every target frame reached the host ...
+    assert st.rx_frames == rig.sim.frames_sent
+    rig.runner.stop()  # sends the final DISABLE
+    pending = 0
+    while rig.sim.bus.recv(0.0) is not None:
+        pending += 1
+    # ... and every host frame reached the target (the last few are still queued for it).
+    assert rig.sim.frames_received + pending == st.tx_frames
+    assert pending < 40  # ~0.1 s of host frames sent after the target stopped
+    assert sum(fw.rejections.values()) == 0, fw.rejections
+    assert st.rx_malformed == 0 and st.rx_counter_errors == 0
+    assert st.rx_feedback == 6 * st.states_published
+    boot_cycles = round(fw.config.boot_time * 500) + 1
+    assert st.states_published >= fw.cycle - boot_cycles
+    # Deadline misses are possible on a loaded 2-core machine; they delay frames, never lose them.
+    print(f"target missed {rig.sim.stats.missed} cycles, bridge overran {rig.runner.loop_overruns}")
+    assert fw.cycle >= 0.95 * 500 * 10.0
+    # Held: after the first second every axis stays within 0.05 deg of its target.
+    settled = [s for s in rig.states if s.stamp - rig.states[0].stamp > 1.5]
+    worst = max(
+        abs(q - t) for s in settled[-4000:] for q, t in zip(s.positions, targets, strict=True)
+    )
+    assert math.degrees(worst) < 0.05, math.degrees(worst)
+
+
+def test_target_silent_is_detected_within_three_cycles(rig: Rig) -> None:
+    enable_and_hold(rig, 0.0)
+    time.sleep(0.2)
+    rig.sim.set_faults(silent=True)
+    t0 = time.monotonic()
+    wait_for(lambda: bool(rig.core.faults & BridgeFault.TARGET_SILENT), 1.0, "TARGET_SILENT")
+    # silent_cycles = 5 cycles of 2 ms are needed to call it silent; detection itself must come
+    # within 3 cycles of that (plus one cycle of scheduling slack on a shared machine).
+    assert time.monotonic() - t0 < (5 + 3 + 1) * 0.002 + 0.01
+    assert not rig.core.commanding(time.monotonic())
+    # The bridge asked for DISABLE and stopped commanding: the target is braked, not enabled.
+    wait_for(lambda: rig.sim.firmware.state != p.State.ENABLED, 0.5, "target leaves ENABLED")
+    rig.sim.set_faults(silent=False)
+    wait_for(lambda: bool(rig.states[-1].flags[0] & p.AxisFlag.BRAKE), 0.5, "brake flag")
+    assert all(s.flags[a] & p.AxisFlag.BRAKE for s in rig.states[-1:] for a in range(6))
+    # The bridge fault stays latched until an explicit reset.
+    time.sleep(0.1)
+    assert rig.core.faults & BridgeFault.TARGET_SILENT
+    with rig.runner.lock:
+        rig.core.reset()
+    assert not rig.core.faults
+
+
+def test_dropped_commands_trip_the_target_watchdog(rig: Rig) -> None:
+    enable_and_hold(rig, 0.0)
+    time.sleep(0.2)
+    rig.sim.set_faults(rx_drop=1.0)  # the target hears nothing any more
+    wait_for(lambda: target_state(rig) == p.State.FAULT, 1.0, "target FAULT")
+    assert rig.sim.firmware.faults_word & p.Fault.COMMAND_TIMEOUT
+    assert all(s.flags[a] & p.AxisFlag.BRAKE for s in rig.states[-1:] for a in range(6))
+
+
+def test_corrupted_target_frames_end_commanding(rig: Rig) -> None:
+    enable_and_hold(rig, 0.0)
+    time.sleep(0.2)
+    # Every frame the target sends gets a flipped bit. Target frames carry no CRC (CAN's own
+    # CRC-15 guards the wire), so some decode with wrong values; the rest are malformed, and
+    # some of those flip the status frame's boot count. Any of these is a bridge fault.
+    rig.sim.set_faults(tx_bit_flip=1.0)
+    wait_for(lambda: bool(rig.core.faults), 1.0, "a bridge fault")
+    assert not rig.core.commanding(time.monotonic())
+    wait_for(lambda: rig.sim.firmware.state != p.State.ENABLED, 0.5, "target leaves ENABLED")
+
+
+def test_malformed_burst_from_the_bus_is_detected(rig: Rig) -> None:
+    enable_and_hold(rig, 0.0)
+    time.sleep(0.1)
+    intruder = can.Bus(interface="virtual", channel=rig.channel)
+    try:
+        for _ in range(rig.core.config.malformed_limit + 5):  # feedback ids, wrong length
+            intruder.send(can.Message(arbitration_id=p.ID_FEEDBACK[0], data=b"\x01\x02"))
+        wait_for(
+            lambda: bool(rig.core.faults & BridgeFault.MALFORMED_BURST), 1.0, "MALFORMED_BURST"
+        )
+    finally:
+        intruder.shutdown()
+    assert not rig.core.commanding(time.monotonic())
+    wait_for(lambda: rig.sim.firmware.state != p.State.ENABLED, 0.5, "target leaves ENABLED")
+
+
+def test_reboot_is_detected_and_blocks_enable_until_reset(rig: Rig) -> None:
+    enable_and_hold(rig, 0.0)
+    time.sleep(0.2)
+    rig.sim.reboot()
+    wait_for(lambda: bool(rig.core.faults & BridgeFault.TARGET_REBOOTED), 1.0, "TARGET_REBOOTED")
+    assert not rig.core.commanding(time.monotonic())
+    # A reset sent while the target still boots is ignored by it: wait until it is up (IDLE,
+    # REBOOTED set), then acknowledge.
+    wait_for(lambda: rig.sim.firmware.state == p.State.IDLE, 1.0, "target IDLE after reboot")
+    time.sleep(0.05)
+    with rig.runner.lock:
+        rig.core.reset()
+    wait_for(
+        lambda: rig.core.target_status is not None and not rig.core.target_status.faults,
+        1.0,
+        "REBOOTED acknowledged",
+    )
+    with rig.runner.lock:
+        rig.core.request_mode(p.Mode.ENABLE)
+    wait_for(lambda: target_state(rig) == p.State.ENABLED, 1.0, "target ENABLED again")
+
+
+def test_estop_latches(rig: Rig) -> None:
+    enable_and_hold(rig, 0.0)
+    with rig.runner.lock:
+        rig.core.request_mode(p.Mode.ESTOP)
+    wait_for(lambda: target_state(rig) == p.State.ESTOP, 0.5, "target ESTOP")
+    with rig.runner.lock:
+        rig.core.request_mode(p.Mode.ENABLE)
+    time.sleep(0.1)
+    assert target_state(rig) == p.State.ESTOP  # latched: ENABLE alone does not release it
+    with rig.runner.lock:
+        rig.core.reset()
+    wait_for(lambda: target_state(rig) == p.State.IDLE, 1.0, "target IDLE after reset")

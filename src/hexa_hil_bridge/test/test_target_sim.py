@@ -1,0 +1,247 @@
+"""TargetSim on a python-can virtual bus: lockstep closed loop, real time, console script."""
+
+import itertools
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import can
+import pytest
+
+from hexa_hil_bridge import protocol as p
+from hexa_hil_bridge.target_sim import TargetConfig, TargetConfigError, TargetSim, main
+
+PKG_DIR = Path(__file__).resolve().parents[1]
+_channels = itertools.count()
+
+
+def channel() -> str:
+    return f"hexa_target_sim_test_{os.getpid()}_{next(_channels)}"
+
+
+class TinyHost:
+    """A test host on the bus: heartbeat every 10 cycles, a PD per axis on the decoded feedback."""
+
+    def __init__(self, bus: can.BusABC, kp: float, kd: float, torque_limit: float = 10.0) -> None:
+        self.bus, self.kp, self.kd, self.limit = bus, kp, kd, torque_limit
+        self.hb_counter = 0
+        self.cmd_counter = [0, 0]
+        self.feedback: dict[int, p.Feedback] = {}
+        self.unwrap = [p.PositionUnwrapper() for _ in range(6)]
+        self.q = [math.nan] * 6
+        self.status: p.Status | None = None
+        self.cycle = 0
+        self.target: list[float] | None = None
+        self.feedback_frames = [0] * 6
+
+    def send(self, msg) -> None:
+        i, d = p.encode(msg)
+        self.bus.send(can.Message(arbitration_id=i, data=d, is_extended_id=False))
+
+    def receive(self) -> None:
+        while (m := self.bus.recv(0.0)) is not None:
+            msg = p.decode(m.arbitration_id, bytes(m.data))
+            if isinstance(msg, p.Feedback):
+                self.feedback[msg.axis] = msg
+                self.q[msg.axis] = p.counts_to_rad(
+                    self.unwrap[msg.axis].update(msg.position_counts)
+                )
+                self.feedback_frames[msg.axis] += 1
+            elif isinstance(msg, p.Status):
+                self.status = msg
+
+    def cycle_once(self) -> None:
+        """One host cycle: read, heartbeat, PD, send commands."""
+        self.receive()
+        if self.cycle % 10 == 0:
+            st = self.status
+            mode = p.Mode.ENABLE
+            if st is not None and st.faults:
+                mode = p.Mode.FAULT_RESET
+            self.hb_counter = p.next_counter(self.hb_counter)
+            self.send(p.Heartbeat(self.hb_counter, mode))
+        torque = [0.0] * 6
+        if len(self.feedback) == 6 and self.target is not None:
+            for k in range(6):
+                e = self.target[k] - self.q[k]
+                u = self.kp * e - self.kd * self.feedback[k].velocity
+                torque[k] = max(-self.limit, min(self.limit, u))
+        for g in (0, 1):
+            self.cmd_counter[g] = p.next_counter(self.cmd_counter[g])
+            self.send(p.Command(g, self.cmd_counter[g], tuple(torque[3 * g : 3 * g + 3])))
+        self.cycle += 1
+
+
+@pytest.fixture
+def buses():
+    ch = channel()
+    target_bus = can.Bus(interface="virtual", channel=ch)
+    host_bus = can.Bus(interface="virtual", channel=ch)
+    yield target_bus, host_bus
+    target_bus.shutdown()
+    host_bus.shutdown()
+
+
+def _gains(sim: TargetSim, wn: float = 80.0, zeta: float = 0.8) -> tuple[float, float]:
+    J = sim.config.plant.inertia
+    return J * wn * wn, 2 * zeta * wn * J
+
+
+def _closed_loop(sim: TargetSim, host: TinyHost, cycles: int, trace=None) -> None:
+    for _ in range(cycles):
+        sim.step()
+        host.cycle_once()
+        if trace is not None:
+            trace.append(list(sim.plant.q))
+
+
+def test_lockstep_host_holds_each_axis(buses):
+    target_bus, host_bus = buses
+    sim = TargetSim(target_bus)
+    host = TinyHost(host_bus, *_gains(sim))
+    _closed_loop(sim, host, 100)  # boot (0.1 s), acknowledge REBOOTED, enable
+    assert sim.firmware.state == p.State.ENABLED
+    home = list(sim.plant.q)
+    offsets = [math.radians(d) for d in (2.0, -3.0, 1.0, -1.5, 4.0, -0.5)]
+    host.target = [h + o for h, o in zip(home, offsets, strict=True)]
+    trace: list[list[float]] = []
+    _closed_loop(sim, host, 1500, trace)  # 3 s
+    settled = trace[250:]  # after 0.5 s
+    worst = max(abs(q[k] - host.target[k]) for q in settled for k in range(6))
+    bound = math.radians(0.05)  # stated bound: 0.05 deg (dry friction / Kp ~ 0.016 deg)
+    print(f"hold error after settling: max {math.degrees(worst):.4f} deg (bound 0.05 deg)")
+    assert worst < bound
+    assert sum(sim.firmware.rejections.values()) == 0
+    assert sim.firmware.state == p.State.ENABLED
+    assert host.status is not None and host.status.state == p.State.ENABLED
+
+
+def test_lockstep_5_degree_step_through_the_bus(buses):
+    target_bus, host_bus = buses
+    sim = TargetSim(target_bus)
+    host = TinyHost(host_bus, *_gains(sim))
+    _closed_loop(sim, host, 100)
+    start = list(sim.plant.q)
+    host.target = [q + math.radians(5.0) for q in start]
+    trace: list[list[float]] = []
+    _closed_loop(sim, host, 200, trace)
+    band = 0.02 * math.radians(5.0)
+    outside = [n for n, q in enumerate(trace) if abs(q[0] - host.target[0]) > band]
+    settle = (outside[-1] + 1) / 500.0
+    print(f"5 deg step via CAN (PD wn 80, zeta 0.8): 2 % settling {settle * 1e3:.0f} ms")
+    assert settle <= 0.100
+
+
+def test_lockstep_is_deterministic():
+    runs = []
+    for _ in range(2):
+        ch = channel()
+        with (
+            can.Bus(interface="virtual", channel=ch) as tb,
+            can.Bus(interface="virtual", channel=ch) as hb,
+        ):
+            cfg = TargetConfig.from_mapping({"faults": {"tx_drop": 0.1, "seed": 7}})
+            sim = TargetSim(tb, cfg)
+            host = TinyHost(hb, *_gains(sim))
+            _closed_loop(sim, host, 120)
+            host.target = [q + 0.05 for q in sim.plant.q]
+            _closed_loop(sim, host, 200)
+            runs.append((list(sim.plant.q), sim.frames_sent, sim.firmware.tx_dropped))
+    assert runs[0] == runs[1]
+
+
+def test_set_faults_and_reboot_at_run_time(buses):
+    target_bus, host_bus = buses
+    sim = TargetSim(target_bus)
+    host = TinyHost(host_bus, *_gains(sim))
+    _closed_loop(sim, host, 100)
+    sim.set_faults(silent=True)
+    before = sum(host.feedback_frames)
+    _closed_loop(sim, host, 20)
+    assert sum(host.feedback_frames) == before
+    sim.set_faults(silent=False)
+    sim.reboot()
+    _closed_loop(sim, host, 100)
+    assert sim.firmware.boot_count == 2
+    assert host.status is not None and host.status.boot_count == 2
+    with pytest.raises(ValueError):
+        sim.set_faults(rx_drop=2.0)
+
+
+def test_real_time_mode_one_second_at_500_hz(buses):
+    target_bus, host_bus = buses
+    sim = TargetSim(target_bus)
+    host = TinyHost(host_bus, 0.0, 0.0)
+    sim.start()
+    t0 = time.monotonic()
+    try:
+        while time.monotonic() - t0 < 1.0:
+            host.receive()
+            time.sleep(0.005)
+    finally:
+        sim.stop()
+    host.receive()
+    elapsed = time.monotonic() - t0
+    print(
+        f"real time: {sim.stats.cycles} cycles in {elapsed:.3f} s, feedback frames per axis "
+        f"{host.feedback_frames}; {sim.stats.summary()}"
+    )
+    assert not sim.running and sim.error is None
+    for n in host.feedback_frames:
+        assert 475 <= n <= 515  # ~500 per axis in 1 s
+    assert sim.stats.cycles == sum(host.feedback_frames) // 6
+
+
+def test_config_file_matches_the_built_in_defaults():
+    cfg = TargetConfig.from_yaml(PKG_DIR / "config" / "target_sim.yaml")
+    assert cfg == TargetConfig()
+
+
+def test_config_errors_name_the_problem(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("plant:\n  gear_ratio: -1\n")
+    with pytest.raises(TargetConfigError, match="gear_ratio"):
+        TargetConfig.from_yaml(bad)
+    bad.write_text("rate: 500\n")
+    with pytest.raises(TargetConfigError, match="unknown keys"):
+        TargetConfig.from_yaml(bad)
+    with pytest.raises(TargetConfigError, match="initial_positions_deg"):
+        TargetConfig.from_mapping({"initial_positions_deg": [0, 1, 2]})
+
+
+def test_main_runs_for_a_duration_and_prints_a_summary(capsys):
+    rc = main(
+        ["--interface", "virtual", "--channel", channel(), "--duration", "0.3", "--rate", "200"]
+    )
+    out = capsys.readouterr().out
+    assert rc == 0
+    assert out.count("\n") == 1 and "frames sent" in out and "rejected 0" in out
+
+
+def test_main_reports_configuration_errors(capsys):
+    rc = main(["--interface", "virtual", "--channel", channel(), "--rx-drop", "3"])
+    assert rc == 2 and "rx_drop" in capsys.readouterr().err
+
+
+def test_console_script_stops_cleanly_on_sigterm():
+    env = dict(os.environ)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "hexa_hil_bridge.target_sim", "--interface", "virtual",
+         "--channel", channel(), "--encoder-noise", "1:5"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
+    )  # fmt: skip
+    try:
+        time.sleep(1.5)
+        assert proc.poll() is None
+        proc.send_signal(signal.SIGTERM)
+        out, err = proc.communicate(timeout=10)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    assert proc.returncode == 0, err
+    assert "target_sim:" in out and "frames sent" in out
