@@ -14,7 +14,7 @@ BUILD_STAMP := install/.hexa_build.stamp
 SRC_FILES := $(shell find src -type f -not -path '*/.*' -not -path '*/__pycache__/*' -not -name '*.pyc' -not -name '*.so')
 ENV := source tools/env.sh
 
-.PHONY: venv build test lint bench workspace demo clean distclean
+.PHONY: venv build test lint bench workspace demo clean distclean uml test-uml
 
 venv: $(VENV_STAMP)
 
@@ -43,12 +43,21 @@ lint: $(VENV_STAMP)
 
 # Everything CI checks. Runs all three steps, then fails if any failed
 # (pytest's exit code 5, "no tests collected", counts as a failure).
-test: $(BUILD_STAMP)
+test: $(BUILD_STAMP) uml
 	$(ENV)
 	rc=0
 	ruff check src test tools || rc=1
 	mypy || rc=1
 	pytest || rc=1
+	# The SocketCAN tests (test/uml) need a vcan0. This kernel has none: run them inside
+	# User-Mode Linux. HEXA_REQUIRE_VCAN=1 makes "no vcan0" an error, so they cannot be skipped.
+	if [[ -e /sys/class/net/vcan0 ]]; then
+	  echo "make test: vcan0 exists here, test/uml ran natively above"
+	else
+	  echo "make test: test/uml inside User-Mode Linux (vcan0)"
+	  tools/uml_vcan_run.sh -- bash -c \
+	    'source tools/env.sh && HEXA_REQUIRE_VCAN=1 pytest -p no:cacheprovider test/uml' || rc=1
+	fi
 	exit $$rc
 
 bench: $(BUILD_STAMP)
@@ -73,3 +82,11 @@ distclean: clean
 protocol-doc: $(VENV_STAMP)
 	$(ENV)
 	python tools/gen_protocol_doc.py
+
+# User-Mode Linux, kmod, iproute2, can-utils: what tools/uml_vcan_run.sh needs (idempotent).
+uml:
+	tools/install_uml.sh
+
+# The tests under test/uml inside UML, with vcan0 up (on the host they are skipped).
+test-uml: $(BUILD_STAMP) uml
+	tools/uml_vcan_run.sh -- bash -c 'source tools/env.sh && HEXA_REQUIRE_VCAN=1 pytest -q test/uml'

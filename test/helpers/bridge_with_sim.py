@@ -1,0 +1,64 @@
+"""Test helper process: the hil_bridge lifecycle node and target_sim on one python-can virtual bus.
+
+A virtual bus only connects buses of one process, so both live here; the test talks to the node
+over DDS from its own process. Exits on SIGINT/SIGTERM, or by itself after --max-seconds.
+"""
+
+import argparse
+import signal
+import sys
+import time
+
+import can
+import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.parameter import Parameter
+
+from hexa_hil_bridge.hil_bridge_node import HilBridgeNode
+from hexa_hil_bridge.target_sim import TargetConfig, TargetSim
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--channel", default="hexa_test")
+    ap.add_argument("--max-seconds", type=float, default=60.0)
+    ap.add_argument("--publish-can-frames", action="store_true")
+    args = ap.parse_args()
+
+    rclpy.init()
+    signal.signal(signal.SIGTERM, lambda *_: rclpy.try_shutdown())
+    target_bus = can.Bus(interface="virtual", channel=args.channel)
+    sim = TargetSim(target_bus, TargetConfig())
+    sim.start()
+    node = HilBridgeNode(
+        parameter_overrides=[
+            Parameter("interface", value="virtual"),
+            Parameter("channel", value=args.channel),
+            Parameter("publish_can_frames", value=args.publish_can_frames),
+            Parameter("diagnostics_period", value=0.2),
+        ]
+    )
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    node.trigger_configure()
+    node.trigger_activate()
+    print("bridge_with_sim: ready", flush=True)
+    deadline = time.monotonic() + args.max_seconds
+    try:
+        while rclpy.ok() and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.1)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node._teardown()
+        sim.stop()
+        print(sim.summary(), flush=True)
+        target_bus.shutdown()
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
