@@ -175,6 +175,9 @@ def test_enable_hold_reject_malformed_then_watchdog(client: Client) -> None:
     client.spin(2.0)
     d = client.fresh_diag()
     assert d["commanding"] == "True" and d["bridge_faults"] == "none", d
+    # Diagnostics carry rates and the worst-case bus load: 49.1 % at 500 Hz (docs/protocol.md).
+    assert 35.0 < float(d["bus_load_percent"]) < 60.0, d
+    assert 0.7 * 6 * 500 < float(d["rx_frames_per_s"]) < 1.3 * 6 * 500, d  # 6 feedback/cycle
     worst = max(
         abs(q - t)
         for s in client.states[-200:]

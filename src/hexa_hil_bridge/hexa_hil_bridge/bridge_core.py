@@ -41,6 +41,12 @@ CAN_ERR_CRTL_RX_PASSIVE = 0x10
 CAN_ERR_CRTL_TX_PASSIVE = 0x20
 
 
+def frame_bits(dlc: int) -> int:
+    """Worst-case length on the wire (bits, with bit stuffing and the 3-bit interframe space) of a
+    classic CAN frame with an 11-bit id and ``dlc`` data bytes (see docs/protocol.md)."""
+    return 8 * dlc + 47 + (34 + 8 * dlc - 1) // 4
+
+
 class BridgeError(ValueError):
     """A command or parameter given to the bridge is malformed; the message says what is allowed."""
 
@@ -97,6 +103,8 @@ class Stats:
     cycles_without_feedback: int = 0
     late_feedback: int = 0  #: cycles where the feedback set was incomplete at the next cycle
     states_published: int = 0
+    tx_bits: int = 0  #: worst-case bits on the wire of the frames sent (for the bus load)
+    rx_bits: int = 0  #: the same for the frames received
 
 
 @dataclass(frozen=True)
@@ -218,6 +226,7 @@ class BridgeCore:
         """Feed one received frame; returns a new complete :class:`DriveState` when one is ready."""
         st = self.stats
         st.rx_frames += 1
+        st.rx_bits += frame_bits(min(len(data), 8))
         if is_error:
             st.rx_error_frames += 1
             self._on_error_frame(arbitration_id, bytes(data))
@@ -310,6 +319,7 @@ class BridgeCore:
             out.append(p.encode(p.Command(1, c, (e[3], e[4], e[5]))))
             self._cmd_counter = p.next_counter(c)
         st.tx_frames += len(out)
+        st.tx_bits += sum(frame_bits(len(d)) for _, d in out)
         return out
 
     def commanding(self, now: float) -> bool:

@@ -72,6 +72,8 @@ class HilBridgeNode(LifecycleNode):
         self.bus: can.BusABC | None = None
         self.runner: BridgeRunner | None = None
         self._publish_frames = False
+        self._diag_prev: tuple[float, tuple[int, int, int, int]] | None = None
+        self._bitrate = 1_000_000
         self._pub_state: Any = None
         self._pub_diag: Any = None
         self._pub_rx: Any = None
@@ -107,6 +109,8 @@ class HilBridgeNode(LifecycleNode):
             )
             return TransitionCallbackReturn.FAILURE
         self.core = BridgeCore(config)
+        self._bitrate = max(1, int(param["bitrate"]))
+        self._diag_prev = None
         self._publish_frames = bool(param["publish_can_frames"])
         self._pub_state = self.create_lifecycle_publisher(JointState, "/hexa/drive_states", 10)
         self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
@@ -273,6 +277,17 @@ class HilBridgeNode(LifecycleNode):
             values = core.summary(time.monotonic())
             faults = core.faults
             status = core.target_status
+        now = time.monotonic()
+        st = core.stats
+        counts = (st.tx_frames, st.rx_frames, st.tx_bits, st.rx_bits)
+        prev = self._diag_prev
+        if prev is not None and now > prev[0]:
+            dt = now - prev[0]
+            values["tx_frames_per_s"] = round((counts[0] - prev[1][0]) / dt, 1)
+            values["rx_frames_per_s"] = round((counts[1] - prev[1][1]) / dt, 1)
+            bits = (counts[2] - prev[1][2]) + (counts[3] - prev[1][3])
+            values["bus_load_percent"] = round(100.0 * bits / dt / self._bitrate, 2)
+        self._diag_prev = (now, counts)
         r = self.runner
         values["loop_overruns"] = r.loop_overruns if r else 0
         values["tx_errors"] = r.tx_errors if r else 0

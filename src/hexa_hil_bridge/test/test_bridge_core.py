@@ -220,3 +220,16 @@ def test_deactivate_sends_a_final_disable(core: BridgeCore) -> None:
     hb = p.decode(*frames[0])
     assert isinstance(hb, p.Heartbeat) and hb.mode == p.Mode.DISABLE
     assert core.cycle(0.1) == []
+
+
+def test_bus_load_counts_worst_case_bits(core: BridgeCore) -> None:
+    from hexa_hil_bridge.bridge_core import frame_bits
+
+    assert (frame_bits(8), frame_bits(6), frame_bits(3)) == (135, 115, 85)  # docs/protocol.md
+    core.request_mode(p.Mode.ENABLE)
+    core.set_command([0.0] * 6, 0.0)
+    frames = core.cycle(0.0)  # heartbeat (DLC 3) + two commands (DLC 8)
+    assert core.stats.tx_bits == 85 + 2 * 135 and len(frames) == 3
+    for arb, data in feedback_frames(0, [0] * 6):
+        core.on_frame(arb, data, 0.0)
+    assert core.stats.rx_bits == 6 * 115
