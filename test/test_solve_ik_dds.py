@@ -4,7 +4,6 @@ Both sides use localhost-only discovery, a domain ID of this test run and a temp
 """
 
 import os
-import signal
 import subprocess
 import sys
 import time
@@ -13,6 +12,7 @@ from pathlib import Path
 import pytest
 import rclpy
 from geometry_msgs.msg import Pose as PoseMsg
+from procs import stop
 from rclpy.executors import SingleThreadedExecutor
 
 from hexa_kinematics import Geometry, Pose, condition_number, inverse
@@ -60,13 +60,7 @@ def dds(tmp_path_factory):
             node.destroy_node()
         finally:
             rclpy.try_shutdown(context=context)
-            if proc.poll() is None:
-                os.kill(proc.pid, signal.SIGINT)  # graceful: rclpy cleans up its /dev/shm segments
-                try:
-                    proc.wait(timeout=10)
-                except subprocess.TimeoutExpired:
-                    os.kill(proc.pid, signal.SIGKILL)
-                    proc.wait(timeout=10)
+            stop(proc)
 
 
 def _call(node, executor, proc, log: Path, request: SolveIK.Request) -> SolveIK.Response:

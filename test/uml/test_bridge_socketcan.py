@@ -12,7 +12,6 @@ import math
 import os
 import re
 import shutil
-import signal
 import subprocess
 import sys
 import time
@@ -22,6 +21,7 @@ from pathlib import Path
 import pytest
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
+from procs import stop
 from rclpy.executors import SingleThreadedExecutor
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool, Trigger
@@ -56,16 +56,6 @@ BRIDGE_ARGS = [
     "-p",
     "diagnostics_period:=0.25",
 ]
-
-
-def _stop(proc: subprocess.Popen) -> None:
-    if proc.poll() is None:
-        os.kill(proc.pid, signal.SIGINT)
-        try:
-            proc.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            os.kill(proc.pid, signal.SIGKILL)
-            proc.wait(timeout=10)
 
 
 @pytest.fixture(scope="module")
@@ -173,7 +163,7 @@ def rig(tmp_path_factory):  # type: ignore[no-untyped-def]
         rclpy.try_shutdown(context=context)
     finally:
         for pr in reversed(procs):
-            _stop(pr)
+            stop(pr)
 
 
 def _candump(seconds: float, tmp: Path, ex) -> Counter:  # type: ignore[no-untyped-def]
@@ -185,7 +175,7 @@ def _candump(seconds: float, tmp: Path, ex) -> Counter:  # type: ignore[no-untyp
             while time.monotonic() < end:
                 ex.spin_once(timeout_sec=0.02)  # keep the PD loop of the test client running
         finally:
-            _stop(proc)
+            stop(proc)
     ids: Counter = Counter()
     pat = re.compile(r"^\(([\d.]+)\) vcan0 ([0-9A-F]{3})#([0-9A-F]*)$")
     for line in out.read_text().splitlines():

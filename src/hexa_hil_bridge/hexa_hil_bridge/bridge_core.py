@@ -23,16 +23,11 @@ from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
+from hexa_kinematics.geometry import JOINT_NAMES  # the one list of drive names of the suite
+
 from . import protocol as p
 
-JOINT_NAMES: tuple[str, ...] = (
-    "drive_a1",
-    "drive_b1",
-    "drive_a2",
-    "drive_b2",
-    "drive_a3",
-    "drive_b3",
-)
+__all__ = ["JOINT_NAMES", "BridgeConfig", "BridgeCore", "BridgeError", "BridgeFault", "DriveState"]
 
 # Linux CAN error frame classes (linux/can/error.h), as python-can reports them in the id.
 CAN_ERR_CRTL = 0x00000004
