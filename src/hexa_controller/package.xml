@@ -10,9 +10,13 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>hexa_kinematics</exec_depend>
   <exec_depend>hexa_msgs_py</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
 
   <test_depend>ament_index_python</test_depend>
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-numpy</test_depend>
+  <test_depend>python3-can</test_depend>
+  <test_depend>hexa_hil_bridge</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

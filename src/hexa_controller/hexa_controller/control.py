@@ -1,0 +1,121 @@
+"""Per-drive position loop of the hexa controller (ROS-free, no clock reads).
+
+Control law (one drive; units rad, rad/s, rad/s², N·m; ``e = q_sp - q``)::
+
+    u = kp·e + I + D + kv·v_sp + ka·a_sp + friction_ff·sat(v_sp / friction_ff_band)
+    I += ki·e·dt                       (clamped to ±integrator_limit, conditional, see below)
+    D = -kd·r_f,  r_f += α (r - r_f),  α = 1 - exp(-dt / derivative_tau)
+    effort = slew(clamp(u, ±effort_limit), ±slew_limit·dt around the previous effort)
+
+* Derivative on the measurement, never on the error, so a setpoint step gives no derivative
+  kick. ``r`` is the measured rate: the drive's own velocity estimate (``derivative_source:
+  velocity``, the default: sampled on the target, so host-side jitter does not enter it), or the
+  backward difference of the measured position over ``dt`` (``position``). ``r_f`` is ``r``
+  through a first-order low-pass with time constant ``derivative_tau`` (0: no filter).
+* Velocity feedforward ``kv`` must be ``kd + b`` (b: viscous friction) for zero following error
+  on a ramp: the damping term acts on the measured rate only, so the feedforward supplies it.
+  Acceleration feedforward ``ka`` is the drive inertia J. The Coulomb term is ``friction_ff``
+  times ``v_sp / band`` clamped to ±1 (a smooth sign that does not chatter at rest).
+* Anti-windup by clamping (conditional integration): the integral term is kept within
+  ``±integrator_limit`` and, in a cycle where the output is limited (by the saturation or the
+  slew limit), the integral is not advanced if that would push further into the limit. It never
+  has to unwind after a saturated move, which is why it was chosen over back-calculation (no
+  extra tracking gain to tune).
+* Output saturation ``±effort_limit`` (default 9 N·m: the simulated drive saturates at 10, the
+  target rejects commands beyond 12) and slew limit ``slew_limit`` (N·m/s).
+
+Tuning of the defaults (target_sim's default drive; ``docs/control.md`` has the details): the
+plant is ``J s² + b s`` with J = 0.0448 kg·m², b = 0.05 N·m·s/rad, the current-loop lag of
+0.3 ms, and, in the CAN loop at 500 Hz, one cycle of transport delay plus the zero-order hold
+(a command computed from the feedback of cycle k acts during cycle k+1: 3 ms of dead time in
+all) and the target's 1 ms velocity filter. Pole placement of the delay-free PID loop at a triple
+real pole ``(s + ω)³`` gives ``kp = 3Jω²``, ``ki = Jω³``, ``kd = 3Jω - b``; ki is then cut to
+0.1·Jω³ (the PI zero at ``-ki/kp`` otherwise overshoots a step by 5-8 %, and friction needs
+little integral action). ω = 35 rad/s is the highest that keeps a phase margin above 40° and a
+gain margin above 9 dB with the lags above in the loop (frequency response of the continuous
+model with the 3 ms delay): kp = 165 N·m/rad, ki = 190 N·m/(rad·s), kd = 4.65 N·m·s/rad,
+derivative filter 0.5 ms (crossover 113 rad/s, PM 43°, GM 9.5 dB). Feedforward: kv = kd + b =
+4.70, ka = J = 0.0448, Coulomb 0.05 N·m (a little under the plant's 0.06, so it never
+over-compensates). Checked in the lockstep simulation (``test/test_closed_loop.py``): a 5° step
+settles to 2 % in 74 ms with 1.9 % overshoot (12 ms at the 9 N·m limit), and the
+circle trajectory is followed with 0.07 mrad RMS (0.54 mrad without the feedforward).
+"""
+
+from __future__ import annotations
+
+import math
+
+from .config import AxisGains
+
+__all__ = ["AxisLoop"]
+
+
+class AxisLoop:
+    """One drive's loop; :meth:`update` once per cycle, :meth:`reset` when (re)enabling."""
+
+    __slots__ = ("gains", "derivative_source", "integral", "rate", "effort", "limited", "_q_prev")
+
+    def __init__(self, gains: AxisGains | None = None, derivative_source: str = "velocity") -> None:
+        if derivative_source not in ("velocity", "position"):
+            raise ValueError(
+                f"derivative_source must be 'velocity' or 'position', got {derivative_source!r}"
+            )
+        self.gains = gains if gains is not None else AxisGains()
+        self.derivative_source = derivative_source
+        self.integral = 0.0  #: the integral term ki·∫e [N·m]
+        self.rate = 0.0  #: filtered measured rate r_f [rad/s]
+        self.effort = 0.0  #: last output [N·m]
+        self.limited = False  #: the last output was limited (saturation or slew)
+        self._q_prev: float | None = None
+
+    def reset(self, position: float | None = None, rate: float = 0.0, effort: float = 0.0) -> None:
+        """Clear the integrator; start the derivative filter at ``rate``, the slew at ``effort``."""
+        self.integral = 0.0
+        self.rate = rate if math.isfinite(rate) else 0.0
+        self.effort = effort
+        self.limited = False
+        self._q_prev = position
+
+    def update(
+        self,
+        sp_position: float,
+        sp_velocity: float,
+        sp_acceleration: float,
+        position: float,
+        velocity: float,
+        dt: float,
+    ) -> float:
+        """One cycle: setpoint and measurement in, effort [N·m] out (``dt`` in s, > 0)."""
+        g = self.gains
+        e = sp_position - position
+        # Derivative on the measurement, first-order filtered.
+        if self.derivative_source == "velocity":
+            r = velocity
+        else:
+            r = 0.0 if self._q_prev is None else (position - self._q_prev) / dt
+        self._q_prev = position
+        if g.derivative_tau > 0.0:
+            self.rate += (1.0 - math.exp(-dt / g.derivative_tau)) * (r - self.rate)
+        else:
+            self.rate = r
+        ff = g.kv * sp_velocity + g.ka * sp_acceleration
+        if g.friction_ff > 0.0:
+            ff += g.friction_ff * max(-1.0, min(1.0, sp_velocity / g.friction_ff_band))
+        base = g.kp * e - g.kd * self.rate + ff
+        il = g.integrator_limit
+        step = g.ki * e * dt
+        integral = max(-il, min(il, self.integral + step))
+        u = base + integral
+        lim = g.effort_limit
+        out = max(-lim, min(lim, u))
+        ds = g.slew_limit * dt
+        out = max(self.effort - ds, min(self.effort + ds, out))
+        self.limited = out != u
+        if self.limited and (u - out) * step > 0.0:
+            # Clamping anti-windup: do not integrate further into the limit.
+            integral = max(-il, min(il, self.integral))
+            u = base + integral
+            out = max(self.effort - ds, min(self.effort + ds, max(-lim, min(lim, u))))
+        self.integral = integral
+        self.effort = out
+        return out

@@ -1,0 +1,390 @@
+"""Supervisor state machine and the step function of the hexa controller (ROS-free).
+
+:class:`Controller` owns six :class:`~hexa_controller.control.AxisLoop` and the state machine.
+:meth:`Controller.update` is the whole control cycle: ``update(setpoints, states, dt) ->
+Commands``. It reads no clock: ``dt`` and the ages of the inputs are arguments, so the same code
+runs in real time (the node's cycle thread) and in lockstep with the simulated target (tests,
+bag replay). Not thread-safe: the node serialises calls (update and the requests) with one lock.
+
+States and transitions (each with a human-readable reason, :attr:`Controller.reason` and
+:attr:`Controller.transitions`)::
+
+    DISABLED --enable()--> ENABLING
+    ENABLING --fresh, finite feedback and setpoint near the position--> ENABLED
+    ENABLING --setpoint farther than enable_max_following_error--> DISABLED   (refused, reason)
+    ENABLING --no fresh feedback within enable_timeout--> DISABLED            (refused, reason)
+    ENABLING, ENABLED --disable()--> DISABLED
+    ENABLED --following error, stale feedback, NaN/inf, setpoint jump--> FAULT
+    DISABLED, ENABLING --NaN/inf in the inputs--> FAULT
+    FAULT --reset(), every persistent cause gone--> DISABLED
+    any --estop()--> ESTOP (latched)
+    ESTOP --reset(), every persistent cause gone--> DISABLED
+
+Forbidden (refused with a reason, the state does not change): enable() in FAULT or ESTOP,
+reset() while a cause persists, anything out of ESTOP but reset(). ENABLED is reached only
+through ENABLING.
+
+Setpoints:
+
+* While not ENABLED the output is exactly 0.0 on every axis, the integrators are cleared, and
+  the *hold setpoint* follows the measured position.
+* On enabling, if a fresh setpoint is there it must be within ``enable_max_following_error`` of
+  the measured position on every axis (else: refused, "move the setpoint to the position first");
+  without a fresh setpoint the controller holds the measured position (it never jumps).
+* While ENABLED a setpoint older than ``setpoint_max_age`` (or none) is replaced by the hold
+  setpoint: the last active position, zero velocity and acceleration (the drive stops there).
+  A setpoint that moves more than ``max_setpoint_step`` from the last active one in one cycle is
+  a FAULT (this includes a fresh setpoint far from the hold position).
+
+Faults: following error ``|q_sp - q| > max_following_error`` on any axis; feedback older than
+``feedback_max_age`` (or missing) for ``feedback_stale_cycles`` consecutive cycles; a NaN or inf in
+the setpoints or states; a setpoint jump. Following error and setpoint jump are events (gone once
+reported); NaN/inf and stale feedback persist while the latest inputs show them, and block
+reset() until they are gone. The fault reaches the output in the same cycle: the update that
+sees the cause returns zeros and state FAULT.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from collections import deque
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+from .config import NUM_AXES, ControllerConfig
+from .control import AxisLoop
+
+__all__ = [
+    "Commands",
+    "Controller",
+    "ControllerState",
+    "DriveStates",
+    "FaultCause",
+    "Setpoints",
+    "Transition",
+]
+
+_ZERO = (0.0,) * NUM_AXES
+
+
+class ControllerState(enum.Enum):
+    DISABLED = "DISABLED"
+    ENABLING = "ENABLING"
+    ENABLED = "ENABLED"
+    FAULT = "FAULT"
+    ESTOP = "ESTOP"
+
+
+class FaultCause(enum.Flag):
+    NONE = 0
+    FOLLOWING_ERROR = enum.auto()
+    FEEDBACK_STALE = enum.auto()
+    NONFINITE = enum.auto()
+    SETPOINT_JUMP = enum.auto()
+
+
+_PERSISTENT = FaultCause.FEEDBACK_STALE | FaultCause.NONFINITE
+
+
+@dataclass(frozen=True)
+class Setpoints:
+    """Drive setpoints (order A1, B1, A2, B2, A3, B3). ``age``: s since they were produced."""
+
+    positions: Sequence[float]  # rad
+    velocities: Sequence[float] | None = None  # rad/s (None: zero)
+    accelerations: Sequence[float] | None = None  # rad/s² (None: zero)
+    age: float = 0.0  # s
+
+
+@dataclass(frozen=True)
+class DriveStates:
+    """Measured drive states. ``age``: s since they were received (now - receive stamp)."""
+
+    positions: Sequence[float]  # rad, continuous
+    velocities: Sequence[float]  # rad/s
+    age: float = 0.0  # s
+
+
+@dataclass(frozen=True)
+class Commands:
+    """Output of one cycle."""
+
+    efforts: tuple[float, ...]  #: N·m, six; exactly 0.0 unless ENABLED
+    state: ControllerState
+    following_error: tuple[float, ...]  #: rad, active setpoint - measured position (0 if unknown)
+    setpoint: tuple[float, ...]  #: rad, the active position setpoint (hold or external)
+    holding: bool  #: the active setpoint is the hold setpoint (no fresh external setpoint)
+    saturated: tuple[bool, ...]  #: the output of that axis was limited this cycle
+    reason: str  #: reason of the last transition (or refusal)
+
+
+@dataclass(frozen=True)
+class Transition:
+    time: float  #: s, the controller's own time (sum of dt)
+    source: ControllerState
+    target: ControllerState
+    reason: str
+
+
+def _finite(values: Sequence[float] | None) -> bool:
+    return values is None or all(math.isfinite(v) for v in values)
+
+
+def _vec(name: str, values: Sequence[float] | None) -> tuple[float, ...] | None:
+    if values is None:
+        return None
+    out = tuple(float(v) for v in values)
+    if len(out) != NUM_AXES:
+        raise ValueError(f"{name}: need {NUM_AXES} values, got {len(out)}")
+    return out
+
+
+class Controller:
+    """Six position loops under the supervisor (see the module docstring)."""
+
+    def __init__(self, config: ControllerConfig | None = None, history: int = 100) -> None:
+        self.config = config if config is not None else ControllerConfig()
+        c = self.config
+        self.loops = [AxisLoop(c.axis(k), c.derivative_source) for k in range(NUM_AXES)]
+        self.state = ControllerState.DISABLED
+        self.reason = "initial state"
+        self.transitions: deque[Transition] = deque(maxlen=history)
+        self.causes = FaultCause.NONE  #: causes of the current FAULT (latched)
+        self.present = FaultCause.NONE  #: persistent causes seen in the latest update
+        self.time = 0.0
+        self.cycles = 0
+        self._stale = 0
+        self._enabling_since = 0.0
+        self._hold: tuple[float, ...] | None = None  # active position setpoint while ENABLED
+        self._last_q: tuple[float, ...] | None = None
+
+    # ------------------------------------------------------------------ requests
+    def enable(self) -> tuple[bool, str]:
+        """Request enabling; (accepted, message). ENABLED follows once the checks pass."""
+        s = self.state
+        if s in (ControllerState.FAULT, ControllerState.ESTOP):
+            return False, f"cannot enable in {s.value} ({self.reason}); reset first"
+        if s in (ControllerState.ENABLING, ControllerState.ENABLED):
+            return True, f"already {s.value}"
+        self._enabling_since = self.time
+        self._go(ControllerState.ENABLING, "enable requested")
+        return True, "enabling"
+
+    def disable(self) -> tuple[bool, str]:
+        s = self.state
+        if s in (ControllerState.ENABLING, ControllerState.ENABLED):
+            self._go(ControllerState.DISABLED, "disable requested")
+            return True, "disabled"
+        return True, f"nothing to disable ({s.value})"
+
+    def estop(self) -> tuple[bool, str]:
+        """E-stop: zero output from the next update on, latched until :meth:`reset`."""
+        if self.state != ControllerState.ESTOP:
+            self._go(ControllerState.ESTOP, "e-stop requested (latched until reset)")
+        return True, "e-stop latched"
+
+    def reset(self) -> tuple[bool, str]:
+        """Leave FAULT or ESTOP for DISABLED, if no persistent cause is present."""
+        s = self.state
+        if s not in (ControllerState.FAULT, ControllerState.ESTOP):
+            return True, f"nothing to reset ({s.value})"
+        if self.present:
+            return False, f"cannot reset {s.value}: {self._describe(self.present)} still present"
+        self.causes = FaultCause.NONE
+        self._go(ControllerState.DISABLED, f"reset from {s.value}")
+        return True, "reset"
+
+    # ------------------------------------------------------------------ the cycle
+    def update(
+        self, setpoints: Setpoints | None, states: DriveStates | None, dt: float
+    ) -> Commands:
+        """One control cycle (``dt`` s since the last call; setpoints/states may be None)."""
+        if not (math.isfinite(dt) and dt > 0.0):
+            raise ValueError(f"dt must be a positive number of seconds, got {dt!r}")
+        c = self.config
+        self.time += dt
+        self.cycles += 1
+        q = qd = None
+        if states is not None:
+            q = _vec("states.positions", states.positions)
+            qd = _vec("states.velocities", states.velocities)
+        sp = spv = spa = None
+        sp_age = math.inf
+        if setpoints is not None:
+            sp = _vec("setpoints.positions", setpoints.positions)
+            spv = _vec("setpoints.velocities", setpoints.velocities)
+            spa = _vec("setpoints.accelerations", setpoints.accelerations)
+            sp_age = setpoints.age
+        # ---- causes present in these inputs
+        nonfinite: list[str] = []
+        if states is not None and not (_finite(q) and _finite(qd) and math.isfinite(states.age)):
+            nonfinite.append("states")
+        if setpoints is not None and not (
+            _finite(sp) and _finite(spv) and _finite(spa) and not math.isnan(sp_age)
+        ):
+            nonfinite.append("setpoints")
+        fresh = states is not None and not nonfinite and states.age <= c.feedback_max_age
+        self._stale = 0 if fresh else self._stale + 1
+        present = FaultCause.NONE
+        if nonfinite:
+            present |= FaultCause.NONFINITE
+        if not fresh:
+            present |= FaultCause.FEEDBACK_STALE
+        self.present = present
+        if q is not None and not nonfinite:
+            self._last_q = q
+        sp_fresh = sp is not None and "setpoints" not in nonfinite and sp_age <= c.setpoint_max_age
+
+        s = self.state
+        if nonfinite and s in (
+            ControllerState.DISABLED,
+            ControllerState.ENABLING,
+            ControllerState.ENABLED,
+        ):
+            self._fault(FaultCause.NONFINITE, f"NaN or inf in the {' and '.join(nonfinite)}")
+            return self._zero(None)
+
+        if s == ControllerState.ENABLING:
+            if not fresh:
+                waited = self.time - self._enabling_since
+                if waited > c.enable_timeout:
+                    self._go(
+                        ControllerState.DISABLED,
+                        f"enable refused: no fresh feedback within {c.enable_timeout:g} s",
+                    )
+                return self._zero(sp if sp_fresh else None)
+            assert q is not None and qd is not None
+            if sp_fresh:
+                assert sp is not None
+                gap = [a - b for a, b in zip(sp, q, strict=True)]
+                k = max(range(NUM_AXES), key=lambda i: abs(gap[i]))
+                if abs(gap[k]) > c.enable_max_following_error:
+                    self._go(
+                        ControllerState.DISABLED,
+                        f"enable refused: setpoint of axis {k} is {gap[k]:+.4f} rad from its "
+                        f"position (limit {c.enable_max_following_error:g} rad); "
+                        "move the setpoint to the position first",
+                    )
+                    return self._zero(sp)
+                self._hold = sp
+                why = "setpoint within tolerance of the position"
+            else:
+                self._hold = q
+                why = "no fresh setpoint: holding the measured position"
+            for loop, qk, vk in zip(self.loops, q, qd, strict=True):
+                loop.reset(qk, vk, 0.0)
+            self._go(ControllerState.ENABLED, f"enabled ({why})")
+            s = self.state
+            # fall through: the first enabled cycle computes an output
+
+        if s != ControllerState.ENABLED:
+            return self._zero(sp if sp_fresh else None)
+
+        # ---- ENABLED
+        assert self._hold is not None
+        if not fresh:
+            if self._stale >= c.feedback_stale_cycles or self._last_q is None:
+                self._fault(
+                    FaultCause.FEEDBACK_STALE,
+                    f"feedback stale for {self._stale} cycles "
+                    f"(older than {c.feedback_max_age:g} s)",
+                )
+                return self._zero(None)
+            # Stale but within the allowance: the last measurement stands in.
+        if q is None or qd is None:
+            q, qd = self._last_q, (0.0,) * NUM_AXES
+        assert q is not None and qd is not None
+        if sp_fresh:
+            assert sp is not None
+            target = sp
+            vel = spv if spv is not None else _ZERO
+            acc = spa if spa is not None else _ZERO
+            holding = False
+        else:
+            target, vel, acc, holding = self._hold, _ZERO, _ZERO, True
+        jump = [abs(a - b) for a, b in zip(target, self._hold, strict=True)]
+        k = max(range(NUM_AXES), key=lambda i: jump[i])
+        if jump[k] > c.max_setpoint_step:
+            self._fault(
+                FaultCause.SETPOINT_JUMP,
+                f"setpoint of axis {k} jumped {jump[k]:.4f} rad in one cycle "
+                f"(limit {c.max_setpoint_step:g} rad)",
+            )
+            return self._zero(target)
+        self._hold = target
+        err = tuple(a - b for a, b in zip(target, q, strict=True))
+        k = max(range(NUM_AXES), key=lambda i: abs(err[i]))
+        if abs(err[k]) > c.max_following_error:
+            self._fault(
+                FaultCause.FOLLOWING_ERROR,
+                f"following error of axis {k} is {err[k]:+.4f} rad "
+                f"(limit {c.max_following_error:g} rad)",
+            )
+            return self._zero(target)
+        efforts = tuple(
+            loop.update(target[i], vel[i], acc[i], q[i], qd[i], dt)
+            for i, loop in enumerate(self.loops)
+        )
+        return Commands(
+            efforts,
+            self.state,
+            err,
+            target,
+            holding,
+            tuple(loop.limited for loop in self.loops),
+            self.reason,
+        )
+
+    # ------------------------------------------------------------------ internals
+    def _zero(self, target: tuple[float, ...] | None) -> Commands:
+        for loop in self.loops:
+            loop.reset()
+        q = self._last_q
+        if q is None:
+            err, active = _ZERO, _ZERO
+        elif target is None:
+            err, active = _ZERO, q
+        else:
+            err, active = tuple(a - b for a, b in zip(target, q, strict=True)), target
+        if self.state != ControllerState.ENABLED:
+            self._hold = None
+        return Commands(
+            _ZERO, self.state, err, active, target is None, (False,) * NUM_AXES, self.reason
+        )
+
+    def _fault(self, cause: FaultCause, reason: str) -> None:
+        self.causes |= cause
+        if self.state not in (ControllerState.FAULT, ControllerState.ESTOP):
+            self._go(ControllerState.FAULT, reason)
+
+    def _go(self, target: ControllerState, reason: str) -> None:
+        self.transitions.append(Transition(self.time, self.state, target, reason))
+        self.state = target
+        self.reason = reason
+        if target != ControllerState.ENABLED:
+            self._hold = None
+            for loop in self.loops:
+                loop.reset()
+
+    @staticmethod
+    def _describe(causes: FaultCause) -> str:
+        names = {
+            FaultCause.FEEDBACK_STALE: "stale or missing feedback",
+            FaultCause.NONFINITE: "NaN/inf in the inputs",
+            FaultCause.FOLLOWING_ERROR: "following error",
+            FaultCause.SETPOINT_JUMP: "setpoint jump",
+        }
+        return ", ".join(text for flag, text in names.items() if flag & causes) or "none"
+
+    def diagnostics(self) -> dict[str, object]:
+        """Key values for /diagnostics."""
+        return {
+            "state": self.state.value,
+            "reason": self.reason,
+            "fault_causes": self._describe(self.causes),
+            "present_causes": self._describe(self.present),
+            "stale_cycles": self._stale,
+            "cycles": self.cycles,
+            "transitions": len(self.transitions),
+        }
