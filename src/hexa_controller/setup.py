@@ -20,5 +20,5 @@ setup(
     description="Trajectory/setpoint controller of the hexa 6-DOF parallel mechanism.",
     license="Apache-2.0",
     tests_require=["pytest"],
-    entry_points={"console_scripts": []},
+    entry_points={"console_scripts": ["controller = hexa_controller.controller_node:main"]},
 )

@@ -33,6 +33,7 @@ setup(
     tests_require=["pytest"],
     entry_points={
         "console_scripts": [
+            "ik_service = hexa_kinematics.ik_service_node:main",
             "workspace = hexa_kinematics.workspace:main",
             "bench = hexa_kinematics.bench:main",
         ],

@@ -5,6 +5,7 @@ over DDS from its own process. Exits on SIGINT/SIGTERM, or by itself after --max
 """
 
 import argparse
+import dataclasses
 import signal
 import sys
 import time
@@ -23,12 +24,22 @@ def main() -> int:
     ap.add_argument("--channel", default="hexa_test")
     ap.add_argument("--max-seconds", type=float, default=60.0)
     ap.add_argument("--publish-can-frames", action="store_true")
+    ap.add_argument(
+        "--command-timeout",
+        type=float,
+        default=0.1,
+        help="target watchdog (s); relaxed from the firmware's 20 ms: these tests share 2 cores",
+    )
     args = ap.parse_args()
 
     rclpy.init()
     signal.signal(signal.SIGTERM, lambda *_: rclpy.try_shutdown())
     target_bus = can.Bus(interface="virtual", channel=args.channel)
-    sim = TargetSim(target_bus, TargetConfig())
+    config = TargetConfig()
+    config = dataclasses.replace(
+        config, firmware=dataclasses.replace(config.firmware, command_timeout=args.command_timeout)
+    )
+    sim = TargetSim(target_bus, config)
     sim.start()
     node = HilBridgeNode(
         parameter_overrides=[

@@ -95,8 +95,8 @@ class ControllerConfig:
     enable_max_following_error: float = 0.01  #: rad, |setpoint - position| allowed to enable
     max_following_error: float = 0.2  #: rad, beyond it while enabled: FAULT
     max_setpoint_step: float = 0.15  #: rad, setpoint change per cycle beyond it: FAULT
-    feedback_max_age: float = 0.005  #: s, older feedback is stale
-    feedback_stale_cycles: int = 3  #: consecutive stale cycles while enabled: FAULT
+    feedback_max_age: float = 0.010  #: s, older feedback is stale (5 cycles: DDS hops jitter)
+    feedback_stale_cycles: int = 5  #: consecutive stale cycles while enabled: FAULT
     setpoint_max_age: float = 0.05  #: s, older setpoints: hold the last setpoint, v = a = 0
     enable_timeout: float = 0.5  #: s, ENABLING gives up (DISABLED) without fresh feedback
 

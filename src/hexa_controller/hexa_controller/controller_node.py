@@ -1,0 +1,270 @@
+"""``controller``: per-axis control loops at a fixed rate (a thin node around the ROS-free core).
+
+Subscribes ``/hexa/drive_setpoints`` and ``/hexa/drive_states`` (sensor_msgs/JointState), publishes
+``/hexa/drive_commands`` (JointState, effort in N·m) from a thread sleeping to absolute deadlines
+(rclpy timers drop ticks, DESIGN.md §4). The newest setpoint and state are handed to the thread
+under a lock, so the loop never waits for DDS. Services: ``/hexa/controller/enable``
+(std_srvs/SetBool), ``/hexa/controller/estop`` and ``/hexa/controller/reset`` (std_srvs/Trigger).
+With ``manage_bridge`` (default) these also drive the HIL bridge: enable = bridge reset, then
+bridge enable; disable and e-stop are passed on. ``/diagnostics``: state and reason, loop period
+p50/p99/max, overruns, execution time, per-axis following error.
+
+Every parameter of :class:`hexa_controller.config.ControllerConfig` is a ROS parameter (per-axis
+ones take a number or a list of six); ``--params-file config/controller.yaml`` loads the defaults.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import threading
+import time
+from typing import Any
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_srvs.srv import SetBool, Trigger
+
+from .config import ControllerConfig, ControllerConfigError
+from .supervisor import Controller, ControllerState, DriveStates, Setpoints
+
+JOINT_NAMES = ("drive_a1", "drive_b1", "drive_a2", "drive_b2", "drive_a3", "drive_b3")
+
+
+def _ordered(msg: JointState, field: str) -> list[float] | None:
+    """``field`` of a JointState in JOINT_NAMES order, or None if names/lengths do not fit."""
+    values = list(getattr(msg, field))
+    names = list(msg.name)
+    if len(values) != len(names) or sorted(names) != sorted(JOINT_NAMES):
+        return None
+    by = dict(zip(names, values, strict=True))
+    return [float(by[n]) for n in JOINT_NAMES]
+
+
+class ControllerNode(Node):
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__("controller", **kwargs)
+        defaults = ControllerConfig().as_ros_params()
+        for name, value in defaults.items():
+            self.declare_parameter(name, value, ParameterDescriptor(dynamic_typing=True))
+        self.declare_parameter(
+            "manage_bridge",
+            True,
+            ParameterDescriptor(
+                description="enable/disable/e-stop the hil_bridge (and so the target) too"
+            ),
+        )
+        self.declare_parameter("diagnostics_period", 1.0)
+        values = {n: self.get_parameter(n).value for n in defaults}
+        self.config = ControllerConfig.from_mapping(values)  # ControllerConfigError names the key
+        self.core = Controller(self.config)
+        self.lock = threading.Lock()
+        self._setpoint: tuple[list[float], list[float] | None, float] | None = None
+        self._state: tuple[list[float], list[float], float] | None = None
+        self.rejected_inputs = 0
+        self.periods: list[float] = []
+        self.exec_times: list[float] = []
+        self.overruns = 0
+        self.nonzero_while_disabled = 0  # must stay 0: checked by tests
+        self.last = None
+        self.pub = self.create_publisher(JointState, "/hexa/drive_commands", 10)
+        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self.create_subscription(JointState, "/hexa/drive_setpoints", self._on_setpoint, 10)
+        self.create_subscription(JointState, "/hexa/drive_states", self._on_state, 10)
+        self.create_service(SetBool, "/hexa/controller/enable", self._srv_enable)
+        self.create_service(Trigger, "/hexa/controller/estop", self._srv_estop)
+        self.create_service(Trigger, "/hexa/controller/reset", self._srv_reset)
+        self._bridge = bool(self.get_parameter("manage_bridge").value)
+        self._cli_enable = self.create_client(SetBool, "/hexa/hil_bridge/enable")
+        self._cli_estop = self.create_client(Trigger, "/hexa/hil_bridge/estop")
+        self._cli_reset = self.create_client(Trigger, "/hexa/hil_bridge/reset")
+        self.create_timer(float(self.get_parameter("diagnostics_period").value), self._diagnostics)
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._loop, name="controller_loop", daemon=True)
+        self._thread.start()
+
+    # ------------------------------------------------------------------ inputs (executor thread)
+    def _on_setpoint(self, msg: JointState) -> None:
+        pos = _ordered(msg, "position")
+        if pos is None:
+            self.rejected_inputs += 1
+            self.get_logger().warning(
+                "drive_setpoints rejected: names must be drive_a1..drive_b3 with one position each",
+                throttle_duration_sec=1.0,
+            )
+            return
+        vel = _ordered(msg, "velocity") if len(msg.velocity) else None
+        with self.lock:
+            self._setpoint = (pos, vel, time.monotonic())
+
+    def _on_state(self, msg: JointState) -> None:
+        pos = _ordered(msg, "position")
+        vel = _ordered(msg, "velocity")
+        if pos is None or vel is None:
+            self.rejected_inputs += 1
+            return
+        with self.lock:
+            self._state = (pos, vel, time.monotonic())
+
+    # ------------------------------------------------------------------ the loop
+    def _loop(self) -> None:
+        dt = 1.0 / self.config.rate_hz
+        deadline = time.monotonic()
+        last = None
+        while not self._stop.is_set():
+            deadline += dt
+            delay = deadline - time.monotonic()
+            if delay > 0:
+                time.sleep(delay)
+            elif delay < -dt:
+                self.overruns += 1
+                deadline = time.monotonic()
+            t0 = time.monotonic()
+            step = dt if last is None else t0 - last
+            if last is not None and len(self.periods) < 200_000:
+                self.periods.append(t0 - last)
+            last = t0
+            try:
+                self._cycle(t0, step)
+            except Exception as exc:  # noqa: BLE001 - the loop must never die
+                self.get_logger().error(f"control cycle failed: {exc!r}", throttle_duration_sec=1.0)
+            if len(self.exec_times) < 200_000:
+                self.exec_times.append(time.monotonic() - t0)
+
+    def _cycle(self, now: float, dt: float) -> None:
+        with self.lock:
+            sp, st = self._setpoint, self._state
+            setpoints = None if sp is None else Setpoints(sp[0], sp[1], None, now - sp[2])
+            states = None if st is None else DriveStates(st[0], st[1], now - st[2])
+            cmd = self.core.update(setpoints, states, dt)
+            self.last = cmd
+        if cmd.state != ControllerState.ENABLED and any(e != 0.0 for e in cmd.efforts):
+            self.nonzero_while_disabled += 1  # the core guarantees zeros; count, never hide
+            efforts = [0.0] * 6
+        else:
+            efforts = list(cmd.efforts)
+        msg = JointState()
+        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.name = list(JOINT_NAMES)
+        msg.effort = efforts
+        self.pub.publish(msg)
+
+    # ------------------------------------------------------------------ services
+    def _call_bridge(self, client: Any, request: Any, then: Any = None) -> None:
+        if not self._bridge:
+            return
+        if not client.service_is_ready():
+            self.get_logger().warning(
+                f"{client.srv_name} is not available", throttle_duration_sec=2
+            )
+            return
+        future = client.call_async(request)
+        if then is not None:
+            future.add_done_callback(lambda f: then())
+
+    def _srv_enable(self, req: SetBool.Request, res: SetBool.Response) -> SetBool.Response:
+        with self.lock:
+            ok, message = self.core.enable() if req.data else self.core.disable()
+        res.success, res.message = ok, message
+        if ok and req.data:
+            # Bridge: acknowledge a target reboot / old faults, then enable the target.
+            self._call_bridge(
+                self._cli_reset,
+                Trigger.Request(),
+                then=lambda: self._call_bridge(self._cli_enable, SetBool.Request(data=True)),
+            )
+        elif not req.data:
+            self._call_bridge(self._cli_enable, SetBool.Request(data=False))
+        return res
+
+    def _srv_estop(self, req: Trigger.Request, res: Trigger.Response) -> Trigger.Response:
+        with self.lock:
+            res.success, res.message = self.core.estop()
+        self._call_bridge(self._cli_estop, Trigger.Request())
+        return res
+
+    def _srv_reset(self, req: Trigger.Request, res: Trigger.Response) -> Trigger.Response:
+        with self.lock:
+            res.success, res.message = self.core.reset()
+        if res.success:
+            self._call_bridge(self._cli_reset, Trigger.Request())
+        return res
+
+    # ------------------------------------------------------------------ diagnostics
+    def _diagnostics(self) -> None:
+        with self.lock:
+            cmd = self.last
+            extra = self.core.diagnostics()
+        p = sorted(self.periods[-5000:])
+        e = sorted(self.exec_times[-5000:])
+
+        def pct(v: list[float], q: float) -> float:
+            return round(v[min(len(v) - 1, int(q * len(v)))] * 1e6, 1) if v else -1.0
+
+        d = DiagnosticStatus()
+        d.name = "hexa/controller"
+        d.hardware_id = "controller"
+        state = cmd.state if cmd is not None else ControllerState.DISABLED
+        if state in (ControllerState.FAULT, ControllerState.ESTOP):
+            d.level = DiagnosticStatus.ERROR
+        else:
+            d.level = DiagnosticStatus.OK
+        d.message = f"{state.name}: {cmd.reason if cmd is not None else 'starting'}"
+        vals: dict[str, Any] = {
+            "state": state.name,
+            "rate_hz": self.config.rate_hz,
+            "period_p50_us": pct(p, 0.5),
+            "period_p99_us": pct(p, 0.99),
+            "period_max_us": pct(p, 1.0),
+            "overruns": self.overruns,
+            "exec_p50_us": pct(e, 0.5),
+            "exec_max_us": pct(e, 1.0),
+            "rejected_inputs": self.rejected_inputs,
+            "nonzero_while_disabled": self.nonzero_while_disabled,
+        }
+        if cmd is not None:
+            for name, fe in zip(JOINT_NAMES, cmd.following_error, strict=True):
+                vals[f"following_error_{name}_mrad"] = (
+                    round(fe * 1e3, 4) if math.isfinite(fe) else fe
+                )
+        vals.update({k: v for k, v in extra.items() if k not in vals})
+        d.values = [KeyValue(key=str(k), value=str(v)) for k, v in vals.items()]
+        arr = DiagnosticArray()
+        arr.header.stamp = self.get_clock().now().to_msg()
+        arr.status = [d]
+        self.pub_diag.publish(arr)
+
+    def shutdown(self) -> None:
+        self._stop.set()
+        self._thread.join(timeout=2.0)
+
+
+def main(args: list[str] | None = None) -> int:
+    rclpy.init(args=args)
+    try:
+        node = ControllerNode()
+    except (ControllerConfigError, ValueError, TypeError) as exc:
+        print(f"controller: invalid parameters: {exc}", file=sys.stderr)
+        rclpy.try_shutdown()
+        return 2
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    try:
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.shutdown()
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,19 @@
+# ROS parameters of the ik_service node (installed to share/hexa_kinematics/config).
+# Use: ros2 run hexa_kinematics ik_service --ros-args --params-file <this file>
+# These are the node's built-in defaults; invalid values stop the node at start with a message
+# naming the parameter and the rule.
+ik_service:
+  ros__parameters:
+    geometry_file: ""          # geometry YAML; empty: the package's config/geometry.yaml
+    control_rate: 500.0        # Hz: rate of /hexa/drive_setpoints (10..2000)
+    fk_max_jump: 0.01          # m: an FK estimate further than this from the last one is a branch jump
+    marker_rate: 10.0          # Hz: rate of /hexa/markers (0: off)
+    diagnostics_period: 1.0    # s: period of /diagnostics
+    linear_velocity: 0.05      # m/s: platform speed limit
+    linear_acceleration: 0.5   # m/s^2
+    linear_jerk: 10.0          # m/s^3
+    angular_velocity: 0.5      # rad/s: platform angular speed limit
+    angular_acceleration: 5.0  # rad/s^2
+    angular_jerk: 100.0        # rad/s^3
+    drive_velocity: 3.0        # rad/s: limit of every drive
+    drive_acceleration: 40.0   # rad/s^2: limit of every drive

@@ -1,0 +1,516 @@
+"""``ik_service``: pose goals from other ROS nodes -> validated, time-parameterised drive setpoints.
+
+A thin node around the ROS-free core (:mod:`hexa_kinematics.motion`, :func:`inverse`,
+:func:`forward`):
+
+- services ``/hexa/solve_ik`` (hexa_msgs_py/SolveIK) and ``/hexa/solve_fk`` (SolveFK);
+- goals ``/hexa/goal_pose`` (geometry_msgs/PoseStamped) and ``/hexa/goal_path`` (nav_msgs/Path,
+  pose stamps = arrival times: relative to the path's header stamp, or, when that is zero, seconds
+  from receipt; a zero pose stamp = as soon as the limits allow). Frame ``hexa_base`` or empty;
+- ``/hexa/drive_setpoints`` (sensor_msgs/JointState, position + velocity) streamed at
+  ``control_rate`` from a thread sleeping to absolute deadlines (rclpy timers drop ticks); when idle
+  it holds the last setpoint;
+- ``/hexa/goal_status`` (actionlib_msgs/GoalStatus: ACTIVE = accepted, REJECTED with the reason in
+  ``text``, SUCCEEDED = reached, PREEMPTED);
+- state estimation: ``/hexa/drive_states`` -> ``/hexa/platform_pose`` (PoseStamped, FK warm-started
+  from the last solution) and ``/hexa/markers`` (visualization_msgs/MarkerArray);
+- ``/diagnostics``: loop statistics, goals, FK health.
+
+A rejected goal never changes the setpoint stream: every sample of a motion is checked before the
+first one is sent.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import threading
+import time
+from dataclasses import fields
+from pathlib import Path as FsPath
+from typing import Any
+
+import numpy as np
+import rclpy
+from actionlib_msgs.msg import GoalStatus
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import Point, PoseStamped
+from geometry_msgs.msg import Pose as PoseMsg
+from nav_msgs.msg import Path
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from visualization_msgs.msg import Marker, MarkerArray
+
+from hexa_msgs_py.srv import SolveFK, SolveIK
+
+from .errors import KinematicsError
+from .forward import forward, forward_all
+from .geometry import JOINT_NAMES, Geometry, default_geometry_path
+from .inverse import inverse
+from .jacobian import condition_number
+from .motion import MotionLimits, Trajectory, plan_motion, plan_path
+from .pose import Pose
+
+FRAME = "hexa_base"
+
+PARAMETERS: dict[str, tuple[Any, str]] = {
+    "geometry_file": ("", "geometry YAML (empty: the package's config/geometry.yaml)"),
+    "control_rate": (500.0, "Hz: rate of /hexa/drive_setpoints (10..2000)"),
+    "fk_max_jump": (0.01, "m: an FK estimate further than this from the last one is a branch jump"),
+    "marker_rate": (10.0, "Hz: rate of /hexa/markers (0: off)"),
+    "diagnostics_period": (1.0, "s: period of /diagnostics"),
+    "linear_velocity": (0.05, "m/s: platform speed limit"),
+    "linear_acceleration": (0.5, "m/s^2"),
+    "linear_jerk": (10.0, "m/s^3"),
+    "angular_velocity": (0.5, "rad/s: platform angular speed limit"),
+    "angular_acceleration": (5.0, "rad/s^2"),
+    "angular_jerk": (100.0, "rad/s^3"),
+    "drive_velocity": (3.0, "rad/s: limit of every drive"),
+    "drive_acceleration": (40.0, "rad/s^2: limit of every drive"),
+}
+
+
+class ConfigError(ValueError):
+    """A parameter of the node is invalid (the message names it and the rule)."""
+
+
+def pose_from_msg(msg: PoseMsg) -> Pose:
+    """Validated :class:`Pose` from a geometry_msgs/Pose (ValueError with the reason if bad)."""
+    p, o = msg.position, msg.orientation
+    return Pose((p.x, p.y, p.z), (o.x, o.y, o.z, o.w))
+
+
+def pose_to_msg(pose: Pose) -> PoseMsg:
+    m = PoseMsg()
+    m.position.x, m.position.y, m.position.z = (float(v) for v in pose.position)
+    q = pose.quaternion
+    m.orientation.x, m.orientation.y, m.orientation.z, m.orientation.w = (float(v) for v in q)
+    return m
+
+
+def _stamp_s(stamp: Any) -> float:
+    return float(stamp.sec) + float(stamp.nanosec) * 1e-9
+
+
+class Stream:
+    """The setpoint state shared by the goal callbacks and the streaming thread (under a lock)."""
+
+    def __init__(self, pose: Pose, angles: tuple[float, ...]) -> None:
+        self.pose = pose
+        self.angles: tuple[float, ...] = angles
+        self.velocity: tuple[float, ...] = (0.0,) * 6
+        self.traj: Trajectory | None = None
+        self.t0 = 0.0  # monotonic start time of traj
+        self.goal_id = ""
+        self.goal_stamp: Any = None
+
+
+class IkServiceNode(Node):
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__("ik_service", **kwargs)
+        for name, (default, description) in PARAMETERS.items():
+            self.declare_parameter(name, default, ParameterDescriptor(description=description))
+        self.geometry, self.limits, self.rate = self._read_config()
+        home = self.geometry.home_pose()
+        self.lock = threading.Lock()
+        self.stream = Stream(home, tuple(inverse(self.geometry, home)))
+        self.stream.angles = tuple(self.stream.angles)
+        self.goal_counter = 0
+        self.counts = {"accepted": 0, "rejected": 0, "reached": 0, "preempted": 0}
+        self.last_reject = "none"
+        self.fk_pose: Pose | None = None
+        self.fk_angles: list[float] | None = None
+        self.fk_failures = 0
+        self.fk_last_error = "none"
+        self.periods: list[float] = []
+        self.missed_ticks = 0
+        self.first_setpoint_latency: list[float] = []
+        self._goal_received_at: float | None = None
+
+        self.pub_sp = self.create_publisher(JointState, "/hexa/drive_setpoints", 10)
+        self.pub_status = self.create_publisher(GoalStatus, "/hexa/goal_status", 200)
+        self.pub_pose = self.create_publisher(PoseStamped, "/hexa/platform_pose", 10)
+        self.pub_markers = self.create_publisher(MarkerArray, "/hexa/markers", 2)
+        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self.create_service(SolveIK, "/hexa/solve_ik", self._srv_ik)
+        self.create_service(SolveFK, "/hexa/solve_fk", self._srv_fk)
+        # Deep queues: a burst of goals must not be dropped before it is answered.
+        self.create_subscription(PoseStamped, "/hexa/goal_pose", self._on_goal_pose, 200)
+        self.create_subscription(Path, "/hexa/goal_path", self._on_goal_path, 20)
+        self.create_subscription(JointState, "/hexa/drive_states", self._on_drive_states, 10)
+        self.create_timer(float(self.get_parameter("diagnostics_period").value), self._diagnostics)
+        marker_rate = float(self.get_parameter("marker_rate").value)
+        if marker_rate > 0:
+            self.create_timer(1.0 / marker_rate, self._markers)
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._stream_loop, name="ik_stream", daemon=True)
+        self._thread.start()
+
+    # ------------------------------------------------------------------ configuration
+    def _read_config(self) -> tuple[Geometry, MotionLimits, float]:
+        value = {n: self.get_parameter(n).value for n in PARAMETERS}
+        path = value["geometry_file"] or str(default_geometry_path())
+        if not FsPath(path).is_file():
+            raise ConfigError(f"parameter geometry_file: no such file {path!r}")
+        geometry = Geometry.from_yaml(path)  # GeometryError names the key and the rule
+        rate = float(value["control_rate"])
+        if not 10.0 <= rate <= 2000.0:
+            raise ConfigError(f"parameter control_rate = {rate} must be in [10, 2000] Hz")
+        if not float(value["fk_max_jump"]) > 0:
+            raise ConfigError("parameter fk_max_jump must be > 0 m")
+        limit_names = [f.name for f in fields(MotionLimits)]
+        limits = MotionLimits.from_mapping({k: float(value[k]) for k in limit_names if k in value})
+        return geometry, limits, rate
+
+    # ------------------------------------------------------------------ streaming thread
+    def _stream_loop(self) -> None:
+        dt = 1.0 / self.rate
+        deadline = time.monotonic()
+        last = None
+        while not self._stop.is_set():
+            deadline += dt
+            delay = deadline - time.monotonic()
+            if delay > 0:
+                time.sleep(delay)
+            elif delay < -dt:
+                missed = int(-delay / dt)
+                self.missed_ticks += missed
+                deadline += missed * dt
+            now = time.monotonic()
+            if last is not None and len(self.periods) < 100_000:
+                self.periods.append(now - last)
+            last = now
+            try:
+                self._tick(now)
+            except Exception as exc:  # noqa: BLE001 - the stream must never die
+                self.get_logger().error(f"setpoint tick failed: {exc!r}", throttle_duration_sec=1.0)
+
+    def _tick(self, now: float) -> None:
+        reached = None
+        with self.lock:
+            s = self.stream
+            if s.traj is not None:
+                k = int(round((now - s.t0) / s.traj.dt))
+                n = len(s.traj.times)
+                if k >= n - 1:
+                    k = n - 1
+                k = max(k, 0)
+                s.angles = tuple(float(v) for v in s.traj.angles[k])
+                s.velocity = tuple(float(v) for v in s.traj.velocities[k])
+                s.pose = Pose._trusted(
+                    tuple(float(v) for v in s.traj.positions[k]),  # type: ignore[arg-type]
+                    tuple(float(v) for v in s.traj.quaternions[k]),  # type: ignore[arg-type]
+                )
+                if k == n - 1:
+                    s.velocity = (0.0,) * 6
+                    reached = (s.goal_id, s.goal_stamp)
+                    s.traj = None
+            angles, velocity = s.angles, s.velocity
+            first = self._goal_received_at
+            self._goal_received_at = None
+        msg = JointState()
+        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.name = list(JOINT_NAMES)
+        msg.position = list(angles)
+        msg.velocity = list(velocity)
+        self.pub_sp.publish(msg)
+        if first is not None:
+            self.first_setpoint_latency.append(time.monotonic() - first)
+        if reached is not None:
+            self.counts["reached"] += 1
+            self._status(reached[0], reached[1], GoalStatus.SUCCEEDED, "reached")
+
+    # ------------------------------------------------------------------ goals
+    def _status(self, goal_id: str, stamp: Any, status: int, text: str) -> None:
+        m = GoalStatus()
+        m.goal_id.id = goal_id
+        if stamp is not None:
+            m.goal_id.stamp = stamp
+        m.status = status
+        m.text = text
+        self.pub_status.publish(m)
+
+    def _reject(self, goal_id: str, stamp: Any, reason: str) -> None:
+        self.counts["rejected"] += 1
+        self.last_reject = reason
+        self.get_logger().warning(f"goal {goal_id} rejected: {reason}", throttle_duration_sec=0.5)
+        self._status(goal_id, stamp, GoalStatus.REJECTED, reason)
+
+    def _check_frame(self, frame_id: str) -> None:
+        if frame_id not in ("", FRAME):
+            raise ValueError(
+                f"frame_id {frame_id!r} is not {FRAME!r} (or empty): there is no tf here, goals "
+                f"must be given in {FRAME}"
+            )
+
+    def _check_reachable(self, pose: Pose, angles: tuple[float, ...], what: str) -> None:
+        """The goal pose itself first: its own error is clearer than one along the way."""
+        try:
+            inverse(self.geometry, pose, angles)
+        except KinematicsError as exc:
+            raise ValueError(f"{what} is unreachable: {exc}") from None
+
+    def _start_state(self) -> tuple[Pose, tuple[float, ...], Any]:
+        """Where a new motion starts: the setpoint the stream sends next, with its twist."""
+        with self.lock:
+            s = self.stream
+            if s.traj is None:
+                return s.pose, s.angles, None
+            k = min(
+                len(s.traj.times) - 1, max(0, int(round((time.monotonic() - s.t0) / s.traj.dt)) + 1)
+            )
+            pose, twist = s.traj.state_at(float(s.traj.times[k]))
+            return pose, tuple(float(v) for v in s.traj.angles[k]), twist
+
+    def _accept(self, goal_id: str, stamp: Any, traj: Trajectory, received: float) -> None:
+        with self.lock:
+            self._goal_received_at = received  # the next tick measures goal -> first setpoint
+            s = self.stream
+            old = (s.goal_id, s.goal_stamp) if s.traj is not None else None
+            s.traj = traj
+            s.t0 = time.monotonic()
+            s.goal_id, s.goal_stamp = goal_id, stamp
+        self.counts["accepted"] += 1
+        if old is not None:
+            self.counts["preempted"] += 1
+            self._status(old[0], old[1], GoalStatus.PREEMPTED, f"preempted by {goal_id}")
+        self._status(
+            goal_id,
+            stamp,
+            GoalStatus.ACTIVE,
+            f"accepted: {traj.duration:.3f} s, {len(traj.times)} samples",
+        )
+
+    def _on_goal_pose(self, msg: PoseStamped) -> None:
+        received = time.monotonic()
+        self.goal_counter += 1
+        goal_id = f"pose-{self.goal_counter}"
+        stamp = getattr(getattr(msg, "header", None), "stamp", None)
+        try:
+            self._check_frame(msg.header.frame_id)
+            goal = pose_from_msg(msg.pose)
+            start, angles, twist = self._start_state()
+            self._check_reachable(goal, angles, "goal")
+            traj = plan_motion(
+                self.geometry,
+                start,
+                goal,
+                self.limits,
+                dt=1.0 / self.rate,
+                start_angles=angles,
+                start_twist=twist,
+            )
+        except Exception as exc:  # noqa: BLE001 - any bad goal is rejected, never raised
+            self._reject(goal_id, stamp, str(exc) or type(exc).__name__)
+            return
+        self._accept(goal_id, stamp, traj, received)
+
+    def _on_goal_path(self, msg: Path) -> None:
+        received = time.monotonic()
+        self.goal_counter += 1
+        goal_id = f"path-{self.goal_counter}"
+        stamp = getattr(getattr(msg, "header", None), "stamp", None)
+        try:
+            self._check_frame(msg.header.frame_id)
+            if not msg.poses:
+                raise ValueError("the path has no poses")
+            t_ref = _stamp_s(msg.header.stamp)
+            waypoints: list[tuple[Pose, float | None]] = []
+            for i, ps in enumerate(msg.poses):
+                self._check_frame(ps.header.frame_id)
+                try:
+                    pose = pose_from_msg(ps.pose)
+                except ValueError as exc:
+                    raise ValueError(f"path pose {i}: {exc}") from None
+                t = _stamp_s(ps.header.stamp)
+                arrival = None if t == 0.0 else (t - t_ref if t_ref > 0.0 else t)
+                if arrival is not None and not (math.isfinite(arrival) and arrival >= 0.0):
+                    raise ValueError(f"path pose {i}: arrival time {arrival} s is in the past")
+                waypoints.append((pose, arrival))
+            start, angles, twist = self._start_state()
+            for i, (pose, _) in enumerate(waypoints):
+                self._check_reachable(pose, angles, f"path pose {i}")
+            traj = plan_path(
+                self.geometry,
+                start,
+                waypoints,
+                self.limits,
+                dt=1.0 / self.rate,
+                start_angles=angles,
+                start_twist=twist,
+            )
+        except Exception as exc:  # noqa: BLE001 - any bad goal is rejected, never raised
+            self._reject(goal_id, stamp, str(exc) or type(exc).__name__)
+            return
+        self._accept(goal_id, stamp, traj, received)
+
+    # ------------------------------------------------------------------ services
+    def _srv_ik(self, req: SolveIK.Request, res: SolveIK.Response) -> SolveIK.Response:
+        try:
+            pose = pose_from_msg(req.pose)
+            if len(req.reference) == 0:
+                with self.lock:
+                    ref: Any = self.stream.angles
+            else:
+                ref = list(req.reference)
+            q = inverse(self.geometry, pose, ref)
+            res.positions = [float(v) for v in q]
+            res.condition_number = float(condition_number(self.geometry, pose, q))
+            res.success, res.message = True, ""
+        except Exception as exc:  # noqa: BLE001
+            res.success, res.message = False, str(exc) or type(exc).__name__
+        return res
+
+    def _srv_fk(self, req: SolveFK.Request, res: SolveFK.Response) -> SolveFK.Response:
+        try:
+            q = [float(v) for v in req.positions]
+            seed = pose_from_msg(req.seed) if req.use_seed else (self.fk_pose or self.stream.pose)
+            pose = forward(self.geometry, q, seed)
+            res.pose = pose_to_msg(pose)
+            res.assembly_modes = [pose_to_msg(m) for m in forward_all(self.geometry, q)]
+            res.success, res.message = True, ""
+        except Exception as exc:  # noqa: BLE001
+            res.success, res.message = False, str(exc) or type(exc).__name__
+        return res
+
+    # ------------------------------------------------------------------ state estimation
+    def _on_drive_states(self, msg: JointState) -> None:
+        try:
+            by = dict(zip(msg.name, msg.position, strict=True))
+            q = [float(by[n]) for n in JOINT_NAMES]
+            pose = forward(self.geometry, q, self.fk_pose)
+        except (KeyError, ValueError, KinematicsError) as exc:
+            self.fk_failures += 1
+            self.fk_last_error = f"FK failed: {exc}"
+            return
+        if self.fk_pose is not None:
+            jump = pose.distance(self.fk_pose)[0]
+            limit = float(self.get_parameter("fk_max_jump").value)
+            if jump > limit:
+                self.fk_failures += 1
+                self.fk_last_error = (
+                    f"branch jump: the FK estimate moved {jump * 1000:.2f} mm in one sample "
+                    f"(bound {limit * 1000:.2f} mm); estimate not published"
+                )
+                self.fk_pose = None  # re-acquire from the next sample, warm-started from nothing
+                return
+        self.fk_pose = pose
+        self.fk_angles = q
+        out = PoseStamped()
+        out.header.stamp = msg.header.stamp
+        out.header.frame_id = FRAME
+        out.pose = pose_to_msg(pose)
+        self.pub_pose.publish(out)
+
+    # ------------------------------------------------------------------ markers, diagnostics
+    def _markers(self) -> None:
+        g = self.geometry
+        with self.lock:
+            angles = (
+                list(self.fk_angles) if self.fk_angles is not None else list(self.stream.angles)
+            )
+            pose = self.fk_pose or self.stream.pose
+        self.pub_markers.publish(markers(g, pose, angles, self.get_clock().now().to_msg()))
+
+    def _diagnostics(self) -> None:
+        p = sorted(self.periods[-5000:])
+        d = DiagnosticStatus()
+        d.name = "hexa/ik_service"
+        d.hardware_id = "ik_service"
+        if self.fk_failures and self.fk_last_error != "none":
+            d.level, d.message = DiagnosticStatus.WARN, self.fk_last_error
+        else:
+            d.level, d.message = DiagnosticStatus.OK, "streaming"
+        vals = {
+            "control_rate_hz": self.rate,
+            "period_p50_us": round(p[len(p) // 2] * 1e6, 1) if p else -1,
+            "period_p99_us": round(p[int(0.99 * (len(p) - 1))] * 1e6, 1) if p else -1,
+            "period_max_us": round(p[-1] * 1e6, 1) if p else -1,
+            "missed_ticks": self.missed_ticks,
+            "goals_accepted": self.counts["accepted"],
+            "goals_rejected": self.counts["rejected"],
+            "goals_reached": self.counts["reached"],
+            "goals_preempted": self.counts["preempted"],
+            "last_rejection": self.last_reject,
+            "fk_failures": self.fk_failures,
+            "fk_last_error": self.fk_last_error,
+            "moving": self.stream.traj is not None,
+        }
+        d.values = [KeyValue(key=k, value=str(v)) for k, v in vals.items()]
+        arr = DiagnosticArray()
+        arr.header.stamp = self.get_clock().now().to_msg()
+        arr.status = [d]
+        self.pub_diag.publish(arr)
+
+    def shutdown(self) -> None:
+        self._stop.set()
+        self._thread.join(timeout=2.0)
+
+
+def markers(g: Geometry, pose: Pose, angles: list[float], stamp: Any) -> MarkerArray:
+    """Ring, carriages, rods and platform in ``hexa_base`` (RViz / Foxglove, no configuration)."""
+    R = g.ring_radius
+    m = np.array(pose.rotation_matrix())
+    p = np.array(pose.position)
+    verts = [p + m @ np.array([cx, cy, 0.0]) for cx, cy in g.vertices_local]
+    carts = [np.array([R * math.cos(a), R * math.sin(a), 0.0]) for a in angles]
+
+    def marker(
+        mid: int, kind: int, rgba: tuple[float, float, float, float], scale: float
+    ) -> Marker:
+        mk = Marker()
+        mk.header.frame_id = FRAME
+        mk.header.stamp = stamp
+        mk.ns = "hexa"
+        mk.id = mid
+        mk.type = kind
+        mk.action = Marker.ADD
+        mk.pose.orientation.w = 1.0
+        mk.scale.x = mk.scale.y = mk.scale.z = scale
+        mk.color.r, mk.color.g, mk.color.b, mk.color.a = rgba
+        return mk
+
+    def pt(v: np.ndarray) -> Point:
+        return Point(x=float(v[0]), y=float(v[1]), z=float(v[2]))
+
+    ring = marker(0, Marker.LINE_STRIP, (0.6, 0.6, 0.6, 1.0), 0.004)
+    ring.points = [
+        pt(np.array([R * math.cos(t), R * math.sin(t), 0.0]))
+        for t in np.linspace(0, 2 * math.pi, 121)
+    ]
+    cart = marker(1, Marker.CUBE_LIST, (0.9, 0.5, 0.1, 1.0), 0.02)
+    cart.points = [pt(c) for c in carts]
+    rods = marker(2, Marker.LINE_LIST, (0.2, 0.4, 0.9, 1.0), 0.004)
+    rods.points = [pt(x) for i in range(6) for x in (carts[i], verts[i // 2])]
+    plat = marker(3, Marker.TRIANGLE_LIST, (0.1, 0.7, 0.3, 0.8), 1.0)
+    plat.points = [pt(v) for v in verts]
+    return MarkerArray(markers=[ring, cart, rods, plat])
+
+
+def main(args: list[str] | None = None) -> int:
+    rclpy.init(args=args)
+    try:
+        node = IkServiceNode()
+    except (ConfigError, KinematicsError, ValueError) as exc:
+        print(f"ik_service: invalid configuration: {exc}", file=sys.stderr)
+        rclpy.try_shutdown()
+        return 2
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    try:
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.shutdown()
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,177 @@
+"""Controller + bridge + target_sim in real time, as separate processes over DDS.
+
+One helper process runs hil_bridge and target_sim (a python-can virtual bus connects only buses of
+one process); the controller node runs in a second process; this test is a third, publishing
+drive setpoints like the IK node does and watching /hexa/drive_commands and /diagnostics.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
+from procs import stop
+from rclpy.executors import SingleThreadedExecutor
+from sensor_msgs.msg import JointState
+from std_srvs.srv import SetBool
+
+from hexa_kinematics import JOINT_NAMES
+
+HELPER = Path(__file__).resolve().parent / "helpers" / "bridge_with_sim.py"
+DOMAIN_ID = 20 + (os.getpid() + 61) % 80
+
+
+class Rig:
+    def __init__(self, node, executor, procs, logs) -> None:  # type: ignore[no-untyped-def]
+        self.node, self.ex, self.procs, self.logs = node, executor, procs, logs
+        self.commands: list[JointState] = []
+        self.states: list[JointState] = []
+        self.diag: dict[str, dict[str, str]] = {}
+        self.pub = node.create_publisher(JointState, "/hexa/drive_setpoints", 10)
+        node.create_subscription(JointState, "/hexa/drive_commands", self.commands.append, 100)
+        node.create_subscription(JointState, "/hexa/drive_states", self.states.append, 100)
+        node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, 10)
+
+    def _on_diag(self, msg: DiagnosticArray) -> None:
+        for s in msg.status:
+            self.diag[s.name] = {kv.key: kv.value for kv in s.values}
+
+    def wait(self, pred, what: str, timeout: float = 30.0) -> None:  # type: ignore[no-untyped-def]
+        end = time.monotonic() + timeout
+        while not pred():
+            for name, p in self.procs.items():
+                assert p.poll() is None, f"{name} exited:\n{self.logs[name].read_text()}"
+            assert time.monotonic() < end, f"timed out waiting for {what}; diag {self.diag}"
+            self.ex.spin_once(timeout_sec=0.01)
+
+    def state_of(self, name: str) -> str:
+        return self.diag.get(name, {}).get("state", self.diag.get(name, {}).get("target_state", ""))
+
+    def call(self, srv, name: str, req):  # type: ignore[no-untyped-def]
+        c = self.node.create_client(srv, name)
+        self.wait(lambda: c.wait_for_service(timeout_sec=0.0), f"service {name}")
+        f = c.call_async(req)
+        self.wait(f.done, f"answer from {name}")
+        self.node.destroy_client(c)
+        return f.result()
+
+    def publish_setpoint(self, q: list[float], v: list[float]) -> None:
+        m = JointState()
+        m.name = list(JOINT_NAMES)
+        m.position = q
+        m.velocity = v
+        self.pub.publish(m)
+
+
+@pytest.fixture(scope="module")
+def rig(tmp_path_factory):  # type: ignore[no-untyped-def]
+    tmp = tmp_path_factory.mktemp("controller_rt")
+    env = dict(
+        os.environ,
+        ROS_DOMAIN_ID=str(DOMAIN_ID),
+        ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+        ROS_LOG_DIR=str(tmp / "ros_log"),
+    )
+    cmds = {
+        "bridge+target": [
+            sys.executable,
+            str(HELPER),
+            "--max-seconds",
+            "180",
+            "--channel",
+            f"hexa_ctrl_{os.getpid()}",
+        ],
+        "controller": [
+            sys.executable,
+            "-m",
+            "hexa_controller.controller_node",
+            "--ros-args",
+            "-p",
+            "diagnostics_period:=0.2",
+        ],
+    }
+    procs, logs = {}, {}
+    try:
+        for name, cmd in cmds.items():
+            logs[name] = tmp / f"{name}.out"
+            procs[name] = subprocess.Popen(
+                cmd, stdout=open(logs[name], "w"), stderr=subprocess.STDOUT, env=env
+            )
+        ctx = rclpy.Context()
+        rclpy.init(context=ctx, domain_id=DOMAIN_ID)
+        node = rclpy.create_node("controller_rt_test", context=ctx)
+        ex = SingleThreadedExecutor(context=ctx)
+        ex.add_node(node)
+        r = Rig(node, ex, procs, logs)
+        r.wait(lambda: len(r.states) > 10 and len(r.commands) > 10, "states and commands")
+        yield r
+        ex.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown(context=ctx)
+    finally:
+        for p in procs.values():
+            stop(p)
+
+
+def test_disabled_controller_commands_zero(rig: Rig) -> None:
+    rig.commands.clear()
+    end = time.monotonic() + 1.0
+    while time.monotonic() < end:
+        rig.ex.spin_once(timeout_sec=0.01)
+    assert len(rig.commands) > 200  # the loop publishes at 500 Hz
+    assert all(e == 0.0 for c in rig.commands for e in c.effort)
+
+
+def test_hold_then_follow_a_ramp(rig: Rig) -> None:
+    q0 = list(rig.states[-1].position)
+    rig.publish_setpoint(q0, [0.0] * 6)
+    res = rig.call(SetBool, "/hexa/controller/enable", SetBool.Request(data=True))
+    assert res.success, res.message
+    rig.wait(
+        lambda: rig.diag.get("hexa/controller", {}).get("state") == "ENABLED", "controller ENABLED"
+    )
+    rig.wait(
+        lambda: rig.diag.get("hexa/hil_bridge", {}).get("target_state") == "ENABLED",
+        "target ENABLED (the controller enabled the bridge)",
+    )
+    # Hold for 1 s, then a ramp of 0.2 rad/s on every drive for 2 s (as the IK node would send).
+    t0 = time.monotonic()
+    errs = []
+    while (t := time.monotonic() - t0) < 3.0:
+        ramp = max(0.0, t - 1.0)
+        rig.publish_setpoint([q + 0.2 * ramp for q in q0], [0.2 if t > 1.0 else 0.0] * 6)
+        end = time.monotonic() + 0.002
+        while time.monotonic() < end:
+            rig.ex.spin_once(timeout_sec=0.001)
+        if t > 1.3 and rig.states:
+            target = [q + 0.2 * max(0.0, time.monotonic() - t0 - 1.0) for q in q0]
+            errs.append(
+                max(abs(a - b) for a, b in zip(rig.states[-1].position, target, strict=True))
+            )
+    assert errs and max(errs) < math.radians(1.0), (
+        math.degrees(max(errs)),
+        {
+            k: v
+            for k, v in rig.diag["hexa/controller"].items()
+            if "reason" in k or k == "state" or "fault" in k
+        },
+    )
+    d = rig.diag["hexa/controller"]
+    assert d["state"] == "ENABLED", d
+    assert float(d["period_p99_us"]) < 5000, d
+    # Disable: commands go back to exactly zero and stay there.
+    assert rig.call(SetBool, "/hexa/controller/enable", SetBool.Request(data=False)).success
+    rig.wait(lambda: rig.diag.get("hexa/controller", {}).get("state") == "DISABLED", "DISABLED")
+    rig.commands.clear()
+    end = time.monotonic() + 0.5
+    while time.monotonic() < end:
+        rig.ex.spin_once(timeout_sec=0.01)
+    assert rig.commands and all(e == 0.0 for c in rig.commands for e in c.effort)
+    assert rig.diag["hexa/controller"]["nonzero_while_disabled"] == "0"
