@@ -285,3 +285,29 @@ def test_platform_pose_from_drive_states(client: Client) -> None:
     client.wait(lambda: bool(client.markers), "markers")
     kinds = sorted(m.type for m in client.markers[-1].markers)
     assert len(kinds) == 4
+
+
+@pytest.mark.parametrize(
+    ("args", "words"),
+    [
+        (["-p", "control_rate:=5.0"], "control_rate"),
+        (["-p", "linear_velocity:=-1.0"], "linear_velocity"),
+        (["-p", "geometry_file:=/nonexistent.yaml"], "geometry_file"),
+    ],
+)
+def test_invalid_parameters_stop_the_node_with_a_reason(tmp_path: Path, args, words) -> None:  # type: ignore[no-untyped-def]
+    env = dict(
+        os.environ,
+        ROS_DOMAIN_ID=str(DOMAIN_ID),
+        ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+        ROS_LOG_DIR=str(tmp_path),
+    )
+    r = subprocess.run(
+        [sys.executable, "-m", "hexa_kinematics.ik_service_node", "--ros-args", *args],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        env=env,
+    )
+    assert r.returncode == 2, r.stdout + r.stderr
+    assert "invalid configuration" in r.stderr and words in r.stderr, r.stderr

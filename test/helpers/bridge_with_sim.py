@@ -12,7 +12,8 @@ import time
 
 import can
 import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException
+from rclpy.experimental import EventsExecutor
 from rclpy.parameter import Parameter
 
 from hexa_hil_bridge.hil_bridge_node import HilBridgeNode
@@ -32,6 +33,7 @@ def main() -> int:
     )
     args = ap.parse_args()
 
+    sys.setswitchinterval(0.0002)  # as the nodes' main() does
     rclpy.init()
     signal.signal(signal.SIGTERM, lambda *_: rclpy.try_shutdown())
     target_bus = can.Bus(interface="virtual", channel=args.channel)
@@ -49,7 +51,7 @@ def main() -> int:
             Parameter("diagnostics_period", value=0.2),
         ]
     )
-    executor = SingleThreadedExecutor()
+    executor = EventsExecutor()
     executor.add_node(node)
     node.trigger_configure()
     node.trigger_activate()

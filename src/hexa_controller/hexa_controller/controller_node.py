@@ -24,13 +24,14 @@ from typing import Any
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException
+from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool, Trigger
 
 from .config import ControllerConfig, ControllerConfigError
-from .supervisor import Controller, ControllerState, DriveStates, Setpoints
+from .supervisor import Commands, Controller, ControllerState, DriveStates, Setpoints
 
 JOINT_NAMES = ("drive_a1", "drive_b1", "drive_a2", "drive_b2", "drive_a3", "drive_b3")
 
@@ -70,7 +71,7 @@ class ControllerNode(Node):
         self.exec_times: list[float] = []
         self.overruns = 0
         self.nonzero_while_disabled = 0  # must stay 0: checked by tests
-        self.last = None
+        self.last: Commands | None = None
         self.pub = self.create_publisher(JointState, "/hexa/drive_commands", 10)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self.create_subscription(JointState, "/hexa/drive_setpoints", self._on_setpoint, 10)
@@ -244,6 +245,9 @@ class ControllerNode(Node):
 
 
 def main(args: list[str] | None = None) -> int:
+    # The GIL is handed over every 5 ms by default: a real-time thread waking at its deadline
+    # would wait that long while the executor thread runs Python code. 0.2 ms keeps it on time.
+    sys.setswitchinterval(0.0002)
     rclpy.init(args=args)
     try:
         node = ControllerNode()
@@ -251,7 +255,9 @@ def main(args: list[str] | None = None) -> int:
         print(f"controller: invalid parameters: {exc}", file=sys.stderr)
         rclpy.try_shutdown()
         return 2
-    executor = SingleThreadedExecutor()
+    # EventsExecutor.spin_once: far less Python per event than SingleThreadedExecutor, so the
+    # loop thread gets the GIL on time (DESIGN.md §4: its spin() is broken, spin_once works).
+    executor = EventsExecutor()
     executor.add_node(node)
     try:
         while rclpy.ok():

@@ -27,7 +27,8 @@ import rclpy
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException
+from rclpy.experimental import EventsExecutor
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool, Trigger
@@ -325,9 +326,14 @@ def command_efforts(msg: JointState) -> list[float]:
 
 
 def main(args: list[str] | None = None) -> int:
+    # The GIL is handed over every 5 ms by default: a real-time thread waking at its deadline
+    # would wait that long while the executor thread runs Python code. 0.2 ms keeps it on time.
+    sys.setswitchinterval(0.0002)
     rclpy.init(args=args)
     node = HilBridgeNode()
-    executor = SingleThreadedExecutor()
+    # EventsExecutor.spin_once: far less Python per event than SingleThreadedExecutor, so the
+    # real-time threads get the GIL on time (DESIGN.md §4: its spin() is broken, spin_once works).
+    executor = EventsExecutor()
     executor.add_node(node)
     try:
         if node.get_parameter("autostart").value:

@@ -22,6 +22,10 @@ from typing import Any
 
 import numpy as np
 
+#: GIL hand-over interval for processes with a real-time thread (Python's default is 5 ms: a
+#: thread waking at its deadline could wait that long while another thread runs Python code).
+REALTIME_SWITCH_INTERVAL = 0.0002
+
 
 def _pct(v: list[float], q: float) -> float:
     if not v:
@@ -45,7 +49,7 @@ def _stats(periods: Any, rate: float) -> dict[str, float]:
 def run(rate: float, seconds: float, calls: int) -> dict[str, Any]:
     import rclpy
     from geometry_msgs.msg import PoseStamped
-    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.experimental import EventsExecutor
     from rclpy.parameter import Parameter
     from sensor_msgs.msg import JointState
     from std_srvs.srv import Trigger
@@ -70,7 +74,7 @@ def run(rate: float, seconds: float, calls: int) -> dict[str, Any]:
     ticks: list[float] = []
     ref.create_timer(1.0 / rate, lambda: ticks.append(time.monotonic()))
     ref.create_service(Trigger, "/bench/trigger", lambda req, res: res)
-    ex = SingleThreadedExecutor(context=ctx)
+    ex = EventsExecutor(context=ctx)  # as the node's main() uses
     for n in (node, client, ref):
         ex.add_node(n)
     received: list[tuple[float, list[float]]] = []
@@ -169,6 +173,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--json", type=Path)
     args = ap.parse_args(argv)
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    sys.setswitchinterval(REALTIME_SWITCH_INTERVAL)  # as the node's main() does
     rows = [run(float(r), args.seconds, args.calls) for r in args.rates.split(",")]
     for r in rows:
         s, t = r["stream"], r["timer"]

@@ -38,7 +38,8 @@ from geometry_msgs.msg import Point, PoseStamped
 from geometry_msgs.msg import Pose as PoseMsg
 from nav_msgs.msg import Path
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException
+from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from visualization_msgs.msg import Marker, MarkerArray
@@ -490,6 +491,9 @@ def markers(g: Geometry, pose: Pose, angles: list[float], stamp: Any) -> MarkerA
 
 
 def main(args: list[str] | None = None) -> int:
+    # The GIL is handed over every 5 ms by default: a real-time thread waking at its deadline
+    # would wait that long while the executor thread runs Python code. 0.2 ms keeps it on time.
+    sys.setswitchinterval(0.0002)
     rclpy.init(args=args)
     try:
         node = IkServiceNode()
@@ -497,7 +501,9 @@ def main(args: list[str] | None = None) -> int:
         print(f"ik_service: invalid configuration: {exc}", file=sys.stderr)
         rclpy.try_shutdown()
         return 2
-    executor = SingleThreadedExecutor()
+    # EventsExecutor.spin_once: far less Python per event than SingleThreadedExecutor, so the
+    # real-time threads get the GIL on time (DESIGN.md §4: its spin() is broken, spin_once works).
+    executor = EventsExecutor()
     executor.add_node(node)
     try:
         while rclpy.ok():
