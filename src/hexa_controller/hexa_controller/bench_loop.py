@@ -1,7 +1,7 @@
 """Controller loop benchmark: ``python -m hexa_controller.bench_loop`` (a command, not a test).
 
 Runs the real ``controller`` node (its deadline thread) for ``--seconds`` at each rate, fed with
-drive states and setpoints at 500 Hz by a second node in the same process, and — in a separate run
+drive states and setpoints at 500 Hz by a node in another process, and — in a separate run
 with the same feed — a plain rclpy timer at the same rate as the reference. Reports the period
 error p50/p99/max, the share of periods longer than two, missed ticks and the process CPU (user +
 system time / wall time) of each run. Goal (issue 5): 1 kHz held with p99 <= 150 us and < 0.1 %
@@ -14,15 +14,38 @@ import argparse
 import json
 import os
 import resource
+import signal
+import subprocess
 import sys
-import threading
 import time
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-JOINTS = ["drive_a1", "drive_b1", "drive_a2", "drive_b2", "drive_a3", "drive_b3"]
+FEEDER = """
+import time, rclpy
+from sensor_msgs.msg import JointState
+rclpy.init()
+n = rclpy.create_node("bench_feeder")
+sp = n.create_publisher(JointState, "/hexa/drive_setpoints", 10)
+st = n.create_publisher(JointState, "/hexa/drive_states", 10)
+m = JointState()
+m.name = ["drive_a1", "drive_b1", "drive_a2", "drive_b2", "drive_a3", "drive_b3"]
+m.position = [0.1 * i for i in range(6)]
+m.velocity = [0.0] * 6
+t0, k = time.monotonic(), 0
+try:
+    while True:
+        k += 1
+        d = t0 + k * 0.002 - time.monotonic()
+        if d > 0:
+            time.sleep(d)
+        sp.publish(m)
+        st.publish(m)
+except KeyboardInterrupt:
+    pass
+"""
 
 
 def _cpu() -> float:
@@ -53,32 +76,19 @@ def run(rate: float, seconds: float, reference: bool, executor: str = "events") 
 
     ctx = rclpy.Context()
     rclpy.init(context=ctx)
-    feeder = rclpy.create_node("bench_feeder", context=ctx)
-    pub_sp = feeder.create_publisher(JointState, "/hexa/drive_setpoints", 10)
-    pub_st = feeder.create_publisher(JointState, "/hexa/drive_states", 10)
-    stop = threading.Event()
-
-    def feed() -> None:
-        k = 0
-        t0 = time.monotonic()
-        while not stop.is_set():
-            k += 1
-            d = t0 + k * 0.002 - time.monotonic()
-            if d > 0:
-                time.sleep(d)
-            m = JointState()
-            m.name = JOINTS
-            m.position = [0.1 * i for i in range(6)]
-            m.velocity = [0.0] * 6
-            pub_sp.publish(m)
-            pub_st.publish(m)
-
-    nodes: list[Any] = [feeder]
+    # The feed comes from another process, as in the suite (bridge and ik_service are processes
+    # of their own): a feeder thread here would compete for this process's GIL.
+    feeder = subprocess.Popen([sys.executable, "-c", FEEDER], env=os.environ.copy())
+    nodes: list[Any] = []
     ticks: list[float] = []
     ctrl = None
     if reference:
         ref = rclpy.create_node("bench_timer", context=ctx)
         ref.create_timer(1.0 / rate, lambda: ticks.append(time.monotonic()))
+        # The same subscriptions as the controller, so the executor has the same work to do.
+        got: list[Any] = []
+        ref.create_subscription(JointState, "/hexa/drive_setpoints", got.append, 10)
+        ref.create_subscription(JointState, "/hexa/drive_states", lambda m: got.clear(), 10)
         nodes.append(ref)
     else:
         ctrl = ControllerNode(
@@ -92,8 +102,6 @@ def run(rate: float, seconds: float, reference: bool, executor: str = "events") 
     ex = (EventsExecutor if executor == "events" else SingleThreadedExecutor)(context=ctx)
     for n in nodes:
         ex.add_node(n)
-    feeder_thread = threading.Thread(target=feed, daemon=True)
-    feeder_thread.start()
     try:
         end = time.monotonic() + 1.0  # settle
         while time.monotonic() < end:
@@ -118,8 +126,11 @@ def run(rate: float, seconds: float, reference: bool, executor: str = "events") 
         out["cpu_percent"] = 100.0 * cpu
         return out
     finally:
-        stop.set()
-        feeder_thread.join(timeout=1.0)
+        feeder.send_signal(signal.SIGINT)
+        try:
+            feeder.wait(timeout=5)
+        except subprocess.TimeoutExpired:
+            feeder.kill()
         if ctrl is not None:
             ctrl.shutdown()
         ex.shutdown()

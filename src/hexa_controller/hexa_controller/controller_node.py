@@ -73,6 +73,8 @@ class ControllerNode(Node):
         self.nonzero_while_disabled = 0  # must stay 0: checked by tests
         self.last: Commands | None = None
         self.pub = self.create_publisher(JointState, "/hexa/drive_commands", 10)
+        self._msg = JointState()
+        self._msg.name = list(JOINT_NAMES)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self.create_subscription(JointState, "/hexa/drive_setpoints", self._on_setpoint, 10)
         self.create_subscription(JointState, "/hexa/drive_states", self._on_state, 10)
@@ -148,9 +150,11 @@ class ControllerNode(Node):
             efforts = [0.0] * 6
         else:
             efforts = list(cmd.efforts)
-        msg = JointState()
-        msg.header.stamp = self.get_clock().now().to_msg()
-        msg.name = list(JOINT_NAMES)
+        # One message object, reused: building a JointState and reading the ROS clock each cycle
+        # costs more than the control law. Stamp: system time (this node uses no sim time).
+        msg = self._msg
+        ns = time.time_ns()
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(ns, 1_000_000_000)
         msg.effort = efforts
         self.pub.publish(msg)
 
