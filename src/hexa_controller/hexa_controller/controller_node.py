@@ -21,14 +21,13 @@ import threading
 import time
 from typing import Any
 
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.executors import ExternalShutdownException
-from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool, Trigger
+
+from hexa_kinematics.ros_main import run_node
 
 from .config import ControllerConfig, ControllerConfigError
 from .supervisor import Commands, Controller, ControllerState, DriveStates, Setpoints
@@ -249,31 +248,13 @@ class ControllerNode(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    # The GIL is handed over every 5 ms by default: a real-time thread waking at its deadline
-    # would wait that long while the executor thread runs Python code. 0.2 ms keeps it on time.
-    sys.setswitchinterval(0.0002)
-    rclpy.init(args=args)
-    try:
-        node = ControllerNode()
-    except (ControllerConfigError, ValueError, TypeError) as exc:
-        print(f"controller: invalid parameters: {exc}", file=sys.stderr)
-        rclpy.try_shutdown()
-        return 2
-    # EventsExecutor.spin_once: far less Python per event than SingleThreadedExecutor, so the
-    # loop thread gets the GIL on time (DESIGN.md §4: its spin() is broken, spin_once works).
-    executor = EventsExecutor()
-    executor.add_node(node)
-    try:
-        while rclpy.ok():
-            executor.spin_once(timeout_sec=0.1)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.shutdown()
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node(
+        ControllerNode,
+        args,
+        name="controller",
+        config_errors=(ControllerConfigError, ValueError, TypeError),
+        stop=lambda node: node.shutdown(),
+    )
 
 
 if __name__ == "__main__":

@@ -23,16 +23,14 @@ import time
 from typing import Any
 
 import can
-import rclpy
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.executors import ExternalShutdownException
-from rclpy.experimental import EventsExecutor
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool, Trigger
 
+from hexa_kinematics.ros_main import run_node
 from hexa_msgs_py.msg import CanFrame
 
 from . import protocol as p
@@ -325,32 +323,23 @@ def command_efforts(msg: JointState) -> list[float]:
     return [float(by_name[n]) for n in JOINT_NAMES]
 
 
+def _autostart(node: HilBridgeNode) -> bool:
+    if not node.get_parameter("autostart").value:
+        return True
+    if node.trigger_configure() != TransitionCallbackReturn.SUCCESS:
+        return False
+    node.trigger_activate()
+    return True
+
+
 def main(args: list[str] | None = None) -> int:
-    # The GIL is handed over every 5 ms by default: a real-time thread waking at its deadline
-    # would wait that long while the executor thread runs Python code. 0.2 ms keeps it on time.
-    sys.setswitchinterval(0.0002)
-    rclpy.init(args=args)
-    node = HilBridgeNode()
-    # EventsExecutor.spin_once: far less Python per event than SingleThreadedExecutor, so the
-    # real-time threads get the GIL on time (DESIGN.md §4: its spin() is broken, spin_once works).
-    executor = EventsExecutor()
-    executor.add_node(node)
-    try:
-        if node.get_parameter("autostart").value:
-            if node.trigger_configure() != TransitionCallbackReturn.SUCCESS:
-                return 1
-            node.trigger_activate()
-        # spin_once loop (DESIGN.md: spin variants with timers + subscriptions misbehave here)
-        while rclpy.ok():
-            executor.spin_once(timeout_sec=0.1)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node._teardown()
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node(
+        HilBridgeNode,
+        args,
+        name="hil_bridge",
+        start=_autostart,
+        stop=lambda node: node._teardown(),
+    )
 
 
 if __name__ == "__main__":

@@ -31,15 +31,12 @@ from pathlib import Path as FsPath
 from typing import Any
 
 import numpy as np
-import rclpy
 from actionlib_msgs.msg import GoalStatus
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Point, PoseStamped
 from geometry_msgs.msg import Pose as PoseMsg
 from nav_msgs.msg import Path
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.executors import ExternalShutdownException
-from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from visualization_msgs.msg import Marker, MarkerArray
@@ -53,6 +50,7 @@ from .inverse import inverse
 from .jacobian import condition_number
 from .motion import MotionLimits, Trajectory, plan_motion, plan_path
 from .pose import Pose
+from .ros_main import run_node
 
 FRAME = "hexa_base"
 
@@ -491,31 +489,13 @@ def markers(g: Geometry, pose: Pose, angles: list[float], stamp: Any) -> MarkerA
 
 
 def main(args: list[str] | None = None) -> int:
-    # The GIL is handed over every 5 ms by default: a real-time thread waking at its deadline
-    # would wait that long while the executor thread runs Python code. 0.2 ms keeps it on time.
-    sys.setswitchinterval(0.0002)
-    rclpy.init(args=args)
-    try:
-        node = IkServiceNode()
-    except (ConfigError, KinematicsError, ValueError) as exc:
-        print(f"ik_service: invalid configuration: {exc}", file=sys.stderr)
-        rclpy.try_shutdown()
-        return 2
-    # EventsExecutor.spin_once: far less Python per event than SingleThreadedExecutor, so the
-    # real-time threads get the GIL on time (DESIGN.md §4: its spin() is broken, spin_once works).
-    executor = EventsExecutor()
-    executor.add_node(node)
-    try:
-        while rclpy.ok():
-            executor.spin_once(timeout_sec=0.1)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.shutdown()
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node(
+        IkServiceNode,
+        args,
+        name="ik_service",
+        config_errors=(ConfigError, KinematicsError, ValueError),
+        stop=lambda node: node.shutdown(),
+    )
 
 
 if __name__ == "__main__":

@@ -1,0 +1,62 @@
+"""How every hexa node runs its process (shared by the nodes of all hexa packages).
+
+- ``sys.setswitchinterval(0.0002)``: the GIL is handed over every 5 ms by default, so a real-time
+  thread waking at its deadline would wait that long while the executor thread runs Python code.
+- ``EventsExecutor.spin_once`` in a loop: far less Python per event than SingleThreadedExecutor,
+  so the deadline threads get the GIL on time (DESIGN.md §4: its ``spin()`` is broken here, its
+  ``spin_once`` works; MultiThreadedExecutor stalls).
+- Jazzy's try/finally shutdown; Ctrl-C and SIGTERM end the loop cleanly.
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Callable
+from typing import Any
+
+REALTIME_SWITCH_INTERVAL = 0.0002  #: s
+
+
+def run_node(
+    make_node: Callable[[], Any],
+    args: list[str] | None = None,
+    *,
+    name: str,
+    config_errors: tuple[type[BaseException], ...] = (ValueError, TypeError),
+    start: Callable[[Any], bool] | None = None,
+    stop: Callable[[Any], None] | None = None,
+) -> int:
+    """Create the node with ``make_node``, spin until shutdown, clean up; returns the exit code.
+
+    A ``config_errors`` exception from ``make_node`` prints ``<name>: invalid configuration: ...``
+    and returns 2. ``start(node)`` runs once before spinning (False: exit 1); ``stop(node)`` runs
+    at shutdown before the node is destroyed.
+    """
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+    from rclpy.experimental import EventsExecutor
+
+    sys.setswitchinterval(REALTIME_SWITCH_INTERVAL)
+    rclpy.init(args=args)
+    try:
+        node = make_node()
+    except config_errors as exc:
+        print(f"{name}: invalid configuration: {exc}", file=sys.stderr)
+        rclpy.try_shutdown()
+        return 2
+    executor = EventsExecutor()
+    executor.add_node(node)
+    try:
+        if start is not None and not start(node):
+            return 1
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if stop is not None:
+            stop(node)
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
