@@ -116,12 +116,28 @@ class HilBridgeNode(LifecycleNode):
         if self._publish_frames:
             self._pub_rx = self.create_publisher(CanFrame, "/hexa/can/rx", 100)
             self._pub_tx = self.create_publisher(CanFrame, "/hexa/can/tx", 100)
+        # (entity, its destroy_* method): destroyed on cleanup, so configure can run again.
         self._entities = [
-            self.create_subscription(JointState, "/hexa/drive_commands", self._on_command, 10),
-            self.create_service(SetBool, "/hexa/hil_bridge/enable", self._srv_enable),
-            self.create_service(Trigger, "/hexa/hil_bridge/estop", self._srv_estop),
-            self.create_service(Trigger, "/hexa/hil_bridge/reset", self._srv_reset),
-            self.create_timer(float(param["diagnostics_period"]), self._publish_diagnostics),
+            (
+                self.create_subscription(JointState, "/hexa/drive_commands", self._on_command, 10),
+                self.destroy_subscription,
+            ),
+            (
+                self.create_service(SetBool, "/hexa/hil_bridge/enable", self._srv_enable),
+                self.destroy_service,
+            ),
+            (
+                self.create_service(Trigger, "/hexa/hil_bridge/estop", self._srv_estop),
+                self.destroy_service,
+            ),
+            (
+                self.create_service(Trigger, "/hexa/hil_bridge/reset", self._srv_reset),
+                self.destroy_service,
+            ),
+            (
+                self.create_timer(float(param["diagnostics_period"]), self._publish_diagnostics),
+                self.destroy_timer,
+            ),
         ]
         self.get_logger().info(
             f"configured: {param['interface']}:{param['channel']} at {config.cycle_hz:g} Hz"
@@ -159,20 +175,8 @@ class HilBridgeNode(LifecycleNode):
 
     def _teardown(self) -> None:
         self._stop_cycle()
-        for e in self._entities:
-            if hasattr(e, "cancel"):
-                e.cancel()
-        for e in self._entities:
-            for destroy in (
-                self.destroy_subscription,
-                self.destroy_service,
-                self.destroy_timer,
-            ):
-                try:
-                    if destroy(e):
-                        break
-                except Exception:  # noqa: BLE001 - wrong entity kind for this destroy_*
-                    continue
+        for entity, destroy in self._entities:
+            destroy(entity)
         self._entities = []
         for pub in (self._pub_rx, self._pub_tx, self._pub_diag):
             if pub is not None:

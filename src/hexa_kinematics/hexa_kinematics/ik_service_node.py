@@ -129,6 +129,8 @@ class IkServiceNode(Node):
         self._goal_received_at: float | None = None
 
         self.pub_sp = self.create_publisher(JointState, "/hexa/drive_setpoints", 10)
+        self._setpoint_msg = JointState()
+        self._setpoint_msg.name = list(JOINT_NAMES)
         self.pub_status = self.create_publisher(GoalStatus, "/hexa/goal_status", 200)
         self.pub_pose = self.create_publisher(PoseStamped, "/hexa/platform_pose", 10)
         self.pub_markers = self.create_publisher(MarkerArray, "/hexa/markers", 2)
@@ -209,9 +211,9 @@ class IkServiceNode(Node):
             angles, velocity = s.angles, s.velocity
             first = self._goal_received_at
             self._goal_received_at = None
-        msg = JointState()
-        msg.header.stamp = self.get_clock().now().to_msg()
-        msg.name = list(JOINT_NAMES)
+        msg = self._setpoint_msg  # one message, reused every tick (this is the hot path)
+        ns = time.time_ns()  # system time: this node uses no sim time
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(ns, 1_000_000_000)
         msg.position = list(angles)
         msg.velocity = list(velocity)
         self.pub_sp.publish(msg)
