@@ -9,16 +9,13 @@ from __future__ import annotations
 
 import math
 import os
-import subprocess
 import sys
 import time
 from pathlib import Path
 
 import pytest
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
-from procs import stop
-from rclpy.executors import SingleThreadedExecutor
+from rosproc import Client, session
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool
 
@@ -28,9 +25,11 @@ HELPER = Path(__file__).resolve().parent / "helpers" / "bridge_with_sim.py"
 DOMAIN_ID = 20 + (os.getpid() + 61) % 80
 
 
-class Rig:
-    def __init__(self, node, executor, procs, logs) -> None:  # type: ignore[no-untyped-def]
-        self.node, self.ex, self.procs, self.logs = node, executor, procs, logs
+class Rig(Client):
+    def __init__(self, base: Client) -> None:
+        super().__init__(base.node, base.executor, base.procs, base.logs)
+        node = self.node
+        self.ex = self.executor
         self.commands: list[JointState] = []
         self.states: list[JointState] = []
         self.diag: dict[str, dict[str, str]] = {}
@@ -43,24 +42,8 @@ class Rig:
         for s in msg.status:
             self.diag[s.name] = {kv.key: kv.value for kv in s.values}
 
-    def wait(self, pred, what: str, timeout: float = 30.0) -> None:  # type: ignore[no-untyped-def]
-        end = time.monotonic() + timeout
-        while not pred():
-            for name, p in self.procs.items():
-                assert p.poll() is None, f"{name} exited:\n{self.logs[name].read_text()}"
-            assert time.monotonic() < end, f"timed out waiting for {what}; diag {self.diag}"
-            self.ex.spin_once(timeout_sec=0.01)
-
     def state_of(self, name: str) -> str:
         return self.diag.get(name, {}).get("state", self.diag.get(name, {}).get("target_state", ""))
-
-    def call(self, srv, name: str, req):  # type: ignore[no-untyped-def]
-        c = self.node.create_client(srv, name)
-        self.wait(lambda: c.wait_for_service(timeout_sec=0.0), f"service {name}")
-        f = c.call_async(req)
-        self.wait(f.done, f"answer from {name}")
-        self.node.destroy_client(c)
-        return f.result()
 
     def publish_setpoint(self, q: list[float], v: list[float]) -> None:
         m = JointState()
@@ -72,13 +55,6 @@ class Rig:
 
 @pytest.fixture(scope="module")
 def rig(tmp_path_factory):  # type: ignore[no-untyped-def]
-    tmp = tmp_path_factory.mktemp("controller_rt")
-    env = dict(
-        os.environ,
-        ROS_DOMAIN_ID=str(DOMAIN_ID),
-        ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
-        ROS_LOG_DIR=str(tmp / "ros_log"),
-    )
     cmds = {
         "bridge+target": [
             sys.executable,
@@ -97,27 +73,12 @@ def rig(tmp_path_factory):  # type: ignore[no-untyped-def]
             "diagnostics_period:=0.2",
         ],
     }
-    procs, logs = {}, {}
-    try:
-        for name, cmd in cmds.items():
-            logs[name] = tmp / f"{name}.out"
-            procs[name] = subprocess.Popen(
-                cmd, stdout=open(logs[name], "w"), stderr=subprocess.STDOUT, env=env
-            )
-        ctx = rclpy.Context()
-        rclpy.init(context=ctx, domain_id=DOMAIN_ID)
-        node = rclpy.create_node("controller_rt_test", context=ctx)
-        ex = SingleThreadedExecutor(context=ctx)
-        ex.add_node(node)
-        r = Rig(node, ex, procs, logs)
+    with session(
+        tmp_path_factory.mktemp("controller_rt"), cmds, DOMAIN_ID, "controller_rt_test"
+    ) as base:
+        r = Rig(base)
         r.wait(lambda: len(r.states) > 10 and len(r.commands) > 10, "states and commands")
         yield r
-        ex.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown(context=ctx)
-    finally:
-        for p in procs.values():
-            stop(p)
 
 
 def test_disabled_controller_commands_zero(rig: Rig) -> None:

@@ -5,16 +5,13 @@ from __future__ import annotations
 
 import math
 import os
-import subprocess
 import sys
 import time
 from pathlib import Path
 
 import pytest
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
-from procs import stop
-from rclpy.executors import SingleThreadedExecutor
+from rosproc import Client, session
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool, Trigger
 
@@ -24,16 +21,15 @@ from hexa_msgs_py.msg import CanFrame
 
 HELPER = Path(__file__).resolve().parent / "helpers" / "bridge_with_sim.py"
 DOMAIN_ID = 20 + (os.getpid() + 37) % 80
-TIMEOUT_S = 30.0
 KP, KD = 160.0, 4.3  # PD for the default simulated drive (see test_bridge_with_target.py)
 
 
-class Client:
-    def __init__(self, node, executor, proc, log: Path) -> None:  # type: ignore[no-untyped-def]
-        self.node, self.executor, self.proc, self.log = node, executor, proc, log
+class BridgeClient(Client):
+    def __init__(self, base: Client) -> None:
+        super().__init__(base.node, base.executor, base.procs, base.logs)
+        node = self.node
         self.states: list[JointState] = []
         self.diag: dict[str, str] = {}
-        self.diag_level = -1
         self.rx: list[CanFrame] = []
         self.tx: list[CanFrame] = []
         self.hold: list[float] | None = None
@@ -53,40 +49,15 @@ class Client:
             self.command(list(msg.name), eff)
 
     def _on_diag(self, msg: DiagnosticArray) -> None:
-        for s in msg.status:
-            if s.name == "hexa/hil_bridge":
-                self.diag = {kv.key: kv.value for kv in s.values}
-                self.diag_level = (
-                    int.from_bytes(s.level, "little")
-                    if isinstance(s.level, bytes)
-                    else int(s.level)
-                )
+        for st in msg.status:
+            if st.name == "hexa/hil_bridge":
+                self.diag = {kv.key: kv.value for kv in st.values}
 
     def command(self, names: list[str], efforts: list[float]) -> None:
         msg = JointState()
         msg.name = names
         msg.effort = efforts
         self.pub.publish(msg)
-
-    def spin(self, seconds: float) -> None:
-        end = time.monotonic() + seconds
-        while time.monotonic() < end:
-            self.executor.spin_once(timeout_sec=0.01)
-
-    def wait(self, pred, what: str, timeout: float = TIMEOUT_S) -> None:  # type: ignore[no-untyped-def]
-        end = time.monotonic() + timeout
-        while not pred():
-            assert self.proc.poll() is None, f"helper exited:\n{self.log.read_text()}"
-            assert time.monotonic() < end, f"timed out waiting for {what}; diag {self.diag}"
-            self.executor.spin_once(timeout_sec=0.02)
-
-    def call(self, srv_type, name: str, request):  # type: ignore[no-untyped-def]
-        client = self.node.create_client(srv_type, name)
-        self.wait(lambda: client.wait_for_service(timeout_sec=0.0), f"service {name}")
-        future = client.call_async(request)
-        self.wait(future.done, f"answer from {name}")
-        self.node.destroy_client(client)
-        return future.result()
 
     def fresh_diag(self) -> dict[str, str]:
         self.diag = {}
@@ -96,43 +67,27 @@ class Client:
 
 @pytest.fixture(scope="module")
 def client(tmp_path_factory):  # type: ignore[no-untyped-def]
-    tmp = tmp_path_factory.mktemp("hil_bridge_dds")
-    log = tmp / "helper.out"
-    with pytest.MonkeyPatch.context() as mp, open(log, "w") as out:
-        mp.setenv("ROS_DOMAIN_ID", str(DOMAIN_ID))
-        mp.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-        mp.setenv("ROS_LOG_DIR", str(tmp / "ros_log"))
-        proc = subprocess.Popen(
-            [
-                sys.executable,
-                str(HELPER),
-                "--max-seconds",
-                "240",
-                "--publish-can-frames",
-                "--channel",
-                f"hexa_dds_{os.getpid()}",
-            ],
-            stdout=out,
-            stderr=subprocess.STDOUT,
-            env=os.environ.copy(),
-        )
-        context = rclpy.Context()
-        try:
-            rclpy.init(context=context, domain_id=DOMAIN_ID)
-            node = rclpy.create_node("hil_bridge_test_client", context=context)
-            executor = SingleThreadedExecutor(context=context)
-            executor.add_node(node)
-            c = Client(node, executor, proc, log)
-            c.wait(lambda: len(c.states) > 10, "first drive states")
-            yield c
-            executor.shutdown()
-            node.destroy_node()
-        finally:
-            rclpy.try_shutdown(context=context)
-            stop(proc)
+    cmd = [
+        sys.executable,
+        str(HELPER),
+        "--max-seconds",
+        "240",
+        "--publish-can-frames",
+        "--channel",
+        f"hexa_dds_{os.getpid()}",
+    ]
+    with session(
+        tmp_path_factory.mktemp("hil_bridge_dds"),
+        {"bridge+target": cmd},
+        DOMAIN_ID,
+        "hil_bridge_test_client",
+    ) as base:
+        c = BridgeClient(base)
+        c.wait(lambda: len(c.states) > 10, "first drive states")
+        yield c
 
 
-def test_drive_states_at_the_feedback_rate(client: Client) -> None:
+def test_drive_states_at_the_feedback_rate(client: BridgeClient) -> None:
     client.states.clear()
     client.spin(1.0)
     n = len(client.states)
@@ -147,7 +102,7 @@ def test_drive_states_at_the_feedback_rate(client: Client) -> None:
     assert all(math.isfinite(e) for e in last.effort)  # applied effort reported at 25 Hz
 
 
-def test_raw_can_frames_are_published(client: Client) -> None:
+def test_raw_can_frames_are_published(client: BridgeClient) -> None:
     client.rx.clear()
     client.tx.clear()
     client.spin(0.5)
@@ -158,7 +113,7 @@ def test_raw_can_frames_are_published(client: Client) -> None:
     assert not any(f.is_rx for f in client.tx)
 
 
-def test_enable_hold_reject_malformed_then_watchdog(client: Client) -> None:
+def test_enable_hold_reject_malformed_then_watchdog(client: BridgeClient) -> None:
     res = client.call(Trigger, "/hexa/hil_bridge/reset", Trigger.Request())
     assert res.success, res.message
     client.wait(lambda: client.fresh_diag().get("target_faults") == "none", "REBOOTED acked")
@@ -200,7 +155,7 @@ def test_enable_hold_reject_malformed_then_watchdog(client: Client) -> None:
     assert max(abs(a - b) for a, b in zip(q2, hold, strict=True)) < math.radians(0.5)
 
 
-def test_estop_latches_until_reset(client: Client) -> None:
+def test_estop_latches_until_reset(client: BridgeClient) -> None:
     res = client.call(Trigger, "/hexa/hil_bridge/estop", Trigger.Request())
     assert res.success, res.message
     client.wait(lambda: client.fresh_diag().get("target_state") == "ESTOP", "target ESTOP")

@@ -12,13 +12,11 @@ import time
 from pathlib import Path
 
 import pytest
-import rclpy
 from actionlib_msgs.msg import GoalStatus
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path as PathMsg
-from procs import stop
-from rclpy.executors import SingleThreadedExecutor
+from rosproc import Client, session
 from sensor_msgs.msg import JointState
 from visualization_msgs.msg import MarkerArray
 
@@ -39,9 +37,10 @@ def pose_stamped(pose: hk.Pose, frame: str = "hexa_base") -> PoseStamped:
     return m
 
 
-class Client:
-    def __init__(self, node, executor, proc, log: Path) -> None:  # type: ignore[no-untyped-def]
-        self.node, self.executor, self.proc, self.log = node, executor, proc, log
+class IkClient(Client):
+    def __init__(self, base: Client) -> None:
+        super().__init__(base.node, base.executor, base.procs, base.logs)
+        node = self.node
         self.setpoints: list[JointState] = []
         self.status: list[GoalStatus] = []
         self.poses: list[PoseStamped] = []
@@ -61,26 +60,6 @@ class Client:
             if s.name == "hexa/ik_service":
                 self.diag = {kv.key: kv.value for kv in s.values}
 
-    def wait(self, pred, what: str, timeout: float = TIMEOUT_S) -> None:  # type: ignore[no-untyped-def]
-        end = time.monotonic() + timeout
-        while not pred():
-            assert self.proc.poll() is None, f"ik_service exited:\n{self.log.read_text()}"
-            assert time.monotonic() < end, f"timed out waiting for {what}"
-            self.executor.spin_once(timeout_sec=0.02)
-
-    def spin(self, seconds: float) -> None:
-        end = time.monotonic() + seconds
-        while time.monotonic() < end:
-            self.executor.spin_once(timeout_sec=0.01)
-
-    def call(self, srv_type, name: str, request):  # type: ignore[no-untyped-def]
-        client = self.node.create_client(srv_type, name)
-        self.wait(lambda: client.wait_for_service(timeout_sec=0.0), f"service {name}")
-        future = client.call_async(request)
-        self.wait(future.done, f"answer from {name}")
-        self.node.destroy_client(client)
-        return future.result()
-
     def last_status(self, prefix: str) -> GoalStatus | None:
         for s in reversed(self.status):
             if s.goal_id.id.startswith(prefix):
@@ -90,35 +69,19 @@ class Client:
 
 @pytest.fixture(scope="module")
 def client(tmp_path_factory):  # type: ignore[no-untyped-def]
-    tmp = tmp_path_factory.mktemp("ik_service_dds")
-    log = tmp / "ik_service.out"
-    with pytest.MonkeyPatch.context() as mp, open(log, "w") as out:
-        mp.setenv("ROS_DOMAIN_ID", str(DOMAIN_ID))
-        mp.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-        mp.setenv("ROS_LOG_DIR", str(tmp / "ros_log"))
-        proc = subprocess.Popen(
-            [sys.executable, "-m", "hexa_kinematics.ik_service_node"],
-            stdout=out,
-            stderr=subprocess.STDOUT,
-            env=os.environ.copy(),
-        )
-        context = rclpy.Context()
-        try:
-            rclpy.init(context=context, domain_id=DOMAIN_ID)
-            node = rclpy.create_node("ik_service_test_client", context=context)
-            executor = SingleThreadedExecutor(context=context)
-            executor.add_node(node)
-            c = Client(node, executor, proc, log)
-            c.wait(lambda: len(c.setpoints) > 20, "setpoints streaming")
-            yield c
-            executor.shutdown()
-            node.destroy_node()
-        finally:
-            rclpy.try_shutdown(context=context)
-            stop(proc)
+    cmd = [sys.executable, "-m", "hexa_kinematics.ik_service_node"]
+    with session(
+        tmp_path_factory.mktemp("ik_service_dds"),
+        {"ik_service": cmd},
+        DOMAIN_ID,
+        "ik_service_test_client",
+    ) as base:
+        c = IkClient(base)
+        c.wait(lambda: len(c.setpoints) > 20, "setpoints streaming")
+        yield c
 
 
-def test_idle_stream_holds_home(client: Client) -> None:
+def test_idle_stream_holds_home(client: IkClient) -> None:
     client.setpoints.clear()
     client.spin(0.5)
     assert len(client.setpoints) > 100  # 500 Hz, less what DDS drops
@@ -128,7 +91,7 @@ def test_idle_stream_holds_home(client: Client) -> None:
     assert list(last.velocity) == [0.0] * 6
 
 
-def test_pose_goal_ends_exactly_at_inverse(client: Client) -> None:
+def test_pose_goal_ends_exactly_at_inverse(client: IkClient) -> None:
     goal = hk.Pose.from_rpy(0.01, -0.005, G.home_height + 0.01, 0.05, -0.03, 0.2)
     before = list(client.setpoints[-1].position)
     client.status.clear()
@@ -145,7 +108,7 @@ def test_pose_goal_ends_exactly_at_inverse(client: Client) -> None:
     assert list(client.setpoints[-1].velocity) == [0.0] * 6
 
 
-def test_solve_ik_matches_the_library(client: Client) -> None:
+def test_solve_ik_matches_the_library(client: IkClient) -> None:
     pose = hk.Pose.from_rpy(-0.01, 0.02, 0.2, 0.1, 0.0, -0.4)
     req = SolveIK.Request(pose=pose_stamped(pose).pose, reference=list(G.home_angles))
     res = client.call(SolveIK, "/hexa/solve_ik", req)
@@ -160,7 +123,7 @@ def test_solve_ik_matches_the_library(client: Client) -> None:
     assert not bad.success and "circle intersection" in bad.message
 
 
-def test_solve_fk_returns_the_pose_and_all_modes(client: Client) -> None:
+def test_solve_fk_returns_the_pose_and_all_modes(client: IkClient) -> None:
     pose = hk.Pose.from_rpy(0.005, 0.01, 0.22, 0.02, 0.03, 0.1)
     q = hk.inverse(G, pose)
     res = client.call(SolveFK, "/hexa/solve_fk", SolveFK.Request(positions=list(q)))
@@ -191,7 +154,7 @@ def test_bad_goals_are_rejected_and_change_nothing(client: Client, goal, words: 
     assert list(client.setpoints[-1].position) == held
 
 
-def test_nan_and_zero_quaternion_goals_are_rejected(client: Client) -> None:
+def test_nan_and_zero_quaternion_goals_are_rejected(client: IkClient) -> None:
     held = list(client.setpoints[-1].position)
     for mutate, words in (
         (lambda m: setattr(m.pose.position, "x", math.nan), "finite"),
@@ -208,7 +171,7 @@ def test_nan_and_zero_quaternion_goals_are_rejected(client: Client) -> None:
     assert list(client.setpoints[-1].position) == held
 
 
-def test_survives_1000_random_malformed_goals(client: Client) -> None:
+def test_survives_1000_random_malformed_goals(client: IkClient) -> None:
     rng = random.Random(3)
     held = list(client.setpoints[-1].position)
     client.wait(lambda: "goals_rejected" in client.diag, "ik_service diagnostics")
@@ -247,7 +210,7 @@ def test_survives_1000_random_malformed_goals(client: Client) -> None:
     assert res.success  # still alive and answering
 
 
-def test_path_goal_with_arrival_times(client: Client) -> None:
+def test_path_goal_with_arrival_times(client: IkClient) -> None:
     h = G.home_height
     path = PathMsg()
     path.header.frame_id = "hexa_base"
@@ -269,7 +232,7 @@ def test_path_goal_with_arrival_times(client: Client) -> None:
     assert final == pytest.approx(list(hk.inverse(G, last_goal, final)), abs=1e-9)
 
 
-def test_platform_pose_from_drive_states(client: Client) -> None:
+def test_platform_pose_from_drive_states(client: IkClient) -> None:
     pose = hk.Pose.from_rpy(0.01, 0.0, 0.215, 0.0, 0.02, 0.05)
     js = JointState()
     js.name = list(hk.JOINT_NAMES)

@@ -4,16 +4,12 @@ Both sides use localhost-only discovery, a domain ID of this test run and a temp
 """
 
 import os
-import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
-import rclpy
 from geometry_msgs.msg import Pose as PoseMsg
-from procs import stop
-from rclpy.executors import SingleThreadedExecutor
+from rosproc import Client, session
 
 from hexa_kinematics import Geometry, Pose, condition_number, inverse
 from hexa_msgs_py.srv import SolveIK
@@ -34,48 +30,17 @@ def _pose_msg(pose: Pose) -> PoseMsg:
 
 
 @pytest.fixture(scope="module")
-def dds(tmp_path_factory):
-    """Start the helper process and a client node; yield both; stop the helper by its PID."""
-    tmp = tmp_path_factory.mktemp("solve_ik_dds")
-    log = tmp / "server.out"
-    with pytest.MonkeyPatch.context() as mp, open(log, "w") as out:
-        # rcl reads these at init, in this process and (inherited) in the helper.
-        mp.setenv("ROS_DOMAIN_ID", str(DOMAIN_ID))
-        mp.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-        mp.setenv("ROS_LOG_DIR", str(tmp / "ros_log"))
-        proc = subprocess.Popen(
-            [sys.executable, str(HELPER), "--max-seconds", str(4 * TIMEOUT_S)],
-            stdout=out,
-            stderr=subprocess.STDOUT,
-            env=os.environ.copy(),
-        )
-        context = rclpy.Context()
-        try:
-            rclpy.init(context=context, domain_id=DOMAIN_ID)
-            node = rclpy.create_node("solve_ik_test_client", context=context)
-            executor = SingleThreadedExecutor(context=context)
-            executor.add_node(node)
-            yield node, executor, proc, log
-            executor.shutdown()
-            node.destroy_node()
-        finally:
-            rclpy.try_shutdown(context=context)
-            stop(proc)
+def dds(tmp_path_factory):  # type: ignore[no-untyped-def]
+    """Start the helper process and a client node; the session stops the helper by its PID."""
+    cmd = [sys.executable, str(HELPER), "--max-seconds", str(4 * TIMEOUT_S)]
+    with session(
+        tmp_path_factory.mktemp("solve_ik_dds"), {"server": cmd}, DOMAIN_ID, "solve_ik_test_client"
+    ) as client:
+        yield client
 
 
-def _call(node, executor, proc, log: Path, request: SolveIK.Request) -> SolveIK.Response:
-    client = node.create_client(SolveIK, SERVICE)
-    deadline = time.monotonic() + TIMEOUT_S
-    while not client.wait_for_service(timeout_sec=0.2):
-        assert proc.poll() is None, f"server exited early:\n{log.read_text()}"
-        assert time.monotonic() < deadline, f"{SERVICE} did not appear:\n{log.read_text()}"
-    future = client.call_async(request)
-    # Not spin_until_future_complete: with these rclpy wheels it leaks tasks per call.
-    while not future.done():
-        assert time.monotonic() < deadline, f"no answer from {SERVICE}:\n{log.read_text()}"
-        executor.spin_once(timeout_sec=0.1)
-    node.destroy_client(client)
-    return future.result()
+def _call(client: Client, request: SolveIK.Request) -> SolveIK.Response:
+    return client.call(SolveIK, SERVICE, request)
 
 
 def test_home_pose_matches_library(dds):
@@ -83,7 +48,7 @@ def test_home_pose_matches_library(dds):
     home = geometry.home_pose()
     expected = [float(q) for q in inverse(geometry, home)]
 
-    response = _call(*dds, SolveIK.Request(pose=_pose_msg(home)))
+    response = _call(dds, SolveIK.Request(pose=_pose_msg(home)))
 
     assert response.success, response.message
     assert list(response.positions) == pytest.approx(expected, abs=1e-12)
@@ -95,7 +60,7 @@ def test_reference_unwraps_the_answer(dds):
     home = geometry.home_pose()
     reference = [q + 2 * 3.141592653589793 for q in geometry.home_angles]
 
-    response = _call(*dds, SolveIK.Request(pose=_pose_msg(home), reference=reference))
+    response = _call(dds, SolveIK.Request(pose=_pose_msg(home), reference=reference))
 
     assert response.success, response.message
     assert list(response.positions) == pytest.approx(reference, abs=1e-12)
@@ -104,7 +69,7 @@ def test_reference_unwraps_the_answer(dds):
 def test_unreachable_pose_reports_why(dds):
     request = SolveIK.Request(pose=_pose_msg(Pose(position=(0.0, 0.0, 1.0))))
 
-    response = _call(*dds, request)
+    response = _call(dds, request)
 
     assert response.success is False
     assert response.message.strip()
