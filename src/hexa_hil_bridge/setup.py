@@ -25,6 +25,7 @@ setup(
         "console_scripts": [
             "target_sim = hexa_hil_bridge.target_sim:main",
             "hil_bridge = hexa_hil_bridge.hil_bridge_node:main",
+            "recorder = hexa_hil_bridge.recorder_node:main",
         ]
     },
 )

@@ -1,0 +1,542 @@
+"""rosbag2-compatible MCAP writer (ROS-free core of the recorder).
+
+Writes what ``ros2 bag record -s mcap`` writes, on the ``mcap`` package: profile ``ros2``, one
+schema per message type (encoding ``ros2msg``, the full dependency text built from the installed
+``.msg`` files), channels with message encoding ``cdr`` and the ``offered_qos_profiles`` metadata,
+messages with ``log_time`` = receive time and ``publish_time`` = send time (ns since the epoch),
+zstd-compressed chunks, a ``hexa`` metadata record with the run metadata at the start of each file
+and the ``rosbag2`` metadata record (``serialized_metadata``) when a file is closed.
+
+Crash safety: the open chunk is written out and the stream flushed at least every
+``flush_period_s`` (on :meth:`McapBagWriter.write` and :meth:`McapBagWriter.poll`), so after a
+SIGKILL the file reads back (with a reader that tolerates a missing summary) up to the last flush.
+
+Rotation: a new file (``<stem>_<index>.mcap``, as rosbag2 names its splits) once the current one
+reaches ``max_bytes`` or has been open ``max_seconds``.
+
+Failures (unwritable path, full disk, any I/O error) raise :class:`RecorderError` once; the writer
+then stops (``failed`` is true, later calls do nothing and never raise) so that the caller, a
+control loop, keeps running.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import threading
+import time
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import IO, Any
+
+import mcap
+import yaml
+from mcap.writer import CompressionType, Writer
+
+__all__ = [
+    "SEPARATOR",
+    "McapBagWriter",
+    "QosEntry",
+    "RecorderError",
+    "ament_prefixes",
+    "find_msg_file",
+    "message_definition",
+    "qos_profiles_yaml",
+]
+
+#: The line rosbag2 puts before each dependency of a ``ros2msg`` schema.
+SEPARATOR = "=" * 80
+#: ROS 2 .msg primitive types (no .msg file of their own).
+PRIMITIVES = frozenset(
+    "bool byte char float32 float64 int8 uint8 int16 uint16 int32 uint32 int64 uint64 "
+    "string wstring".split()
+)
+_COMPRESSION = {
+    "zstd": CompressionType.ZSTD,
+    "lz4": CompressionType.LZ4,
+    "none": CompressionType.NONE,
+    "": CompressionType.NONE,
+}
+_INFINITE = {"sec": 9223372036, "nsec": 854775807}  # rmw's "infinite"/default duration
+
+
+class RecorderError(Exception):
+    """Recording failed (unwritable path, full disk, missing message definition, ...).
+
+    Raised once; the writer has then stopped and drops everything given to it afterwards.
+    """
+
+
+# --------------------------------------------------------------------------------------------
+# Message definitions
+# --------------------------------------------------------------------------------------------
+
+
+def ament_prefixes(extra: Iterable[str | Path] = ()) -> list[Path]:
+    """Install prefixes to search for ``share/<pkg>/msg/<Type>.msg``: ``extra`` first, then
+    ``AMENT_PREFIX_PATH`` (the venv root and the colcon ``install/`` prefixes)."""
+    paths = [Path(p) for p in extra]
+    paths += [Path(p) for p in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if p]
+    return paths
+
+
+def _split_type(type_name: str) -> tuple[str, str]:
+    """``pkg/msg/Type`` or ``pkg/Type`` → (pkg, Type)."""
+    parts = type_name.split("/")
+    if len(parts) == 3 and parts[1] == "msg":
+        return parts[0], parts[2]
+    if len(parts) == 2:
+        return parts[0], parts[1]
+    raise RecorderError(f"not a message type name: {type_name!r} (expected pkg/msg/Type)")
+
+
+def find_msg_file(type_name: str, prefixes: Sequence[Path] | None = None) -> Path:
+    """The installed ``.msg`` file of ``type_name`` (first prefix that has it)."""
+    pkg, name = _split_type(type_name)
+    search = list(prefixes) if prefixes is not None else ament_prefixes()
+    for prefix in search:
+        # Only packages registered in the ament index (as rosidl installs them) count.
+        candidate = prefix / "share" / pkg / "msg" / f"{name}.msg"
+        if candidate.is_file():
+            return candidate
+    raise RecorderError(
+        f"no message definition for {type_name}: share/{pkg}/msg/{name}.msg not found under "
+        f"{[str(p) for p in search]} (is the package built and AMENT_PREFIX_PATH set?)"
+    )
+
+
+_BOUND = re.compile(r"<=\d+$")
+
+
+def _dependencies(text: str, package: str) -> list[str]:
+    """Field types of a .msg text that are messages, as ``pkg/Type``, in order of appearance."""
+    deps: list[str] = []
+    for raw in text.splitlines():
+        line = raw.split("#", 1)[0].strip()
+        if not line:
+            continue
+        field_type = line.split()[0]
+        field_type = field_type.split("[", 1)[0]  # arrays: T[], T[3], T[<=3]
+        field_type = _BOUND.sub("", field_type)  # bounded strings: string<=10
+        if field_type in PRIMITIVES:
+            continue
+        if "/" in field_type:
+            pkg, name = _split_type(field_type)
+        else:
+            pkg, name = package, field_type
+        dep = f"{pkg}/{name}"
+        if dep not in deps:
+            deps.append(dep)
+    return deps
+
+
+def message_definition(type_name: str, prefixes: Sequence[Path] | None = None) -> str:
+    """The complete ``ros2msg`` definition of ``type_name``, as rosbag2 writes it.
+
+    The root .msg text (comments kept), then, depth first in order of appearance, each
+    dependency once: a line of 80 ``=``, a line ``MSG: pkg/Type``, and its .msg text.
+    """
+    pkg, name = _split_type(type_name)
+    root = f"{pkg}/{name}"
+    seen = {root}
+    parts: list[str] = []
+
+    def add(type_pkg: str, text: str) -> None:
+        parts.append(text if text.endswith("\n") or not text else text + "\n")
+        for dep in _dependencies(text, type_pkg):
+            if dep in seen:
+                continue
+            seen.add(dep)
+            dep_text = find_msg_file(dep, prefixes).read_text(encoding="utf-8")
+            parts.append(f"{SEPARATOR}\nMSG: {dep}\n")
+            add(dep.split("/")[0], dep_text)
+
+    add(pkg, find_msg_file(type_name, prefixes).read_text(encoding="utf-8"))
+    return "".join(parts)
+
+
+# --------------------------------------------------------------------------------------------
+# QoS metadata
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class QosEntry:
+    """One offered QoS profile (of one publisher), as rosbag2 records it."""
+
+    reliability: str = "reliable"  # reliable | best_effort
+    durability: str = "volatile"  # volatile | transient_local
+    history: str = "keep_last"  # keep_last | keep_all
+    depth: int = 10
+
+    def as_dict(self) -> dict[str, Any]:
+        """The rosbag2 (Jazzy, metadata version 9) dictionary of this profile."""
+        return {
+            "history": self.history,
+            "depth": self.depth,
+            "reliability": self.reliability,
+            "durability": self.durability,
+            "deadline": dict(_INFINITE),
+            "lifespan": dict(_INFINITE),
+            "liveliness": "automatic",
+            "liveliness_lease_duration": dict(_INFINITE),
+            "avoid_ros_namespace_conventions": False,
+        }
+
+
+def qos_profiles_yaml(profiles: Sequence[QosEntry] = (QosEntry(),)) -> str:
+    """The ``offered_qos_profiles`` channel metadata: a YAML list, one entry per publisher."""
+    return yaml.safe_dump([p.as_dict() for p in profiles], sort_keys=False)
+
+
+# --------------------------------------------------------------------------------------------
+# The writer
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass
+class _Topic:
+    name: str
+    type_name: str
+    definition: str
+    qos_yaml: str
+    qos: list[dict[str, Any]]
+    count: int = 0  # in the current file
+    channel_id: int = 0  # in the current file
+
+
+class McapBagWriter:
+    """Writes serialized (CDR) messages into rosbag2-compatible MCAP files, with rotation.
+
+    :param directory: output directory (created if missing).
+    :param stem: file name stem; files are ``<stem>_<index>.mcap``.
+    :param max_bytes: rotate once a file reaches this size (0: never).
+    :param max_seconds: rotate once a file has been open this long (0: never).
+    :param chunk_size: uncompressed chunk size (bytes) at which a chunk is written out.
+    :param flush_period_s: the open chunk is written out and flushed at least this often.
+    :param compression: ``zstd`` (default), ``lz4`` or ``none``.
+    :param run_metadata: key/values of the ``hexa`` metadata record (geometry, gains, DBC hash,
+        versions, parameters), written at the start of every file.
+    :param prefixes: install prefixes for the .msg files (default: AMENT_PREFIX_PATH).
+    :param opener: opens a file for binary writing (tests inject failures here).
+    :param clock: monotonic clock (s) for the flush and rotation periods.
+    """
+
+    def __init__(
+        self,
+        directory: str | Path,
+        stem: str = "hexa",
+        *,
+        max_bytes: int = 0,
+        max_seconds: float = 0.0,
+        chunk_size: int = 1 << 20,
+        flush_period_s: float = 1.0,
+        compression: str = "zstd",
+        run_metadata: Mapping[str, str] | None = None,
+        prefixes: Sequence[Path] | None = None,
+        opener: Callable[[Path], IO[bytes]] | None = None,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
+        if compression not in _COMPRESSION:
+            raise ValueError(f"compression must be one of zstd, lz4, none, not {compression!r}")
+        self.directory = Path(directory)
+        self.stem = stem
+        self.max_bytes = int(max_bytes)
+        self.max_seconds = float(max_seconds)
+        self.chunk_size = int(chunk_size)
+        if self.max_bytes > 0:  # a chunk much larger than a split would overshoot it
+            self.chunk_size = max(4096, min(self.chunk_size, self.max_bytes // 4))
+        self.flush_period_s = float(flush_period_s)
+        self.compression = compression
+        self.run_metadata = {str(k): str(v) for k, v in (run_metadata or {}).items()}
+        self.prefixes = list(prefixes) if prefixes is not None else None
+        self._opener = opener or (lambda path: open(path, "wb"))  # noqa: SIM115
+        self._clock = clock
+        self._lock = threading.RLock()
+        self._topics: dict[str, _Topic] = {}
+        self._stream: IO[bytes] | None = None
+        self._writer: Writer | None = None
+        self._index = 0
+        self._opened_at = 0.0
+        self._last_flush = 0.0
+        self._first_ns = 0
+        self._last_ns = 0
+        #: every file started, in order
+        self.files: list[Path] = []
+        #: messages written (all files)
+        self.message_count = 0
+        #: messages given after a failure (not written)
+        self.dropped = 0
+        #: the failure that stopped the writer, if any
+        self.error: RecorderError | None = None
+        self._closed = False
+
+    # -- state ----------------------------------------------------------------------------
+
+    @property
+    def failed(self) -> bool:
+        """True once recording has stopped on an error."""
+        return self.error is not None
+
+    @property
+    def current_file(self) -> Path | None:
+        """The file being written, if any."""
+        return self.files[-1] if self._writer is not None and self.files else None
+
+    @property
+    def topics(self) -> list[str]:
+        """Topics added so far."""
+        return list(self._topics)
+
+    # -- public API -----------------------------------------------------------------------
+
+    def add_topic(
+        self,
+        topic: str,
+        type_name: str,
+        qos: Sequence[QosEntry] = (QosEntry(),),
+        definition: str | None = None,
+    ) -> None:
+        """Declare ``topic`` of ``type_name`` (``pkg/msg/Type``) before writing to it.
+
+        :raises RecorderError: no .msg definition found, or the file cannot be written.
+        """
+        with self._lock:
+            if self._closed or self.failed:
+                return
+            if topic in self._topics:
+                return
+            if definition is None:
+                definition = message_definition(type_name, self.prefixes)
+            pkg, name = _split_type(type_name)
+            entry = _Topic(
+                topic,
+                f"{pkg}/msg/{name}",
+                definition,
+                qos_profiles_yaml(qos),
+                [q.as_dict() for q in qos],
+            )
+            self._topics[topic] = entry
+            if self._writer is not None:
+                self._guard(self._register, entry)
+
+    def write(
+        self, topic: str, data: bytes, log_time_ns: int, publish_time_ns: int | None = None
+    ) -> None:
+        """Write one serialized message (``log_time`` = receive time, ``publish_time`` = send
+        time, ns since the epoch; without a send time, the receive time).
+
+        :raises RecorderError: on the first I/O failure (afterwards: dropped silently).
+        :raises KeyError: ``topic`` was not added.
+        """
+        with self._lock:
+            if self._closed or self.failed:
+                self.dropped += 1
+                return
+            entry = self._topics[topic]
+            self._guard(self._write, entry, data, log_time_ns, publish_time_ns)
+
+    def start(self) -> None:
+        """Open the first file now (otherwise the first :meth:`write` does), so that an
+        unwritable path is reported before any message arrives.
+
+        :raises RecorderError: the file cannot be created.
+        """
+        with self._lock:
+            if self._closed or self.failed or self._writer is not None:
+                return
+            self._guard(self._open)
+
+    def poll(self) -> None:
+        """Flush and rotate when due (call this periodically when messages may stop)."""
+        with self._lock:
+            if self._closed or self.failed or self._writer is None:
+                return
+            self._guard(self._maybe_flush_or_rotate)
+
+    def flush(self) -> None:
+        """Write out the open chunk and flush the stream now."""
+        with self._lock:
+            if self._closed or self.failed or self._writer is None:
+                return
+            self._guard(self._flush)
+
+    def close(self) -> None:
+        """Finish the current file (summary, ``rosbag2`` record). Idempotent; never raises
+        after a failure; raises :class:`RecorderError` if finishing the file fails."""
+        with self._lock:
+            if self._closed:
+                return
+            self._closed = True
+            if self.failed:
+                return
+            self._guard(self._finish)
+
+    def __enter__(self) -> McapBagWriter:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # -- internals (called with the lock held) --------------------------------------------
+
+    def _guard(self, fn: Callable[..., None], *args: Any) -> None:
+        try:
+            fn(*args)
+        except RecorderError as exc:
+            self._stop(exc)
+            raise
+        except (OSError, ValueError) as exc:
+            where = self.files[-1] if self.files else self.directory
+            err = RecorderError(f"recording to {where} failed: {exc}; recording stopped")
+            self._stop(err)
+            raise err from exc
+
+    def _stop(self, err: RecorderError) -> None:
+        self.error = err
+        self._writer = None
+        stream, self._stream = self._stream, None
+        if stream is not None:
+            try:
+                stream.close()
+            except (OSError, ValueError):
+                pass  # the buffered bytes cannot be written either
+
+    def _path(self, index: int) -> Path:
+        return self.directory / f"{self.stem}_{index}.mcap"
+
+    def _open(self) -> None:
+        try:
+            self.directory.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise RecorderError(
+                f"cannot create the recording directory {self.directory}: {exc}"
+            ) from exc
+        path = self._path(self._index)
+        self.files.append(path)
+        try:
+            self._stream = self._opener(path)
+        except OSError as exc:
+            raise RecorderError(f"cannot open {path} for writing: {exc}") from exc
+        writer = Writer(
+            self._stream,
+            chunk_size=self.chunk_size,
+            compression=_COMPRESSION[self.compression],
+        )
+        writer.start(profile="ros2", library=f"hexa mcap_writer (mcap {mcap.__version__})")
+        self._writer = writer
+        self._first_ns = self._last_ns = 0
+        if self.run_metadata:
+            writer.add_metadata("hexa", self.run_metadata)
+        for entry in self._topics.values():
+            entry.count = 0
+            self._register(entry)
+        self._opened_at = self._last_flush = self._clock()
+
+    def _register(self, entry: _Topic) -> None:
+        assert self._writer is not None
+        schema_id = self._writer.register_schema(
+            name=entry.type_name, encoding="ros2msg", data=entry.definition.encode()
+        )
+        entry.channel_id = self._writer.register_channel(
+            topic=entry.name,
+            message_encoding="cdr",
+            schema_id=schema_id,
+            metadata={"offered_qos_profiles": entry.qos_yaml},
+        )
+
+    def _write(
+        self, entry: _Topic, data: bytes, log_time_ns: int, publish_time_ns: int | None
+    ) -> None:
+        if self._writer is None:
+            self._open()
+        else:
+            self._maybe_flush_or_rotate()
+        writer = self._writer
+        assert writer is not None
+        writer.add_message(
+            channel_id=entry.channel_id,
+            log_time=log_time_ns,
+            data=data,
+            publish_time=log_time_ns if publish_time_ns is None else publish_time_ns,
+            sequence=entry.count,
+        )
+        entry.count += 1
+        self.message_count += 1
+        if not self._first_ns or log_time_ns < self._first_ns:
+            self._first_ns = log_time_ns
+        self._last_ns = max(self._last_ns, log_time_ns)
+
+    def _maybe_flush_or_rotate(self) -> None:
+        now = self._clock()
+        assert self._stream is not None
+        too_big = self.max_bytes > 0 and self._stream.tell() >= self.max_bytes
+        too_old = self.max_seconds > 0 and now - self._opened_at >= self.max_seconds
+        if too_old and not any(t.count for t in self._topics.values()):
+            self._opened_at, too_old = now, False  # no empty splits
+        if too_big or too_old:
+            self._finish()
+            self._index += 1
+            self._open()
+        elif now - self._last_flush >= self.flush_period_s:
+            self._flush()
+
+    def _flush(self) -> None:
+        assert self._writer is not None
+        self._writer.flush()
+        self._last_flush = self._clock()
+
+    def _rosbag2_yaml(self) -> str:
+        """The ``serialized_metadata`` of the ``rosbag2`` record (rosbag2 metadata v9)."""
+        path = self.files[-1].name
+        count = sum(t.count for t in self._topics.values())
+        duration = max(0, self._last_ns - self._first_ns)
+        info = {
+            "version": 9,
+            "storage_identifier": "mcap",
+            "duration": {"nanoseconds": duration},
+            "starting_time": {"nanoseconds_since_epoch": self._first_ns},
+            "message_count": count,
+            "topics_with_message_count": [
+                {
+                    "topic_metadata": {
+                        "name": t.name,
+                        "type": t.type_name,
+                        "serialization_format": "cdr",
+                        "offered_qos_profiles": t.qos,
+                        "type_description_hash": "",
+                    },
+                    "message_count": t.count,
+                }
+                for t in self._topics.values()
+            ],
+            "compression_format": "",
+            "compression_mode": "",
+            "relative_file_paths": [path],
+            "files": [
+                {
+                    "path": path,
+                    "starting_time": {"nanoseconds_since_epoch": self._first_ns},
+                    "duration": {"nanoseconds": duration},
+                    "message_count": count,
+                }
+            ],
+            "custom_data": dict(self.run_metadata),
+            "ros_distro": "jazzy",
+        }
+        doc = {"rosbag2_bagfile_information": info}
+        return yaml.safe_dump(doc, sort_keys=False)
+
+    def _finish(self) -> None:
+        writer, stream = self._writer, self._stream
+        if writer is None or stream is None:
+            return
+        writer.add_metadata(
+            "rosbag2",
+            {"serialization_format": "cdr", "serialized_metadata": self._rosbag2_yaml()},
+        )
+        writer.finish()
+        self._writer = None
+        self._stream = None
+        stream.close()

@@ -1,0 +1,82 @@
+"""The recorder process over real DDS: JointStates and CanFrames published here are all in the
+bag after SIGINT, readable by rosbags and mcap_ros2."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import rclpy
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+from procs import stop
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rosbags.highlevel import AnyReader
+from sensor_msgs.msg import JointState
+
+from hexa_msgs_py.msg import CanFrame
+
+DOMAIN_ID = 20 + (os.getpid() + 53) % 80
+N = 300
+
+
+def test_recorder_records_what_was_published(tmp_path: Path) -> None:
+    env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN_ID), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    env["ROS_LOG_DIR"] = str(tmp_path / "ros_log")
+    log = tmp_path / "recorder.out"
+    with open(log, "w") as out:
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "hexa_hil_bridge.recorder_node", "--ros-args",
+             "-p", f"path:={tmp_path / 'bag'}", "-p", "stem:=rec",
+             "-p", "topics:=['/hexa/drive_states', '/hexa/can/rx']"],
+            stdout=out, stderr=subprocess.STDOUT, env=env,
+        )  # fmt: skip
+    context = rclpy.Context()
+    try:
+        rclpy.init(context=context, domain_id=DOMAIN_ID)
+        node = rclpy.create_node("recorder_test_pub", context=context)
+        qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+        js = node.create_publisher(JointState, "/hexa/drive_states", qos)
+        cf = node.create_publisher(CanFrame, "/hexa/can/rx", qos)
+        end = time.monotonic() + 30
+        while js.get_subscription_count() == 0 or cf.get_subscription_count() == 0:
+            assert proc.poll() is None, log.read_text()
+            assert time.monotonic() < end, f"recorder did not subscribe:\n{log.read_text()}"
+            time.sleep(0.05)
+        time.sleep(0.3)
+        start_ns = time.time_ns()
+        for i in range(N):
+            m = JointState()
+            m.name, m.position = ["drive_a1"], [float(i)]
+            js.publish(m)
+            f = CanFrame()
+            f.id, f.dlc, f.data, f.is_rx = 0x123, 2, [i % 256, 7], True
+            cf.publish(f)
+            time.sleep(0.001)
+        time.sleep(1.0)
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=context)
+        stop(proc)
+    assert proc.returncode == 0, log.read_text()
+    path = tmp_path / "bag" / "rec_0.mcap"
+    pos, data = [], []
+    with open(path, "rb") as fh:
+        reader = make_reader(fh, decoder_factories=[DecoderFactory()])
+        assert reader.get_summary() is not None  # finished on SIGINT
+        for _s, ch, m, msg in reader.iter_decoded_messages(log_time_order=False):
+            assert m.log_time >= m.publish_time >= start_ns
+            if ch.topic == "/hexa/drive_states":
+                pos.append(msg.position[0])
+            else:
+                data.append(msg.data[0])
+    assert pos == [float(i) for i in range(N)]
+    assert data == [i % 256 for i in range(N)]
+    with AnyReader([path]) as bag:  # the bytes as DDS delivered them decode strictly
+        counts = {c.topic: c.msgcount for c in bag.connections}
+        assert counts == {"/hexa/drive_states": N, "/hexa/can/rx": N}
+        for conn, _t, raw in bag.messages():
+            bag.deserialize(raw, conn.msgtype)
