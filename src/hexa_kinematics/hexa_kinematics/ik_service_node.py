@@ -284,17 +284,26 @@ class IkServiceNode(Node):
             f"accepted: {traj.duration:.3f} s, {len(traj.times)} samples",
         )
 
-    def _on_goal_pose(self, msg: PoseStamped) -> None:
+    def _handle_goal(self, kind: str, msg: Any, plan: Any) -> None:
+        """Plan a goal (``plan()`` returns its Trajectory or raises); accept it or reject it."""
         received = time.monotonic()
         self.goal_counter += 1
-        goal_id = f"pose-{self.goal_counter}"
+        goal_id = f"{kind}-{self.goal_counter}"
         stamp = getattr(getattr(msg, "header", None), "stamp", None)
         try:
+            traj = plan()
+        except Exception as exc:  # noqa: BLE001 - any bad goal is rejected, never raised
+            self._reject(goal_id, stamp, str(exc) or type(exc).__name__)
+            return
+        self._accept(goal_id, stamp, traj, received)
+
+    def _on_goal_pose(self, msg: PoseStamped) -> None:
+        def plan() -> Trajectory:
             self._check_frame(msg.header.frame_id)
             goal = pose_from_msg(msg.pose)
             start, angles, twist = self._start_state()
             self._check_reachable(goal, angles, "goal")
-            traj = plan_motion(
+            return plan_motion(
                 self.geometry,
                 start,
                 goal,
@@ -303,17 +312,11 @@ class IkServiceNode(Node):
                 start_angles=angles,
                 start_twist=twist,
             )
-        except Exception as exc:  # noqa: BLE001 - any bad goal is rejected, never raised
-            self._reject(goal_id, stamp, str(exc) or type(exc).__name__)
-            return
-        self._accept(goal_id, stamp, traj, received)
+
+        self._handle_goal("pose", msg, plan)
 
     def _on_goal_path(self, msg: Path) -> None:
-        received = time.monotonic()
-        self.goal_counter += 1
-        goal_id = f"path-{self.goal_counter}"
-        stamp = getattr(getattr(msg, "header", None), "stamp", None)
-        try:
+        def plan() -> Trajectory:
             self._check_frame(msg.header.frame_id)
             if not msg.poses:
                 raise ValueError("the path has no poses")
@@ -333,7 +336,7 @@ class IkServiceNode(Node):
             start, angles, twist = self._start_state()
             for i, (pose, _) in enumerate(waypoints):
                 self._check_reachable(pose, angles, f"path pose {i}")
-            traj = plan_path(
+            return plan_path(
                 self.geometry,
                 start,
                 waypoints,
@@ -342,10 +345,8 @@ class IkServiceNode(Node):
                 start_angles=angles,
                 start_twist=twist,
             )
-        except Exception as exc:  # noqa: BLE001 - any bad goal is rejected, never raised
-            self._reject(goal_id, stamp, str(exc) or type(exc).__name__)
-            return
-        self._accept(goal_id, stamp, traj, received)
+
+        self._handle_goal("path", msg, plan)
 
     # ------------------------------------------------------------------ services
     def _srv_ik(self, req: SolveIK.Request, res: SolveIK.Response) -> SolveIK.Response:
