@@ -26,6 +26,7 @@ setup(
             "target_sim = hexa_hil_bridge.target_sim:main",
             "hil_bridge = hexa_hil_bridge.hil_bridge_node:main",
             "recorder = hexa_hil_bridge.recorder_node:main",
+            "replay = hexa_hil_bridge.replay_node:main",
         ]
     },
 )

@@ -15,5 +15,9 @@ hil_bridge:
     malformed_limit: 20       # malformed frames within 1 s before MALFORMED_BURST
     max_effort: 30.0          # N·m: a command beyond this is rejected (the target has its own limit)
     publish_can_frames: false # publish every frame on /hexa/can/rx and /hexa/can/tx
+    record: false             # write every CAN frame sent and received into MCAP (CanFrame)
+    record_path: bags         # directory of the CAN recording
+    record_max_bytes: 0       # rotate the recording file at this size (0: never)
+    record_max_seconds: 0.0   # rotate the recording file after this long (0: never)
     diagnostics_period: 1.0   # s: period of /diagnostics
     autostart: true           # configure and activate at start (no lifecycle manager needed)

@@ -33,9 +33,12 @@ from std_srvs.srv import SetBool, Trigger
 from hexa_kinematics.ros_main import run_node
 from hexa_msgs_py.msg import CanFrame
 
+from . import __version__
 from . import protocol as p
 from .bridge_core import JOINT_NAMES, BridgeConfig, BridgeCore, BridgeError, DriveState
 from .bridge_runner import BridgeRunner
+from .can_record import CanRecorder, dbc_sha256
+from .mcap_writer import RecorderError
 
 PARAMETERS: dict[str, tuple[Any, str]] = {
     "interface": ("socketcan", "python-can interface: socketcan, virtual, or any python-can name"),
@@ -49,6 +52,10 @@ PARAMETERS: dict[str, tuple[Any, str]] = {
     "malformed_limit": (20, "malformed frames within 1 s before MALFORMED_BURST"),
     "max_effort": (30.0, "N·m: a command beyond this is rejected (the target has its own limit)"),
     "publish_can_frames": (False, "publish every frame on /hexa/can/rx and /hexa/can/tx"),
+    "record": (False, "write every CAN frame sent and received into MCAP (hexa_msgs_py/CanFrame)"),
+    "record_path": ("bags", "directory of the CAN recording"),
+    "record_max_bytes": (0, "rotate the recording file at this size (0: never)"),
+    "record_max_seconds": (0.0, "rotate the recording file after this long (0: never)"),
     "diagnostics_period": (1.0, "s: period of /diagnostics"),
     "autostart": (True, "configure and activate at start (no lifecycle manager needed)"),
 }
@@ -71,6 +78,8 @@ class HilBridgeNode(LifecycleNode):
         self.bus: can.BusABC | None = None
         self.runner: BridgeRunner | None = None
         self._publish_frames = False
+        self.recorder: CanRecorder | None = None
+        self.recording_error = "none"
         self._diag_prev: tuple[float, tuple[int, int, int, int]] | None = None
         self._bitrate = 1_000_000
         self._pub_state: Any = None
@@ -108,6 +117,9 @@ class HilBridgeNode(LifecycleNode):
             )
             return TransitionCallbackReturn.FAILURE
         self.core = BridgeCore(config)
+        self.recorder = None
+        if param["record"]:
+            self.recorder = self._open_recorder(param)
         self._bitrate = max(1, int(param["bitrate"]))
         self._diag_prev = None
         self._publish_frames = bool(param["publish_can_frames"])
@@ -150,7 +162,7 @@ class HilBridgeNode(LifecycleNode):
             self.bus,
             self.core,
             on_state=self._publish_state,
-            on_frame=self._publish_frame if self._publish_frames else None,
+            on_frame=self._on_frame if (self._publish_frames or self.recorder) else None,
             lock=self._lock,
         )
         self.runner.start()
@@ -187,6 +199,9 @@ class HilBridgeNode(LifecycleNode):
         if self.bus is not None:
             self.bus.shutdown()
             self.bus = None
+        if self.recorder is not None:
+            self.recorder.close()
+            self.recorder = None
         self.core = None
 
     # ------------------------------------------------------------------ ROS I/O
@@ -202,10 +217,46 @@ class HilBridgeNode(LifecycleNode):
         if self._pub_state is not None:
             self._pub_state.publish(js)
 
-    def _publish_frame(self, msg: can.Message, rx: bool) -> None:
+    def _on_frame(self, msg: can.Message, rx: bool) -> None:
+        """Runner's CAN threads: every frame to /hexa/can/rx|tx and/or into the recording."""
+        rec = self.recorder
+        if rec is not None:
+            rec.add(
+                msg.arbitration_id,
+                bytes(msg.data),
+                msg.timestamp,
+                is_rx=rx,
+                is_extended=msg.is_extended_id,
+                is_rtr=msg.is_remote_frame,
+                is_error=msg.is_error_frame,
+                is_fd=msg.is_fd,
+            )
         pub = self._pub_rx if rx else self._pub_tx
         if pub is not None:
             pub.publish(self._frame_msg(msg, rx))
+
+    def _open_recorder(self, param: dict[str, Any]) -> CanRecorder | None:
+        """The bridge's own CAN recording; a failure is reported and the bridge runs without."""
+        meta = {
+            "node": "hil_bridge",
+            "protocol_version": str(p.PROTOCOL_VERSION),
+            "dbc_sha256": dbc_sha256(p.dbc_path()),
+            "hexa_hil_bridge_version": __version__,
+            **{f"param.{k}": str(v) for k, v in sorted(param.items())},
+        }
+        try:
+            rec = CanRecorder(
+                param["record_path"],
+                meta,
+                max_bytes=int(param["record_max_bytes"]),
+                max_seconds=float(param["record_max_seconds"]),
+            )
+        except (RecorderError, OSError, ValueError) as exc:
+            self.recording_error = f"recording off: {exc}"
+            self.get_logger().error(self.recording_error)
+            return None
+        self.get_logger().info(f"recording CAN frames into {rec.writer.current_file}")
+        return rec
 
     @staticmethod
     def _frame_msg(msg: can.Message, rx: bool) -> CanFrame:
@@ -295,6 +346,14 @@ class HilBridgeNode(LifecycleNode):
         values["loop_overruns"] = r.loop_overruns if r else 0
         values["tx_errors"] = r.tx_errors if r else 0
         values["rx_handler_errors"] = r.handler_errors if r else 0
+        rec = self.recorder
+        if rec is not None:
+            values["recording_file"] = str(rec.writer.current_file)
+            values["recorded_frames"] = rec.written
+            values["recording_dropped"] = rec.dropped
+            if rec.error:
+                self.recording_error = rec.error
+        values["recording_error"] = self.recording_error
         d = DiagnosticStatus()
         d.name = "hexa/hil_bridge"
         d.hardware_id = "can"
