@@ -13,6 +13,7 @@ looping. Nothing here imports ROS.
 from __future__ import annotations
 
 import heapq
+import itertools
 import re
 import time
 from collections.abc import Callable, Iterable, Iterator, Sequence
@@ -102,7 +103,7 @@ def bag_files(bag: str | Path | Sequence[str | Path]) -> list[Path]:
 
 
 def _iter_file(
-    path: Path, index: int, topics: Sequence[str] | None
+    path: Path, index: int, topics: Sequence[str] | None, start_ns: int | None
 ) -> Iterator[tuple[int, int, int, BagMessage]]:
     """(log_time, file index, sequence in file, message) of one file, in log-time order. A
     truncated file (recorder killed) is read up to where it breaks."""
@@ -112,7 +113,7 @@ def _iter_file(
         seq = 0
         try:
             for schema, channel, message in reader.iter_messages(
-                topics=wanted, log_time_order=True
+                topics=wanted, log_time_order=True, starting_at=start_ns
             ):
                 type_name = schema.name if schema is not None else ""
                 yield (
@@ -126,10 +127,13 @@ def _iter_file(
             return  # truncated tail: what was read is what the file holds
 
 
-def read_bag(files: Sequence[Path], topics: Sequence[str] | None = None) -> Iterator[BagMessage]:
-    """Every message of ``files`` (whose topic is in ``topics``; empty/None: all), in log-time
-    order across the files (ties: file order, then order in the file)."""
-    streams = [_iter_file(p, i, topics) for i, p in enumerate(files)]
+def read_bag(
+    files: Sequence[Path], topics: Sequence[str] | None = None, start_ns: int | None = None
+) -> Iterator[BagMessage]:
+    """Every message of ``files`` (whose topic is in ``topics``; empty/None: all; logged at or
+    after ``start_ns`` if given), in log-time order across the files (ties: file order, then
+    order in the file)."""
+    streams = [_iter_file(p, i, topics, start_ns) for i, p in enumerate(files)]
     for _t, _i, _s, msg in heapq.merge(*streams):
         yield msg
 
@@ -246,12 +250,17 @@ def play(
     offset_ns = bag_start_ns + int(round(start_offset * 1e9))
     period = max(0.0, (bag_end_ns - offset_ns) / 1e9 / rate)
     stats = PlayStats()
-    t0 = clock()
-    base = t0
-    while True:
+
+    def selected() -> Iterator[BagMessage]:
         for msg in messages():
-            if msg.log_time_ns < offset_ns or (wanted and msg.topic not in wanted):
-                continue
+            if msg.log_time_ns >= offset_ns and (not wanted or msg.topic in wanted):
+                yield msg
+
+    source = selected()
+    first = next(source, None)  # opens the files (and skips to the offset) before the clock starts
+    t0 = base = clock()
+    while True:
+        for msg in itertools.chain([first] if first is not None else [], source):
             due = base + deadline(msg.log_time_ns, bag_start_ns, rate, start_offset)
             while True:
                 if should_stop():
@@ -272,3 +281,5 @@ def play(
             stats.stopped = should_stop()
             return stats
         base += period if period > 0 else 1e-3
+        source = selected()
+        first = next(source, None)

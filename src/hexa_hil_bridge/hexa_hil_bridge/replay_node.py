@@ -25,7 +25,16 @@ from typing import Any
 
 import yaml
 
-from .replay import BagMessage, PlayStats, ReplayError, bag_files, bag_info, play, read_bag, validate
+from .replay import (
+    BagMessage,
+    PlayStats,
+    ReplayError,
+    bag_files,
+    bag_info,
+    play,
+    read_bag,
+    validate,
+)
 
 
 def get_message(type_name: str) -> Any:
@@ -143,6 +152,7 @@ def main(argv: list[str] | None = None) -> int:
     result: dict[str, PlayStats] = {}
     errors: list[BaseException] = []
     playing = sorted(pubs)
+    first_ns = info.start_ns + int(round(args.start_offset * 1e9))
 
     def run() -> None:
         try:
@@ -150,7 +160,7 @@ def main(argv: list[str] | None = None) -> int:
                 result["stats"] = PlayStats(stopped=True)
                 return
             result["stats"] = play(
-                lambda: read_bag(files, playing),
+                lambda: read_bag(files, playing, first_ns),
                 publish,
                 bag_start_ns=info.start_ns,
                 bag_end_ns=info.end_ns,
@@ -165,7 +175,6 @@ def main(argv: list[str] | None = None) -> int:
 
     rc = 0
     thread = threading.Thread(target=run, name="replay", daemon=True)
-    started = time.monotonic()
     try:
         if playing:
             thread.start()
@@ -184,7 +193,7 @@ def main(argv: list[str] | None = None) -> int:
     stats = result.get("stats", PlayStats())
     print(
         f"replay: {stats.published} messages on {len(stats.counts)} topics in "
-        f"{time.monotonic() - started:.3f} s (rate {args.rate:g}, offset {args.start_offset:g} s, "
+        f"{stats.elapsed_s:.3f} s (rate {args.rate:g}, offset {args.start_offset:g} s, "
         f"passes {stats.loops}, max late {stats.max_late_s * 1e3:.2f} ms"
         f"{', /clock' if args.clock else ''}"
         f"{', stopped' if stats.stopped else ''}"
