@@ -104,18 +104,25 @@ def test_hold_then_follow_a_ramp(rig: Rig) -> None:
     )
     # Hold for 1 s, then a ramp of 0.2 rad/s on every drive for 2 s (as the IK node would send).
     t0 = time.monotonic()
-    errs = []
+    t0_epoch = time.time()  # drive states are stamped with the CAN receive time (epoch)
+    sent = 0
     while (t := time.monotonic() - t0) < 3.0:
         ramp = max(0.0, t - 1.0)
         rig.publish_setpoint([q + 0.2 * ramp for q in q0], [0.2 if t > 1.0 else 0.0] * 6)
+        sent += 1
         end = time.monotonic() + 0.002
         while time.monotonic() < end:
             rig.ex.spin_once(timeout_sec=0.001)
-        if t > 1.3 and rig.states:
-            target = [q + 0.2 * max(0.0, time.monotonic() - t0 - 1.0) for q in q0]
-            errs.append(
-                max(abs(a - b) for a, b in zip(rig.states[-1].position, target, strict=True))
-            )
+    rig.spin(0.2)
+    # Each measured state against the ramp at the time it was measured (its stamp), not when it
+    # reached this process: DDS delays on a loaded machine are not the controller's error.
+    errs = []
+    for st in rig.states:
+        ts = st.header.stamp.sec + st.header.stamp.nanosec * 1e-9 - t0_epoch
+        if 1.3 < ts < 3.0:
+            target = [q + 0.2 * max(0.0, ts - 1.0) for q in q0]
+            errs.append(max(abs(a - b) for a, b in zip(st.position, target, strict=True)))
+    assert len(errs) > 100, (len(errs), sent)
     assert errs and max(errs) < math.radians(1.0), (
         math.degrees(max(errs)),
         {
