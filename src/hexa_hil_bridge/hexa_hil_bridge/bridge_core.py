@@ -67,6 +67,9 @@ class BridgeConfig:
     silent_cycles: int = 5  #: cycles without any feedback frame -> TARGET_SILENT
     malformed_limit: int = 20  #: malformed frames within one second -> MALFORMED_BURST
     max_effort: float = 30.0  #: N·m; a larger commanded effort is rejected (not clamped)
+    #: rad/s; a position step between two feedback frames faster than this is implausible (a
+    #: corrupted frame: target frames carry no CRC) and counts as malformed
+    max_drive_speed: float = 50.0
 
     def __post_init__(self) -> None:
         rules = (
@@ -76,6 +79,7 @@ class BridgeConfig:
             ("silent_cycles", 1 <= self.silent_cycles <= 1000, "an integer in [1, 1000]"),
             ("malformed_limit", 1 <= self.malformed_limit <= 100000, "an integer in [1, 100000]"),
             ("max_effort", 0.0 < self.max_effort <= 32.767, "in (0, 32.767] N·m (wire range)"),
+            ("max_drive_speed", 0.0 < self.max_drive_speed <= 1000.0, "in (0, 1000] rad/s"),
         )
         for name, ok, rule in rules:
             if not ok:
@@ -92,6 +96,7 @@ class Stats:
     rx_malformed: int = 0  #: decode failed (unknown id, length, CRC, range)
     rx_host_ids: int = 0  #: frames on host ids seen on the bus (another host? a loop-back?)
     rx_counter_errors: int = 0  #: target frames with a repeated or jumping counter
+    rx_implausible: int = 0  #: feedback whose position jumped faster than max_drive_speed
     rx_error_frames: int = 0
     commands_rejected: int = 0  #: malformed effort commands refused by set_command
     cycles: int = 0
@@ -121,6 +126,7 @@ class _Link:
         default_factory=lambda: [p.PositionUnwrapper() for _ in range(6)]
     )
     positions: list[float] = field(default_factory=lambda: [math.nan] * 6)
+    last_fb_time: list[float | None] = field(default_factory=lambda: [None] * 6)
     velocities: list[float] = field(default_factory=lambda: [math.nan] * 6)
     flags: list[p.AxisFlag] = field(default_factory=lambda: [p.AxisFlag(0)] * 6)
     fresh: set[int] = field(default_factory=set)  #: axes received since the last complete set
@@ -245,8 +251,18 @@ class BridgeCore:
         if isinstance(msg, p.Feedback):
             st.rx_feedback += 1
             a = msg.axis
+            before = link.positions[a]
+            last_t = link.last_fb_time[a]
             counts = link.unwrap[a].update(msg.position_counts)
-            link.positions[a] = p.counts_to_rad(counts)
+            q = p.counts_to_rad(counts)
+            limit = self.config.max_drive_speed
+            if last_t is not None and abs(q - before) > limit * max(
+                stamp - last_t, 2.0 / self.config.cycle_hz
+            ):
+                st.rx_implausible += 1
+                self._malformed(stamp, "implausible position step")
+            link.last_fb_time[a] = stamp
+            link.positions[a] = q
             link.velocities[a] = msg.velocity
             link.flags[a] = msg.flags
             link.fresh.add(a)

@@ -205,7 +205,10 @@ def test_random_frames_never_crash_and_never_command() -> None:
         core.on_frame(arb, data, k * 1e-5)
     st = core.stats
     assert st.rx_frames == n
-    accounted = st.rx_malformed + st.rx_host_ids + st.rx_counter_errors + st.rx_feedback
+    # (an implausible feedback frame is counted as feedback and as malformed)
+    accounted = (
+        st.rx_malformed - st.rx_implausible + st.rx_host_ids + st.rx_counter_errors + st.rx_feedback
+    )
     assert accounted <= n
     assert st.rx_malformed > 0.95 * n
     # Nothing there can make the bridge command: mode is still DISABLE and no efforts are set.
@@ -220,6 +223,18 @@ def test_deactivate_sends_a_final_disable(core: BridgeCore) -> None:
     hb = p.decode(*frames[0])
     assert isinstance(hb, p.Heartbeat) and hb.mode == p.Mode.DISABLE
     assert core.cycle(0.1) == []
+
+
+def test_implausible_position_steps_count_as_malformed(core: BridgeCore) -> None:
+    # 1 cycle = 2 ms; 50 rad/s allows ~0.1 rad (~16.7k counts) per frame, doubled for one lost.
+    for k in range(3):
+        for arb, data in feedback_frames(k, [1000 * k] * 6):
+            core.on_frame(arb, data, k * DT)
+    assert core.stats.rx_implausible == 0
+    jump = [2000, 2000, 2000, 2000, 2000, 2000 + (1 << 22)]  # one flipped high bit on axis 5
+    for arb, data in feedback_frames(3, jump):
+        core.on_frame(arb, data, 3 * DT)
+    assert core.stats.rx_implausible == 1 and core.stats.rx_malformed == 1
 
 
 def test_bus_load_counts_worst_case_bits(core: BridgeCore) -> None:
