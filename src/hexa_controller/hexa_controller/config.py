@@ -22,6 +22,8 @@ from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
 
+from hexa_kinematics.yaml_config import check_mapping, read_yaml
+
 NUM_AXES = 6
 
 __all__ = ["NUM_AXES", "AxisGains", "ControllerConfig", "ControllerConfigError"]
@@ -150,12 +152,8 @@ class ControllerConfig:
         """Build from a mapping of parameters (per-axis keys: a number or a list of six)."""
         if data is None:
             return cls()
-        if not isinstance(data, Mapping):
-            raise ControllerConfigError(f"parameters: must be a mapping, got {type(data).__name__}")
         known = {f.name for f in fields(cls)}
-        unknown = sorted(set(data) - known)
-        if unknown:
-            raise ControllerConfigError(f"unknown keys {unknown}; known: {sorted(known)}")
+        check_mapping(data, known, ControllerConfigError, what="parameters")
         kwargs: dict[str, Any] = {}
         for key, value in data.items():
             kwargs[key] = _per_axis(key, value) if key in _AXIS_KEYS else value
@@ -181,15 +179,8 @@ class ControllerConfig:
     @classmethod
     def from_yaml(cls, path: str | Path, node: str = "controller") -> ControllerConfig:
         """Load a YAML file: a ROS parameter file (section ``node``) or a plain mapping."""
-        import yaml
-
         path = Path(path)
-        try:
-            data = yaml.safe_load(path.read_text(encoding="utf-8"))
-        except OSError as exc:
-            raise ControllerConfigError(f"{path}: cannot read: {exc.strerror}") from None
-        except yaml.YAMLError as exc:
-            raise ControllerConfigError(f"{path}: not valid YAML: {exc}") from None
+        data = read_yaml(path, ControllerConfigError)
         try:
             return cls.from_ros_params(data, node)
         except ControllerConfigError as exc:

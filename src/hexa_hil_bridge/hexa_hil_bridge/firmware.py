@@ -65,6 +65,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass, fields
 from typing import Any
 
+from hexa_kinematics.yaml_config import check_mapping
+
 from . import protocol as p
 from .plant import NUM_AXES, Plant, VelocityEstimator
 
@@ -92,12 +94,8 @@ def _check_number(section: str, name: str, value: Any, *, minimum: float = 0.0) 
 def _from_mapping(cls: Any, section: str, data: Mapping[str, Any] | None) -> Any:
     if data is None:
         return cls()
-    if not isinstance(data, Mapping):
-        raise FirmwareConfigError(f"{section}: must be a mapping, got {type(data).__name__}")
     known = {f.name for f in fields(cls)}
-    unknown = sorted(set(data) - known)
-    if unknown:
-        raise FirmwareConfigError(f"{section}: unknown keys {unknown}; known: {sorted(known)}")
+    check_mapping(data, known, FirmwareConfigError, section=section)
     try:
         return cls(**dict(data))
     except TypeError as exc:

@@ -52,6 +52,8 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, fields
 from typing import Any
 
+from hexa_kinematics.yaml_config import check_mapping
+
 NUM_AXES = 6
 COUNTS_PER_REV = 1 << 20
 TWO_PI = 2.0 * math.pi
@@ -154,13 +156,8 @@ class PlantParams:
         """Build from a YAML mapping (the ``plant:`` section); unknown keys are errors."""
         if data is None:
             return cls()
-        if not isinstance(data, Mapping):
-            raise PlantConfigError(f"plant: must be a mapping, got {type(data).__name__}")
         known = {f.name for f in fields(cls)}
-        unknown = sorted(set(data) - known)
-        if unknown:
-            raise PlantConfigError(f"plant: unknown keys {unknown}; known: {sorted(known)}")
-        return cls(**dict(data))
+        return cls(**dict(check_mapping(data, known, PlantConfigError, section="plant")))
 
 
 def home_angles() -> tuple[float, ...]:

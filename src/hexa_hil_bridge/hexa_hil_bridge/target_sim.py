@@ -33,6 +33,8 @@ from typing import Any
 
 import can
 
+from hexa_kinematics.yaml_config import check_mapping, read_yaml
+
 from . import protocol as p
 from .firmware import REJECT_REASONS, FaultInjection, Firmware, FirmwareConfig
 from .plant import Plant, PlantParams
@@ -79,11 +81,7 @@ class TargetConfig:
         """Build from the parsed YAML; unknown keys are errors (they are typos)."""
         if data is None:
             return cls()
-        if not isinstance(data, Mapping):
-            raise TargetConfigError(f"<root>: must be a mapping, got {type(data).__name__}")
-        unknown = sorted(set(data) - set(_TOP_KEYS))
-        if unknown:
-            raise TargetConfigError(f"unknown keys {unknown}; known: {list(_TOP_KEYS)}")
+        check_mapping(data, _TOP_KEYS, TargetConfigError, what="<root>")
         kwargs: dict[str, Any] = {}
         if "rate_hz" in data:
             kwargs["rate_hz"] = data["rate_hz"]
@@ -99,15 +97,7 @@ class TargetConfig:
 
     @classmethod
     def from_yaml(cls, path: str | Path) -> TargetConfig:
-        import yaml
-
-        path = Path(path)
-        try:
-            data = yaml.safe_load(path.read_text(encoding="utf-8"))
-        except OSError as exc:
-            raise TargetConfigError(f"{path}: cannot read: {exc.strerror}") from None
-        except yaml.YAMLError as exc:
-            raise TargetConfigError(f"{path}: not valid YAML: {exc}") from None
+        data = read_yaml(path, TargetConfigError)
         try:
             return cls.from_mapping(data)
         except TargetConfigError as exc:
