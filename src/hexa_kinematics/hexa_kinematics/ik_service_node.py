@@ -46,13 +46,12 @@ from hexa_msgs_py.srv import SolveFK, SolveIK
 from .errors import KinematicsError
 from .forward import forward, forward_all
 from .geometry import JOINT_NAMES, Geometry, default_geometry_path
+from .goal_stream import FRAME, GoalStatusCode, GoalStream, Waypoint
 from .inverse import inverse
 from .jacobian import condition_number
-from .motion import MotionLimits, Trajectory, plan_motion, plan_path
+from .motion import MotionLimits
 from .pose import Pose
 from .ros_main import run_node
-
-FRAME = "hexa_base"
 
 PARAMETERS: dict[str, tuple[Any, str]] = {
     "geometry_file": ("", "geometry YAML (empty: the package's config/geometry.yaml)"),
@@ -93,40 +92,21 @@ def _stamp_s(stamp: Any) -> float:
     return float(stamp.sec) + float(stamp.nanosec) * 1e-9
 
 
-class Stream:
-    """The setpoint state shared by the goal callbacks and the streaming thread (under a lock)."""
-
-    def __init__(self, pose: Pose, angles: tuple[float, ...]) -> None:
-        self.pose = pose
-        self.angles: tuple[float, ...] = angles
-        self.velocity: tuple[float, ...] = (0.0,) * 6
-        self.traj: Trajectory | None = None
-        self.t0 = 0.0  # monotonic start time of traj
-        self.goal_id = ""
-        self.goal_stamp: Any = None
-
-
 class IkServiceNode(Node):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("ik_service", **kwargs)
         for name, (default, description) in PARAMETERS.items():
             self.declare_parameter(name, default, ParameterDescriptor(description=description))
         self.geometry, self.limits, self.rate = self._read_config()
-        home = self.geometry.home_pose()
-        self.lock = threading.Lock()
-        self.stream = Stream(home, tuple(inverse(self.geometry, home)))
-        self.stream.angles = tuple(self.stream.angles)
-        self.goal_counter = 0
-        self.counts = {"accepted": 0, "rejected": 0, "reached": 0, "preempted": 0}
-        self.last_reject = "none"
+        # The goal logic and the setpoint state: ROS-free (regress runs the same core).
+        self.stream = GoalStream(self.geometry, self.limits, self.rate)
+        self.lock = self.stream.lock
         self.fk_pose: Pose | None = None
         self.fk_angles: list[float] | None = None
         self.fk_failures = 0
         self.fk_last_error = "none"
         self.periods: list[float] = []
         self.missed_ticks = 0
-        self.first_setpoint_latency: list[float] = []
-        self._goal_received_at: float | None = None
 
         self.pub_sp = self.create_publisher(JointState, "/hexa/drive_setpoints", 10)
         self._setpoint_msg = JointState()
@@ -148,6 +128,14 @@ class IkServiceNode(Node):
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._stream_loop, name="ik_stream", daemon=True)
         self._thread.start()
+
+    @property
+    def counts(self) -> dict[str, int]:
+        return self.stream.counts
+
+    @property
+    def first_setpoint_latency(self) -> list[float]:
+        return self.stream.first_setpoint_latency
 
     # ------------------------------------------------------------------ configuration
     def _read_config(self) -> tuple[Geometry, MotionLimits, float]:
@@ -189,164 +177,65 @@ class IkServiceNode(Node):
                 self.get_logger().error(f"setpoint tick failed: {exc!r}", throttle_duration_sec=1.0)
 
     def _tick(self, now: float) -> None:
-        reached = None
-        with self.lock:
-            s = self.stream
-            if s.traj is not None:
-                k = int(round((now - s.t0) / s.traj.dt))
-                n = len(s.traj.times)
-                if k >= n - 1:
-                    k = n - 1
-                k = max(k, 0)
-                s.angles = tuple(float(v) for v in s.traj.angles[k])
-                s.velocity = tuple(float(v) for v in s.traj.velocities[k])
-                s.pose = Pose._trusted(
-                    tuple(float(v) for v in s.traj.positions[k]),  # type: ignore[arg-type]
-                    tuple(float(v) for v in s.traj.quaternions[k]),  # type: ignore[arg-type]
-                )
-                if k == n - 1:
-                    s.velocity = (0.0,) * 6
-                    reached = (s.goal_id, s.goal_stamp)
-                    s.traj = None
-            angles, velocity = s.angles, s.velocity
-            first = self._goal_received_at
-            self._goal_received_at = None
+        sp = self.stream.tick(now)
         msg = self._setpoint_msg  # one message, reused every tick (this is the hot path)
         ns = time.time_ns()  # system time: this node uses no sim time
         msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(ns, 1_000_000_000)
-        msg.position = list(angles)
-        msg.velocity = list(velocity)
+        msg.position = list(sp.angles)
+        msg.velocity = list(sp.velocity)
         self.pub_sp.publish(msg)
-        if first is not None:
-            self.first_setpoint_latency.append(time.monotonic() - first)
-        if reached is not None:
-            self.counts["reached"] += 1
-            self._status(reached[0], reached[1], GoalStatus.SUCCEEDED, "reached")
+        self._publish_events(sp.events)
 
     # ------------------------------------------------------------------ goals
-    def _status(self, goal_id: str, stamp: Any, status: int, text: str) -> None:
-        m = GoalStatus()
-        m.goal_id.id = goal_id
-        if stamp is not None:
-            m.goal_id.stamp = stamp
-        m.status = status
-        m.text = text
-        self.pub_status.publish(m)
-
-    def _reject(self, goal_id: str, stamp: Any, reason: str) -> None:
-        self.counts["rejected"] += 1
-        self.last_reject = reason
-        self.get_logger().warning(f"goal {goal_id} rejected: {reason}", throttle_duration_sec=0.5)
-        self._status(goal_id, stamp, GoalStatus.REJECTED, reason)
-
-    def _check_frame(self, frame_id: str) -> None:
-        if frame_id not in ("", FRAME):
-            raise ValueError(
-                f"frame_id {frame_id!r} is not {FRAME!r} (or empty): there is no tf here, goals "
-                f"must be given in {FRAME}"
-            )
-
-    def _check_reachable(self, pose: Pose, angles: tuple[float, ...], what: str) -> None:
-        """The goal pose itself first: its own error is clearer than one along the way."""
-        try:
-            inverse(self.geometry, pose, angles)
-        except KinematicsError as exc:
-            raise ValueError(f"{what} is unreachable: {exc}") from None
-
-    def _start_state(self) -> tuple[Pose, tuple[float, ...], Any]:
-        """Where a new motion starts: the setpoint the stream sends next, with its twist."""
-        with self.lock:
-            s = self.stream
-            if s.traj is None:
-                return s.pose, s.angles, None
-            k = min(
-                len(s.traj.times) - 1, max(0, int(round((time.monotonic() - s.t0) / s.traj.dt)) + 1)
-            )
-            pose, twist = s.traj.state_at(float(s.traj.times[k]))
-            return pose, tuple(float(v) for v in s.traj.angles[k]), twist
-
-    def _accept(self, goal_id: str, stamp: Any, traj: Trajectory, received: float) -> None:
-        with self.lock:
-            self._goal_received_at = received  # the next tick measures goal -> first setpoint
-            s = self.stream
-            old = (s.goal_id, s.goal_stamp) if s.traj is not None else None
-            s.traj = traj
-            s.t0 = time.monotonic()
-            s.goal_id, s.goal_stamp = goal_id, stamp
-        self.counts["accepted"] += 1
-        if old is not None:
-            self.counts["preempted"] += 1
-            self._status(old[0], old[1], GoalStatus.PREEMPTED, f"preempted by {goal_id}")
-        self._status(
-            goal_id,
-            stamp,
-            GoalStatus.ACTIVE,
-            f"accepted: {traj.duration:.3f} s, {len(traj.times)} samples",
-        )
-
-    def _handle_goal(self, kind: str, msg: Any, plan: Any) -> None:
-        """Plan a goal (``plan()`` returns its Trajectory or raises); accept it or reject it."""
-        received = time.monotonic()
-        self.goal_counter += 1
-        goal_id = f"{kind}-{self.goal_counter}"
-        stamp = getattr(getattr(msg, "header", None), "stamp", None)
-        try:
-            traj = plan()
-        except Exception as exc:  # noqa: BLE001 - any bad goal is rejected, never raised
-            self._reject(goal_id, stamp, str(exc) or type(exc).__name__)
-            return
-        self._accept(goal_id, stamp, traj, received)
+    def _publish_events(self, events: Any) -> None:
+        for ev in events:
+            m = GoalStatus()
+            m.goal_id.id = ev.goal_id
+            if ev.stamp is not None:
+                m.goal_id.stamp = ev.stamp
+            m.status = int(ev.status)
+            m.text = ev.text
+            if ev.status == GoalStatusCode.REJECTED:
+                self.get_logger().warning(
+                    f"goal {ev.goal_id} rejected: {ev.text}", throttle_duration_sec=0.5
+                )
+            self.pub_status.publish(m)
 
     def _on_goal_pose(self, msg: PoseStamped) -> None:
-        def plan() -> Trajectory:
-            self._check_frame(msg.header.frame_id)
-            goal = pose_from_msg(msg.pose)
-            start, angles, twist = self._start_state()
-            self._check_reachable(goal, angles, "goal")
-            return plan_motion(
-                self.geometry,
-                start,
-                goal,
-                self.limits,
-                dt=1.0 / self.rate,
-                start_angles=angles,
-                start_twist=twist,
-            )
-
-        self._handle_goal("pose", msg, plan)
+        p, o = msg.pose.position, msg.pose.orientation
+        events = self.stream.pose_goal(
+            time.monotonic(),
+            (p.x, p.y, p.z),
+            (o.x, o.y, o.z, o.w),
+            frame_id=msg.header.frame_id,
+            stamp=msg.header.stamp,
+        )
+        self._publish_events(events)
 
     def _on_goal_path(self, msg: Path) -> None:
-        def plan() -> Trajectory:
-            self._check_frame(msg.header.frame_id)
-            if not msg.poses:
-                raise ValueError("the path has no poses")
-            t_ref = _stamp_s(msg.header.stamp)
-            waypoints: list[tuple[Pose, float | None]] = []
-            for i, ps in enumerate(msg.poses):
-                self._check_frame(ps.header.frame_id)
-                try:
-                    pose = pose_from_msg(ps.pose)
-                except ValueError as exc:
-                    raise ValueError(f"path pose {i}: {exc}") from None
-                t = _stamp_s(ps.header.stamp)
-                arrival = None if t == 0.0 else (t - t_ref if t_ref > 0.0 else t)
-                if arrival is not None and not (math.isfinite(arrival) and arrival >= 0.0):
-                    raise ValueError(f"path pose {i}: arrival time {arrival} s is in the past")
-                waypoints.append((pose, arrival))
-            start, angles, twist = self._start_state()
-            for i, (pose, _) in enumerate(waypoints):
-                self._check_reachable(pose, angles, f"path pose {i}")
-            return plan_path(
-                self.geometry,
-                start,
-                waypoints,
-                self.limits,
-                dt=1.0 / self.rate,
-                start_angles=angles,
-                start_twist=twist,
+        now = time.monotonic()
+        waypoints = [
+            Waypoint(
+                (ps.pose.position.x, ps.pose.position.y, ps.pose.position.z),
+                (
+                    ps.pose.orientation.x,
+                    ps.pose.orientation.y,
+                    ps.pose.orientation.z,
+                    ps.pose.orientation.w,
+                ),
+                _stamp_s(ps.header.stamp),
+                ps.header.frame_id,
             )
-
-        self._handle_goal("path", msg, plan)
+            for ps in msg.poses
+        ]
+        events = self.stream.path_goal(
+            now,
+            waypoints,
+            frame_id=msg.header.frame_id,
+            path_stamp=_stamp_s(msg.header.stamp),
+            stamp=msg.header.stamp,
+        )
+        self._publish_events(events)
 
     # ------------------------------------------------------------------ services
     def _srv_ik(self, req: SolveIK.Request, res: SolveIK.Response) -> SolveIK.Response:
@@ -435,10 +324,10 @@ class IkServiceNode(Node):
             "goals_rejected": self.counts["rejected"],
             "goals_reached": self.counts["reached"],
             "goals_preempted": self.counts["preempted"],
-            "last_rejection": self.last_reject,
+            "last_rejection": self.stream.last_reject,
             "fk_failures": self.fk_failures,
             "fk_last_error": self.fk_last_error,
-            "moving": self.stream.traj is not None,
+            "moving": self.stream.moving,
         }
         d.values = [KeyValue(key=k, value=str(v)) for k, v in vals.items()]
         arr = DiagnosticArray()

@@ -1,0 +1,260 @@
+"""Goals in, a stream of drive setpoints out: the ROS-free core of the ``ik_service`` node.
+
+:class:`GoalStream` owns the setpoint the mechanism is given: it validates and plans pose and
+path goals (:func:`~hexa_kinematics.motion.plan_motion`, :func:`~hexa_kinematics.motion.plan_path`,
+every sample checked before the first is sent), and :meth:`GoalStream.tick` returns the setpoint
+of the moment. It reads no clock: every call takes ``now`` (seconds on any monotonic clock), so the
+node calls it from its real-time thread and ``regress`` calls it in lockstep with a bag's
+recorded times. Thread-safe: goals may arrive on one thread while another ticks.
+
+Goal life cycle, as :class:`GoalEvent` values (the codes of actionlib_msgs/GoalStatus):
+ACTIVE (accepted; ``text`` gives duration and samples), REJECTED (``text`` is the reason; the
+stream is unchanged), SUCCEEDED (the last sample was sent), PREEMPTED (a newer goal took over;
+the new motion starts from the setpoint about to be sent, with its velocity).
+
+Path goals: each pose's stamp is its arrival time, relative to the path's stamp, or, when the
+path's stamp is zero, seconds after receipt; a zero pose stamp means "as soon as the limits
+allow". Frames: ``hexa_base`` or empty (there is no tf).
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+import threading
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+from .errors import KinematicsError
+from .geometry import Geometry
+from .inverse import inverse
+from .motion import MotionLimits, Trajectory, plan_motion, plan_path
+from .pose import Pose
+
+__all__ = ["FRAME", "GoalEvent", "GoalStatusCode", "GoalStream", "Setpoint", "Waypoint"]
+
+FRAME = "hexa_base"
+
+
+class GoalStatusCode(enum.IntEnum):
+    """The codes of actionlib_msgs/GoalStatus that the stream uses."""
+
+    ACTIVE = 1
+    PREEMPTED = 2
+    SUCCEEDED = 3
+    REJECTED = 5
+
+
+@dataclass(frozen=True)
+class GoalEvent:
+    goal_id: str
+    stamp: Any  #: the goal's header stamp, passed through untouched (None: none)
+    status: GoalStatusCode
+    text: str
+
+
+@dataclass(frozen=True)
+class Waypoint:
+    """One pose of a path goal: position (m), quaternion (x, y, z, w), stamp (s, 0 = unset)."""
+
+    position: tuple[float, float, float]
+    orientation: tuple[float, float, float, float]
+    stamp: float = 0.0
+    frame_id: str = ""
+
+
+@dataclass(frozen=True)
+class Setpoint:
+    angles: tuple[float, ...]  #: rad, drives in JOINT_NAMES order
+    velocity: tuple[float, ...]  #: rad/s
+    pose: Pose
+    events: tuple[GoalEvent, ...]  #: goals that ended with this tick (SUCCEEDED)
+
+
+def check_frame(frame_id: str) -> None:
+    if frame_id not in ("", FRAME):
+        raise ValueError(
+            f"frame_id {frame_id!r} is not {FRAME!r} (or empty): there is no tf here, goals "
+            f"must be given in {FRAME}"
+        )
+
+
+class GoalStream:
+    """Setpoint state plus the goal logic (see the module docstring)."""
+
+    def __init__(self, geometry: Geometry, limits: MotionLimits, rate: float) -> None:
+        self.geometry = geometry
+        self.limits = limits
+        self.dt = 1.0 / rate
+        self.pose = geometry.home_pose()
+        self.angles: tuple[float, ...] = tuple(float(v) for v in inverse(geometry, self.pose))
+        self.velocity: tuple[float, ...] = (0.0,) * 6
+        self.traj: Trajectory | None = None
+        self.t0 = 0.0  # start time of traj (the caller's clock)
+        self.goal_id = ""
+        self.goal_stamp: Any = None
+        self.goal_counter = 0
+        self.counts = {"accepted": 0, "rejected": 0, "reached": 0, "preempted": 0}
+        self.last_reject = "none"
+        self.first_setpoint_latency: list[float] = []  #: s, goal receipt -> first setpoint
+        self._received: float | None = None
+        self.lock = threading.Lock()
+
+    # ------------------------------------------------------------------ ticking
+    def tick(self, now: float) -> Setpoint:
+        """The setpoint at ``now``: the trajectory sample nearest in time, or the held one."""
+        reached: GoalEvent | None = None
+        with self.lock:
+            if self.traj is not None:
+                traj = self.traj
+                n = len(traj.times)
+                k = min(max(int(round((now - self.t0) / traj.dt)), 0), n - 1)
+                self.angles = tuple(float(v) for v in traj.angles[k])
+                self.velocity = tuple(float(v) for v in traj.velocities[k])
+                self.pose = Pose._trusted(
+                    tuple(float(v) for v in traj.positions[k]),  # type: ignore[arg-type]
+                    tuple(float(v) for v in traj.quaternions[k]),  # type: ignore[arg-type]
+                )
+                if k == n - 1:
+                    self.velocity = (0.0,) * 6
+                    reached = GoalEvent(
+                        self.goal_id, self.goal_stamp, GoalStatusCode.SUCCEEDED, "reached"
+                    )
+                    self.counts["reached"] += 1
+                    self.traj = None
+            if self._received is not None:
+                self.first_setpoint_latency.append(now - self._received)
+                self._received = None
+            return Setpoint(self.angles, self.velocity, self.pose, (reached,) if reached else ())
+
+    @property
+    def moving(self) -> bool:
+        return self.traj is not None
+
+    # ------------------------------------------------------------------ goals
+    def pose_goal(
+        self,
+        now: float,
+        position: tuple[float, float, float],
+        orientation: tuple[float, float, float, float],
+        *,
+        frame_id: str = "",
+        stamp: Any = None,
+    ) -> list[GoalEvent]:
+        """A pose goal received at ``now``: its events (ACTIVE [+ PREEMPTED], or REJECTED)."""
+
+        def plan() -> Trajectory:
+            check_frame(frame_id)
+            goal = Pose(position, orientation)  # ValueError names what is wrong
+            start, angles, twist = self._start_state(now)
+            self._check_reachable(goal, angles, "goal")
+            return plan_motion(
+                self.geometry,
+                start,
+                goal,
+                self.limits,
+                dt=self.dt,
+                start_angles=angles,
+                start_twist=twist,
+            )
+
+        return self._handle("pose", now, stamp, plan)
+
+    def path_goal(
+        self,
+        now: float,
+        waypoints: Sequence[Waypoint],
+        *,
+        frame_id: str = "",
+        path_stamp: float = 0.0,
+        stamp: Any = None,
+    ) -> list[GoalEvent]:
+        """A path goal received at ``now`` (``path_stamp``: its header stamp in s, 0 = unset)."""
+
+        def plan() -> Trajectory:
+            check_frame(frame_id)
+            if not waypoints:
+                raise ValueError("the path has no poses")
+            targets: list[tuple[Pose, float | None]] = []
+            for i, wp in enumerate(waypoints):
+                check_frame(wp.frame_id)
+                try:
+                    pose = Pose(wp.position, wp.orientation)
+                except ValueError as exc:
+                    raise ValueError(f"path pose {i}: {exc}") from None
+                t = float(wp.stamp)
+                arrival = None if t == 0.0 else (t - path_stamp if path_stamp > 0.0 else t)
+                if arrival is not None and not (math.isfinite(arrival) and arrival >= 0.0):
+                    raise ValueError(f"path pose {i}: arrival time {arrival} s is in the past")
+                targets.append((pose, arrival))
+            start, angles, twist = self._start_state(now)
+            for i, (pose, _) in enumerate(targets):
+                self._check_reachable(pose, angles, f"path pose {i}")
+            return plan_path(
+                self.geometry,
+                start,
+                targets,
+                self.limits,
+                dt=self.dt,
+                start_angles=angles,
+                start_twist=twist,
+            )
+
+        return self._handle("path", now, stamp, plan)
+
+    def _handle(
+        self, kind: str, now: float, stamp: Any, plan: Callable[[], Trajectory]
+    ) -> list[GoalEvent]:
+        self.goal_counter += 1
+        goal_id = f"{kind}-{self.goal_counter}"
+        try:
+            traj = plan()
+        except Exception as exc:  # noqa: BLE001 - any bad goal is rejected, never raised
+            reason = str(exc) or type(exc).__name__
+            self.counts["rejected"] += 1
+            self.last_reject = reason
+            return [GoalEvent(goal_id, stamp, GoalStatusCode.REJECTED, reason)]
+        events: list[GoalEvent] = []
+        with self.lock:
+            self._received = now  # the next tick measures goal -> first setpoint
+            if self.traj is not None:
+                self.counts["preempted"] += 1
+                events.append(
+                    GoalEvent(
+                        self.goal_id,
+                        self.goal_stamp,
+                        GoalStatusCode.PREEMPTED,
+                        f"preempted by {goal_id}",
+                    )
+                )
+            self.traj = traj
+            self.t0 = now
+            self.goal_id, self.goal_stamp = goal_id, stamp
+        self.counts["accepted"] += 1
+        events.append(
+            GoalEvent(
+                goal_id,
+                stamp,
+                GoalStatusCode.ACTIVE,
+                f"accepted: {traj.duration:.3f} s, {len(traj.times)} samples",
+            )
+        )
+        return events
+
+    def _check_reachable(self, pose: Pose, angles: tuple[float, ...], what: str) -> None:
+        """The goal pose itself first: its own error is clearer than one along the way."""
+        try:
+            inverse(self.geometry, pose, angles)
+        except KinematicsError as exc:
+            raise ValueError(f"{what} is unreachable: {exc}") from None
+
+    def _start_state(self, now: float) -> tuple[Pose, tuple[float, ...], Any]:
+        """Where a new motion starts: the setpoint the stream sends next, with its twist."""
+        with self.lock:
+            traj = self.traj
+            if traj is None:
+                return self.pose, self.angles, None
+            k = min(len(traj.times) - 1, max(0, int(round((now - self.t0) / traj.dt)) + 1))
+            pose, twist = traj.state_at(float(traj.times[k]))
+            return pose, tuple(float(v) for v in traj.angles[k]), twist
