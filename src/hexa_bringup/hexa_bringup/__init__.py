@@ -1,0 +1,1 @@
+"""Bring-up of the hexa suite: the all-in-one runner, the demo scenario and launch files."""
