@@ -14,7 +14,7 @@ BUILD_STAMP := install/.hexa_build.stamp
 SRC_FILES := $(shell find src -type f -not -path '*/.*' -not -path '*/__pycache__/*' -not -name '*.pyc' -not -name '*.so')
 ENV := source tools/env.sh
 
-.PHONY: venv build test lint bench workspace demo clean distclean uml test-uml
+.PHONY: venv build test lint bench workspace demo clean distclean uml test-uml golden regress
 
 venv: $(VENV_STAMP)
 
@@ -49,6 +49,8 @@ test: $(BUILD_STAMP) uml
 	ruff check src test tools || rc=1
 	mypy || rc=1
 	pytest || rc=1
+	# Bag regression: the current code against every golden bag (tables printed; also in pytest).
+	python -m hexa_bringup.regress test/data/golden_*.mcap --json build/regress.json || rc=1
 	# The SocketCAN tests (test/uml) need a vcan0. This kernel has none: run them inside
 	# User-Mode Linux. HEXA_REQUIRE_VCAN=1 makes "no vcan0" an error, so they cannot be skipped.
 	if [[ -e /sys/class/net/vcan0 ]]; then
@@ -70,6 +72,17 @@ workspace: $(BUILD_STAMP)
 
 # For now the demo is the workspace report; the bringup issue replaces it.
 demo: workspace
+
+# Golden bags for regress: the demo scenario on the simulated target, in lockstep (deterministic).
+# Run after an intended change of behaviour, check the regress tables, commit test/data.
+golden: $(BUILD_STAMP)
+	$(ENV)
+	python -m hexa_bringup.lockstep --golden test/data
+
+# regress BAG=path/to/bag.mcap (default: every golden bag)
+regress: $(BUILD_STAMP)
+	$(ENV)
+	python -m hexa_bringup.regress $(or $(BAG),test/data/golden_*.mcap)
 
 clean:
 	rm -rf build install log out

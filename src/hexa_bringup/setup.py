@@ -25,6 +25,8 @@ setup(
         "console_scripts": [
             "all_in_one = hexa_bringup.all_in_one:main",
             "demo = hexa_bringup.demo:main",
+            "regress = hexa_bringup.regress:main",
+            "lockstep = hexa_bringup.lockstep:main",
         ]
     },
 )

@@ -12,6 +12,9 @@ ACTIVE (accepted; ``text`` gives duration and samples), REJECTED (``text`` is th
 stream is unchanged), SUCCEEDED (the last sample was sent), PREEMPTED (a newer goal took over;
 the new motion starts from the setpoint about to be sent, with its velocity).
 
+Trajectory goals (:meth:`GoalStream.trajectory_goal`): every pose has its time and the motion
+passes through all of them smoothly, without stopping.
+
 Path goals: each pose's stamp is its arrival time, relative to the path's stamp, or, when the
 path's stamp is zero, seconds after receipt; a zero pose stamp means "as soon as the limits
 allow". Frames: ``hexa_base`` or empty (there is no tf).
@@ -31,6 +34,7 @@ from .geometry import Geometry
 from .inverse import inverse
 from .motion import MotionLimits, Trajectory, plan_motion, plan_path
 from .pose import Pose
+from .timed_path import plan_timed_path
 
 __all__ = ["FRAME", "GoalEvent", "GoalStatusCode", "GoalStream", "Setpoint", "Waypoint"]
 
@@ -171,37 +175,68 @@ class GoalStream:
         stamp: Any = None,
     ) -> list[GoalEvent]:
         """A path goal received at ``now`` (``path_stamp``: its header stamp in s, 0 = unset)."""
+        return self._waypoint_goal("path", now, waypoints, frame_id, path_stamp, stamp)
+
+    def trajectory_goal(
+        self,
+        now: float,
+        waypoints: Sequence[Waypoint],
+        *,
+        frame_id: str = "",
+        path_stamp: float = 0.0,
+        stamp: Any = None,
+    ) -> list[GoalEvent]:
+        """A timed path (every pose with its time, same time rules as :meth:`path_goal`),
+        followed smoothly through every pose (:func:`.timed_path.plan_timed_path`)."""
+        return self._waypoint_goal("trajectory", now, waypoints, frame_id, path_stamp, stamp)
+
+    def _waypoint_goal(
+        self,
+        kind: str,
+        now: float,
+        waypoints: Sequence[Waypoint],
+        frame_id: str,
+        path_stamp: float,
+        stamp: Any,
+    ) -> list[GoalEvent]:
+        timed = kind == "trajectory"
 
         def plan() -> Trajectory:
             check_frame(frame_id)
             if not waypoints:
-                raise ValueError("the path has no poses")
+                raise ValueError(f"the {kind} has no poses")
             targets: list[tuple[Pose, float | None]] = []
             for i, wp in enumerate(waypoints):
                 check_frame(wp.frame_id)
                 try:
                     pose = Pose(wp.position, wp.orientation)
                 except ValueError as exc:
-                    raise ValueError(f"path pose {i}: {exc}") from None
+                    raise ValueError(f"{kind} pose {i}: {exc}") from None
                 t = float(wp.stamp)
+                if t == 0.0 and timed:
+                    raise ValueError(
+                        f"trajectory pose {i}: has no time (stamp 0); every pose of a trajectory "
+                        "needs its time (use /hexa/goal_path for as-fast-as-allowed waypoints)"
+                    )
                 arrival = None if t == 0.0 else (t - path_stamp if path_stamp > 0.0 else t)
                 if arrival is not None and not (math.isfinite(arrival) and arrival >= 0.0):
-                    raise ValueError(f"path pose {i}: arrival time {arrival} s is in the past")
+                    raise ValueError(f"{kind} pose {i}: arrival time {arrival} s is in the past")
                 targets.append((pose, arrival))
             start, angles, twist = self._start_state(now)
             for i, (pose, _) in enumerate(targets):
-                self._check_reachable(pose, angles, f"path pose {i}")
-            return plan_path(
+                self._check_reachable(pose, angles, f"{kind} pose {i}")
+            planner = plan_timed_path if timed else plan_path
+            return planner(
                 self.geometry,
                 start,
-                targets,
+                targets,  # type: ignore[arg-type]  # timed: every arrival is a float
                 self.limits,
                 dt=self.dt,
                 start_angles=angles,
                 start_twist=twist,
             )
 
-        return self._handle("path", now, stamp, plan)
+        return self._handle(kind, now, stamp, plan)
 
     def _handle(
         self, kind: str, now: float, stamp: Any, plan: Callable[[], Trajectory]

@@ -6,7 +6,10 @@ A thin node around the ROS-free core (:mod:`hexa_kinematics.motion`, :func:`inve
 - services ``/hexa/solve_ik`` (hexa_msgs_py/SolveIK) and ``/hexa/solve_fk`` (SolveFK);
 - goals ``/hexa/goal_pose`` (geometry_msgs/PoseStamped) and ``/hexa/goal_path`` (nav_msgs/Path,
   pose stamps = arrival times: relative to the path's header stamp, or, when that is zero, seconds
-  from receipt; a zero pose stamp = as soon as the limits allow). Frame ``hexa_base`` or empty;
+  from receipt; a zero pose stamp = as soon as the limits allow; the motion stops at corners), and
+  ``/hexa/goal_trajectory`` (nav_msgs/Path, every pose with its time, same time rules: followed
+  smoothly through every pose, see :mod:`hexa_kinematics.timed_path`). Frame ``hexa_base`` or
+  empty;
 - ``/hexa/drive_setpoints`` (sensor_msgs/JointState, position + velocity) streamed at
   ``control_rate`` from a thread sleeping to absolute deadlines (rclpy timers drop ticks); when idle
   it holds the last setpoint;
@@ -120,6 +123,7 @@ class IkServiceNode(Node):
         # Deep queues: a burst of goals must not be dropped before it is answered.
         self.create_subscription(PoseStamped, "/hexa/goal_pose", self._on_goal_pose, 200)
         self.create_subscription(Path, "/hexa/goal_path", self._on_goal_path, 20)
+        self.create_subscription(Path, "/hexa/goal_trajectory", self._on_goal_trajectory, 20)
         self.create_subscription(JointState, "/hexa/drive_states", self._on_drive_states, 10)
         self.create_timer(float(self.get_parameter("diagnostics_period").value), self._diagnostics)
         marker_rate = float(self.get_parameter("marker_rate").value)
@@ -213,6 +217,12 @@ class IkServiceNode(Node):
         self._publish_events(events)
 
     def _on_goal_path(self, msg: Path) -> None:
+        self._path_goal(msg, self.stream.path_goal)
+
+    def _on_goal_trajectory(self, msg: Path) -> None:
+        self._path_goal(msg, self.stream.trajectory_goal)
+
+    def _path_goal(self, msg: Path, submit: Any) -> None:
         now = time.monotonic()
         waypoints = [
             Waypoint(
@@ -228,7 +238,7 @@ class IkServiceNode(Node):
             )
             for ps in msg.poses
         ]
-        events = self.stream.path_goal(
+        events = submit(
             now,
             waypoints,
             frame_id=msg.header.frame_id,

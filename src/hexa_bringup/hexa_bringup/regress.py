@@ -1,0 +1,500 @@
+"""``regress BAG``: run the current code on a bag's recorded inputs and compare every output.
+
+Three stages, each driven deterministically by the bag (no wall clock, no ROS graph), each with
+the same ROS-free core its node runs:
+
+* **ik**: the goals (``/hexa/goal_pose``, ``/hexa/goal_path``, ``/hexa/goal_trajectory``,
+  given at their ``log_time``) go into :class:`~hexa_kinematics.goal_stream.GoalStream`, which is
+  ticked at the stamp of every recorded ``/hexa/drive_setpoints``; compared: setpoint position
+  and velocity, and the ``/hexa/goal_status`` sequence (id, status, text).
+* **bridge**: the recorded CAN frames ``/hexa/can/rx`` go through
+  :class:`~hexa_hil_bridge.bridge_core.BridgeCore`'s decoder; each decoded feedback set is
+  compared with the next recorded ``/hexa/drive_states`` (position, velocity, effort).
+* **controller**: :class:`~hexa_controller.supervisor.Controller` is stepped at the ``log_time``
+  of every recorded ``/hexa/drive_commands`` with the newest recorded setpoint and drive state
+  (ages from their ``log_time``) and the recorded requests (``/hexa/controller/requests``);
+  compared: the efforts.
+
+Messages are taken in file order (the order they were written). Bags from the lockstep rig
+(the golden bags) reproduce to float noise; bags recorded live carry the jitter of the real
+loop (receipt times are the recorder's), so give them looser tolerances (``--tolerance``).
+
+The code under test uses the current configuration: the package's controller.yaml (or
+``--controller-config``), the default geometry (or ``--geometry``) and the ik_service motion
+limits, with the overrides the bag's run metadata names (``ik_overrides``, e.g. the demo's yaw
+rate) and then ``--ik-param``. Output: a table (per topic and field: samples, max and RMS
+deviation, tolerance, first divergence time), ``--json FILE``; exit status 0 = no regression,
+1 = regression, 2 = the bag or an argument is unusable.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from collections import deque
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from hexa_controller.config import ControllerConfig, ControllerConfigError
+from hexa_controller.supervisor import Controller, DriveStates, Setpoints
+from hexa_hil_bridge.bridge_core import JOINT_NAMES, BridgeCore
+from hexa_kinematics import Geometry
+from hexa_kinematics.goal_stream import GoalStream, Waypoint
+from hexa_kinematics.motion import MotionError, MotionLimits
+
+from .lockstep import REQUESTS_TOPIC, apply_request
+from .msgs import typestore
+
+#: Default absolute tolerances per topic field (units of the field).
+DEFAULT_TOLERANCES: dict[str, float] = {
+    "/hexa/drive_setpoints.position": 1e-9,  # rad
+    "/hexa/drive_setpoints.velocity": 1e-7,  # rad/s
+    "/hexa/drive_states.position": 1e-9,  # rad
+    "/hexa/drive_states.velocity": 1e-9,  # rad/s
+    "/hexa/drive_states.effort": 1e-9,  # N·m
+    "/hexa/drive_commands.effort": 1e-6,  # N·m
+    "/hexa/goal_status.mismatches": 0.0,  # count of (id, status, text) differences
+}
+GOALS = ("/hexa/goal_pose", "/hexa/goal_path", "/hexa/goal_trajectory")
+
+
+class RegressError(Exception):
+    """The bag or an argument cannot be used (exit status 2)."""
+
+
+@dataclass
+class FieldStats:
+    topic: str
+    field: str
+    tolerance: float
+    n: int = 0
+    max_dev: float = 0.0
+    sum_sq: float = 0.0
+    count_sq: int = 0
+    first_divergence: float | None = None  # s from the bag start
+    missing: int = 0  # recorded outputs the code did not produce, or the other way round
+
+    def add(self, t: float, recorded: Sequence[float], produced: Sequence[float]) -> None:
+        a = np.asarray(recorded, dtype=np.float64)
+        b = np.asarray(produced, dtype=np.float64)
+        self.n += 1
+        if a.shape != b.shape:
+            self.missing += 1
+            if self.first_divergence is None:
+                self.first_divergence = t
+            return
+        if a.size == 0:
+            return
+        d = np.abs(a - b)
+        d = np.where(np.isnan(a) & np.isnan(b), 0.0, d)
+        d = np.where(np.isnan(d), math.inf, d)
+        m = float(d.max())
+        self.max_dev = max(self.max_dev, m)
+        self.sum_sq += float((d[np.isfinite(d)] ** 2).sum())
+        self.count_sq += int(d.size)
+        if m > self.tolerance and self.first_divergence is None:
+            self.first_divergence = t
+
+    def mismatch(self, t: float) -> None:
+        self.n += 1
+        self.missing += 1
+        self.max_dev = max(self.max_dev, float(self.missing))
+        if self.first_divergence is None:
+            self.first_divergence = t
+
+    @property
+    def rms(self) -> float:
+        return math.sqrt(self.sum_sq / self.count_sq) if self.count_sq else 0.0
+
+    @property
+    def ok(self) -> bool:
+        return self.missing == 0 and self.max_dev <= self.tolerance
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "topic": self.topic,
+            "field": self.field,
+            "samples": self.n,
+            "max_deviation": self.max_dev,
+            "rms_deviation": self.rms,
+            "tolerance": self.tolerance,
+            "first_divergence_s": self.first_divergence,
+            "missing_or_extra": self.missing,
+            "ok": self.ok,
+        }
+
+
+@dataclass
+class Report:
+    bag: str
+    fields: dict[str, FieldStats] = field(default_factory=dict)
+    notes: list[str] = field(default_factory=list)
+
+    def stat(self, topic: str, name: str, tolerances: dict[str, float]) -> FieldStats:
+        key = f"{topic}.{name}"
+        if key not in self.fields:
+            self.fields[key] = FieldStats(topic, name, tolerances.get(key, 0.0))
+        return self.fields[key]
+
+    @property
+    def ok(self) -> bool:
+        return bool(self.fields) and all(f.ok for f in self.fields.values())
+
+    def table(self) -> str:
+        head = (
+            f"{'topic.field':40} {'n':>7} {'max dev':>11} {'rms dev':>11} {'tol':>9} "
+            f"{'first div s':>12}  "
+        )
+        lines = [f"regress {self.bag}", head + "result"]
+        for key, f in self.fields.items():
+            first = "-" if f.first_divergence is None else f"{f.first_divergence:.4f}"
+            extra = f" ({f.missing} missing/extra)" if f.missing else ""
+            lines.append(
+                f"{key:40} {f.n:7d} {f.max_dev:11.3e} {f.rms:11.3e} {f.tolerance:9.1e} "
+                f"{first:>12}  {'ok' if f.ok else 'REGRESSION'}{extra}"
+            )
+        lines += [f"note: {n}" for n in self.notes]
+        lines.append("PASS: no regression" if self.ok else "FAIL: regression (see above)")
+        return "\n".join(lines)
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "bag": self.bag,
+            "ok": self.ok,
+            "fields": [f.as_dict() for f in self.fields.values()],
+            "notes": self.notes,
+        }
+
+
+# ---------------------------------------------------------------------- reading
+@dataclass(frozen=True)
+class Record:
+    topic: str
+    log_ns: int
+    msg: Any
+
+
+def _stamp(h: Any) -> float:
+    return float(h.stamp.sec) + float(h.stamp.nanosec) * 1e-9
+
+
+def read_bag(path: Path) -> tuple[list[Record], dict[str, str]]:
+    """Every message of the bag, decoded, in file order; and the ``hexa`` metadata record."""
+    from mcap.reader import make_reader
+    from rosbags.typesys import get_types_from_msg
+
+    ts = typestore()
+    out: list[Record] = []
+    meta: dict[str, str] = {}
+    try:
+        with path.open("rb") as fh:
+            reader = make_reader(fh)
+            for md in reader.iter_metadata():
+                if md.name == "hexa":
+                    meta = dict(md.metadata)
+        with path.open("rb") as fh:
+            reader = make_reader(fh)
+            registered: set[str] = set()
+            for schema, channel, message in reader.iter_messages(log_time_order=False):
+                if schema is None:
+                    continue
+                name = schema.name
+                if name not in ts.types and name not in registered:
+                    root = schema.data.decode().split("\n" + "=" * 80 + "\n")[0]
+                    ts.register(get_types_from_msg(root, name))
+                    registered.add(name)
+                out.append(
+                    Record(channel.topic, message.log_time, ts.deserialize_cdr(message.data, name))
+                )
+    except (OSError, ValueError, KeyError) as exc:
+        raise RegressError(f"{path}: cannot read the bag: {exc}") from None
+    except Exception as exc:  # noqa: BLE001 - mcap raises its own types on corrupt files
+        raise RegressError(f"{path}: cannot read the bag: {type(exc).__name__}: {exc}") from None
+    if not out:
+        raise RegressError(f"{path}: the bag has no messages")
+    return out, meta
+
+
+def _ordered(msg: Any, fld: str) -> list[float] | None:
+    values = list(getattr(msg, fld))
+    names = list(msg.name)
+    if not values:
+        return []
+    if len(values) != len(names) or sorted(names) != sorted(JOINT_NAMES):
+        return None
+    by = dict(zip(names, values, strict=True))
+    return [float(by[n]) for n in JOINT_NAMES]
+
+
+def _waypoints(path_msg: Any) -> list[Waypoint]:
+    out = []
+    for ps in path_msg.poses:
+        p, o = ps.pose.position, ps.pose.orientation
+        out.append(
+            Waypoint((p.x, p.y, p.z), (o.x, o.y, o.z, o.w), _stamp(ps.header), ps.header.frame_id)
+        )
+    return out
+
+
+# ---------------------------------------------------------------------- stages
+def _ik_stage(
+    recs: list[Record], stream: GoalStream, rep: Report, tol: dict[str, float], t0: float
+) -> None:
+    expected_status: deque[Any] = deque()
+    produced_status: deque[Any] = deque()
+    seen_setpoints = False
+    st_pos = rep.stat("/hexa/drive_setpoints", "position", tol)
+    st_vel = rep.stat("/hexa/drive_setpoints", "velocity", tol)
+    st_goal = rep.stat("/hexa/goal_status", "mismatches", tol)
+    for r in recs:
+        t = r.log_ns * 1e-9
+        m = r.msg
+        if r.topic == "/hexa/goal_pose":
+            p, o = m.pose.position, m.pose.orientation
+            ev = stream.pose_goal(
+                t, (p.x, p.y, p.z), (o.x, o.y, o.z, o.w), frame_id=m.header.frame_id
+            )
+            produced_status.extend(ev)
+        elif r.topic in ("/hexa/goal_path", "/hexa/goal_trajectory"):
+            submit = stream.path_goal if r.topic == "/hexa/goal_path" else stream.trajectory_goal
+            ev = submit(t, _waypoints(m), frame_id=m.header.frame_id, path_stamp=_stamp(m.header))
+            produced_status.extend(ev)
+        elif r.topic == "/hexa/drive_setpoints":
+            seen_setpoints = True
+            sp = stream.tick(_stamp(m.header))
+            produced_status.extend(sp.events)
+            st_pos.add(t - t0, _ordered(m, "position") or [], sp.angles)
+            rec_vel = _ordered(m, "velocity")
+            st_vel.add(t - t0, rec_vel if rec_vel else [], sp.velocity if rec_vel else [])
+        elif r.topic == "/hexa/goal_status":
+            expected_status.append((t, m))
+        while expected_status and produced_status:
+            (te, e), g = expected_status.popleft(), produced_status.popleft()
+            st_goal.n += 1
+            if (e.goal_id.id, int(e.status), e.text) != (g.goal_id, int(g.status), g.text):
+                st_goal.mismatch(te - t0)
+                st_goal.n -= 1
+                rep.notes.append(
+                    f"goal_status at {te - t0:.4f} s: recorded {e.goal_id.id} {int(e.status)} "
+                    f"{e.text!r}, now {g.goal_id} {int(g.status)} {g.text!r}"
+                )
+    for te, e in expected_status:
+        st_goal.mismatch(te - t0)
+        rep.notes.append(
+            f"goal_status at {te - t0:.4f} s: recorded {e.goal_id.id} {e.text!r}, now none"
+        )
+    for g in produced_status:
+        st_goal.mismatch(math.nan)
+        rep.notes.append(f"goal_status: now {g.goal_id} {int(g.status)} {g.text!r}, not recorded")
+    if not seen_setpoints:
+        del (
+            rep.fields["/hexa/drive_setpoints.position"],
+            rep.fields["/hexa/drive_setpoints.velocity"],
+        )
+
+
+def _bridge_stage(recs: list[Record], rep: Report, tol: dict[str, float], t0: float) -> None:
+    core = BridgeCore()
+    core.activate()
+    produced: deque[Any] = deque()
+    fields = {f: rep.stat("/hexa/drive_states", f, tol) for f in ("position", "velocity", "effort")}
+    any_rx = False
+    for r in recs:
+        if r.topic == "/hexa/can/rx":
+            any_rx = True
+            m = r.msg
+            s = core.on_frame(int(m.id), bytes(m.data), _stamp(m.header), is_error=bool(m.is_error))
+            if s is not None:
+                produced.append(s)
+        elif r.topic == "/hexa/drive_states":
+            if not any_rx:
+                continue
+            t = r.log_ns * 1e-9 - t0
+            if not produced:
+                fields["position"].mismatch(t)
+                continue
+            s = produced.popleft()
+            for f, got in (
+                ("position", s.positions),
+                ("velocity", s.velocities),
+                ("effort", s.efforts),
+            ):
+                rec = _ordered(r.msg, f)
+                fields[f].add(t, rec if rec is not None else [], got)
+    for _ in produced:
+        fields["position"].mismatch(math.nan)
+    if not any_rx:
+        for f in ("position", "velocity", "effort"):
+            del rep.fields[f"/hexa/drive_states.{f}"]
+        rep.notes.append("no /hexa/can/rx in the bag: the bridge stage did not run")
+
+
+def _controller_stage(
+    recs: list[Record], ctrl: Controller, rate: float, rep: Report, tol: dict[str, float], t0: float
+) -> None:
+    st = rep.stat("/hexa/drive_commands", "effort", tol)
+    nominal = 1.0 / rate
+    setpoint: tuple[list[float], list[float] | None, float] | None = None
+    state: tuple[list[float], list[float], float] | None = None
+    last_t: float | None = None
+    for r in recs:
+        t = r.log_ns * 1e-9
+        m = r.msg
+        if r.topic == REQUESTS_TOPIC:
+            apply_request(ctrl, str(m.data))
+        elif r.topic == "/hexa/drive_setpoints":
+            pos = _ordered(m, "position")
+            if pos:
+                setpoint = (pos, _ordered(m, "velocity") or None, t)
+        elif r.topic == "/hexa/drive_states":
+            pos, vel = _ordered(m, "position"), _ordered(m, "velocity")
+            if pos and vel:
+                state = (pos, vel, t)
+        elif r.topic == "/hexa/drive_commands":
+            dt = nominal if last_t is None else t - last_t
+            if abs(dt - nominal) < 1e-7:
+                dt = nominal  # ns rounding of the stamps
+            last_t = t
+            sp = (
+                None
+                if setpoint is None
+                else Setpoints(setpoint[0], setpoint[1], None, t - setpoint[2])
+            )
+            ds = None if state is None else DriveStates(state[0], state[1], t - state[2])
+            cmd = ctrl.update(sp, ds, dt)
+            st.add(t - t0, _ordered(m, "effort") or [], cmd.efforts)
+    if st.n == 0:
+        del rep.fields["/hexa/drive_commands.effort"]
+
+
+def regress(
+    bag: Path,
+    *,
+    controller_config: ControllerConfig | None = None,
+    geometry: Geometry | None = None,
+    ik_params: dict[str, float] | None = None,
+    tolerances: dict[str, float] | None = None,
+) -> Report:
+    recs, meta = read_bag(bag)
+    tol = {**DEFAULT_TOLERANCES, **(tolerances or {})}
+    rep = Report(str(bag))
+    t0 = recs[0].log_ns * 1e-9
+    overrides: dict[str, float] = {}
+    if "ik_overrides" in meta:
+        overrides.update(json.loads(meta["ik_overrides"]))
+    overrides.update(ik_params or {})
+    try:
+        limits = MotionLimits.from_mapping(overrides)
+    except MotionError as exc:
+        raise RegressError(f"IK limits: {exc}") from None
+    cfg = controller_config or ControllerConfig.from_yaml(default_controller_config())
+    g = geometry or Geometry.default()
+    rate = float(cfg.rate_hz)
+    topics = {r.topic for r in recs}
+    if topics & set(GOALS) or "/hexa/drive_setpoints" in topics:
+        _ik_stage(recs, GoalStream(g, limits, rate), rep, tol, t0)
+    _bridge_stage(recs, rep, tol, t0)
+    if "/hexa/drive_commands" in topics:
+        _controller_stage(recs, Controller(cfg), rate, rep, tol, t0)
+        if REQUESTS_TOPIC not in topics:
+            rep.notes.append(f"no {REQUESTS_TOPIC} in the bag: the controller was never enabled")
+    if not rep.fields:
+        raise RegressError(f"{bag}: none of the suite's output topics is in the bag")
+    return rep
+
+
+def default_controller_config() -> Path:
+    try:
+        from ament_index_python.packages import get_package_share_directory
+
+        p = Path(get_package_share_directory("hexa_controller")) / "config" / "controller.yaml"
+        if p.is_file():
+            return p
+    except Exception:  # noqa: BLE001 - not installed through ament: the source tree
+        pass
+    import hexa_controller
+
+    return Path(hexa_controller.__file__).resolve().parents[1] / "config" / "controller.yaml"
+
+
+def _key_value(text: str, what: str) -> tuple[str, float]:
+    key, sep, value = text.partition("=")
+    try:
+        if not sep:
+            raise ValueError
+        return key.strip(), float(value)
+    except ValueError:
+        raise RegressError(f"{what} {text!r}: expected NAME=NUMBER") from None
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(
+        prog="regress",
+        description="Drive the current code with a bag's recorded inputs (lockstep, no wall clock) "
+        "and compare every output topic with the recorded one.",
+    )
+    ap.add_argument("bags", nargs="+", type=Path, metavar="BAG", help="MCAP file(s)")
+    ap.add_argument("--json", type=Path, help="write the report(s) as JSON here")
+    ap.add_argument(
+        "--controller-config", type=Path, help="controller YAML (default: the package's)"
+    )
+    ap.add_argument("--geometry", type=Path, help="geometry YAML (default: the package's)")
+    ap.add_argument(
+        "--ik-param",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="an ik_service motion limit, e.g. angular_velocity=1.0",
+    )
+    ap.add_argument(
+        "--tolerance",
+        action="append",
+        default=[],
+        metavar="TOPIC.FIELD=VALUE",
+        help="e.g. /hexa/drive_commands.effort=0.01 (defaults: see --list-tolerances)",
+    )
+    ap.add_argument("--list-tolerances", action="store_true")
+    a = ap.parse_args(argv)
+    if a.list_tolerances:
+        for k, v in DEFAULT_TOLERANCES.items():
+            print(f"{k} = {v:g}")
+        return 0
+    try:
+        tolerances = dict(_key_value(t, "--tolerance") for t in a.tolerance)
+        unknown = sorted(set(tolerances) - set(DEFAULT_TOLERANCES))
+        if unknown:
+            raise RegressError(
+                f"--tolerance: unknown {unknown}; known: {sorted(DEFAULT_TOLERANCES)}"
+            )
+        ik = dict(_key_value(t, "--ik-param") for t in a.ik_param)
+        cfg = ControllerConfig.from_yaml(a.controller_config) if a.controller_config else None
+        geo = Geometry.from_yaml(a.geometry) if a.geometry else None
+        reports = []
+        for bag in a.bags:
+            if not bag.is_file():
+                raise RegressError(f"{bag}: no such file")
+            rep = regress(
+                bag, controller_config=cfg, geometry=geo, ik_params=ik, tolerances=tolerances
+            )
+            print(rep.table())
+            reports.append(rep)
+    except (RegressError, ControllerConfigError, ValueError) as exc:
+        print(f"regress: {exc}", file=sys.stderr)
+        return 2
+    if a.json:
+        a.json.write_text(json.dumps([r.as_dict() for r in reports], indent=2))
+    return 0 if all(r.ok for r in reports) else 1
+
+
+def iter_fields(rep: Report) -> Iterator[FieldStats]:
+    yield from rep.fields.values()
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
