@@ -1,0 +1,236 @@
+"""``all_in_one``: any subset of the suite's nodes in one process (for installs without launch).
+
+::
+
+    all_in_one [--nodes ik_service,controller,hil_bridge,target_sim,recorder]
+               [--interface virtual] [--channel hexa] [--record-path DIR] [--ros-args ...]
+
+The nodes are the same classes their own executables run (``ik_service``, ``controller``,
+``hil_bridge``, ``recorder``); ``target_sim`` is the simulated target (not a ROS node) on a thread
+of its own. A python-can ``virtual`` bus only connects buses of one process, so the simulated
+target must run here when the bus is virtual; over SocketCAN (``--interface socketcan
+--channel vcan0``) it may run anywhere (``target_sim`` executable) or be a real board.
+
+How it runs (DESIGN.md section 4): one ``EventsExecutor`` holds every node and is driven with
+``spin_once`` in a loop (its ``spin()`` runs no callbacks here; ``MultiThreadedExecutor`` stalls
+with timers plus subscriptions); the fixed-rate loops are the nodes' own deadline threads, not
+executor timers; ``sys.setswitchinterval`` as in every node's main. ``--ros-args`` (e.g.
+``--params-file``) apply to every node by its name, as with separate processes.
+SIGINT/SIGTERM stop the loop; nodes are torn down in reverse order (the bridge last but the
+target: commands stop before the target does).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import signal
+import sys
+import threading
+from collections.abc import Sequence
+from typing import Any
+
+NODE_NAMES = ("ik_service", "controller", "hil_bridge", "target_sim", "recorder")
+DEFAULT_NODES = ("ik_service", "controller", "hil_bridge", "target_sim")
+
+
+class SuiteError(ValueError):
+    """The requested set of nodes or the bus is invalid (the message says what is allowed)."""
+
+
+def parse_nodes(text: str) -> tuple[str, ...]:
+    names = tuple(n.strip() for n in text.split(",") if n.strip())
+    unknown = [n for n in names if n not in NODE_NAMES]
+    if unknown or not names:
+        allowed = ", ".join(NODE_NAMES)
+        what = unknown or "empty list"
+        raise SuiteError(f"--nodes {text!r}: unknown {what}; choose from {allowed}")
+    return names
+
+
+class Suite:
+    """The nodes of one process, one executor. ``params`` = {node name: {param: value}}."""
+
+    def __init__(
+        self,
+        nodes: Sequence[str] = DEFAULT_NODES,
+        *,
+        interface: str = "virtual",
+        channel: str = "hexa",
+        params: dict[str, dict[str, Any]] | None = None,
+        target_command_timeout: float | None = None,
+        ros_args: Sequence[str] | None = None,
+    ) -> None:
+        self.names = tuple(nodes)
+        for n in self.names:
+            if n not in NODE_NAMES:
+                raise SuiteError(f"unknown node {n!r}; choose from {', '.join(NODE_NAMES)}")
+        if interface == "virtual" and "hil_bridge" in self.names and "target_sim" not in self.names:
+            raise SuiteError(
+                "a virtual CAN bus only reaches this process: run target_sim here too "
+                "(add it to --nodes), or use --interface socketcan"
+            )
+        self.interface, self.channel = interface, channel
+        self.params = params or {}
+        self.target_command_timeout = target_command_timeout
+        self.ros_args = list(ros_args or [])
+        self.nodes: dict[str, Any] = {}
+        self.sim: Any = None
+        self._target_bus: Any = None
+        self.executor: Any = None
+        self._stop = threading.Event()
+
+    # ------------------------------------------------------------------ life cycle
+    def start(self) -> None:
+        import can
+        import rclpy
+        from rclpy.experimental import EventsExecutor
+        from rclpy.parameter import Parameter
+
+        from hexa_kinematics.ros_main import REALTIME_SWITCH_INTERVAL
+
+        sys.setswitchinterval(REALTIME_SWITCH_INTERVAL)
+        if not rclpy.ok():
+            # Our own SIGINT/SIGTERM handling (request_stop): rclpy's handler would invalidate
+            # the context while the nodes' deadline threads still publish.
+            rclpy.init(
+                args=["all_in_one", "--ros-args", *self.ros_args] if self.ros_args else None,
+                signal_handler_options=rclpy.signals.SignalHandlerOptions.NO,
+            )
+        self.executor = EventsExecutor()
+
+        def overrides(name: str, extra: dict[str, Any] | None = None) -> list[Any]:
+            values = {**(extra or {}), **self.params.get(name, {})}
+            return [Parameter(k, value=v) for k, v in values.items()]
+
+        if "target_sim" in self.names:
+            from hexa_hil_bridge.target_sim import TargetConfig, TargetSim
+
+            self._target_bus = can.Bus(interface=self.interface, channel=self.channel)
+            config = TargetConfig()
+            if self.target_command_timeout is not None:
+                fw = dataclasses.replace(
+                    config.firmware, command_timeout=self.target_command_timeout
+                )
+                config = dataclasses.replace(config, firmware=fw)
+            self.sim = TargetSim(self._target_bus, config)
+            self.sim.start()
+        if "hil_bridge" in self.names:
+            from hexa_hil_bridge.hil_bridge_node import HilBridgeNode, _autostart
+
+            node = HilBridgeNode(
+                parameter_overrides=overrides(
+                    "hil_bridge", {"interface": self.interface, "channel": self.channel}
+                )
+            )
+            self._add("hil_bridge", node)
+            if not _autostart(node):
+                raise SuiteError(f"hil_bridge could not open {self.interface} {self.channel!r}")
+        if "controller" in self.names:
+            from hexa_controller.controller_node import ControllerNode
+
+            self._add("controller", ControllerNode(parameter_overrides=overrides("controller")))
+        if "ik_service" in self.names:
+            from hexa_kinematics.ik_service_node import IkServiceNode
+
+            self._add("ik_service", IkServiceNode(parameter_overrides=overrides("ik_service")))
+        if "recorder" in self.names:
+            from hexa_hil_bridge.recorder_node import RecorderNode
+
+            self._add("recorder", RecorderNode(parameter_overrides=overrides("recorder")))
+
+    def _add(self, name: str, node: Any) -> None:
+        self.nodes[name] = node
+        self.executor.add_node(node)
+
+    def add_node(self, node: Any) -> None:
+        """An extra node of the caller's (e.g. the demo's driver) in the same executor."""
+        self._add(node.get_name(), node)
+
+    def spin_once(self, timeout: float = 0.1) -> None:
+        self.executor.spin_once(timeout_sec=timeout)
+
+    def spin(self) -> None:
+        import rclpy
+        from rclpy.executors import ExternalShutdownException
+
+        try:
+            while rclpy.ok() and not self._stop.is_set():
+                self.executor.spin_once(timeout_sec=0.1)
+        except (KeyboardInterrupt, ExternalShutdownException):
+            pass
+
+    def request_stop(self) -> None:
+        self._stop.set()
+
+    def stop(self) -> None:
+        import rclpy
+
+        for name in reversed(list(self.nodes)):
+            node = self.nodes[name]
+            try:
+                if name == "hil_bridge":
+                    node._teardown()
+                elif name == "recorder":
+                    node.close()
+                elif hasattr(node, "shutdown"):
+                    node.shutdown()
+            finally:
+                self.executor.remove_node(node)
+                node.destroy_node()
+        self.nodes.clear()
+        if self.sim is not None:
+            self.sim.stop()
+        if self._target_bus is not None:
+            self._target_bus.shutdown()
+        if self.executor is not None:
+            self.executor.shutdown()
+        rclpy.try_shutdown()
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    ros_args: list[str] = []
+    if "--ros-args" in argv:
+        i = argv.index("--ros-args")
+        argv, ros_args = argv[:i], argv[i + 1 :]
+    ap = argparse.ArgumentParser(prog="all_in_one", description=__doc__.split("\n\n")[0])
+    ap.add_argument(
+        "--nodes", default=",".join(DEFAULT_NODES), help=f"any of {', '.join(NODE_NAMES)}"
+    )
+    ap.add_argument(
+        "--interface", default="virtual", help="python-can interface (virtual, socketcan)"
+    )
+    ap.add_argument("--channel", default="hexa", help="CAN channel (socketcan: vcan0, can0)")
+    ap.add_argument("--record-path", help="also run the recorder, writing into this directory")
+    a = ap.parse_args(argv)
+    try:
+        nodes = parse_nodes(a.nodes)
+        params: dict[str, dict[str, Any]] = {}
+        if a.record_path:
+            nodes = tuple(dict.fromkeys((*nodes, "recorder")))
+            params["recorder"] = {"path": a.record_path}
+        suite = Suite(
+            nodes, interface=a.interface, channel=a.channel, params=params, ros_args=ros_args
+        )
+    except SuiteError as exc:
+        print(f"all_in_one: {exc}", file=sys.stderr)
+        return 2
+    signal.signal(signal.SIGTERM, lambda *_: suite.request_stop())
+    signal.signal(signal.SIGINT, lambda *_: suite.request_stop())
+    try:
+        suite.start()
+        print(
+            f"all_in_one: running {', '.join(suite.names)} on {a.interface} {a.channel}", flush=True
+        )
+        suite.spin()
+    except (SuiteError, ValueError, OSError) as exc:
+        print(f"all_in_one: {exc}", file=sys.stderr)
+        return 2
+    finally:
+        suite.stop()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
