@@ -8,8 +8,10 @@
 The nodes are the same classes their own executables run (``ik_service``, ``controller``,
 ``hil_bridge``, ``recorder``); ``target_sim`` is the simulated target (not a ROS node) on a thread
 of its own. A python-can ``virtual`` bus only connects buses of one process, so the simulated
-target must run here when the bus is virtual; over SocketCAN (``--interface socketcan
---channel vcan0``) it may run anywhere (``target_sim`` executable) or be a real board.
+target must run here when the bus is virtual (the runner then uses
+:class:`~hexa_hil_bridge.fast_virtual.FastVirtualBus`: the same bus without a deepcopy per
+frame). Over SocketCAN (``--interface socketcan --channel vcan0``) the target may run anywhere
+(``target_sim`` executable) or be a real board.
 
 How it runs (DESIGN.md section 4): one ``EventsExecutor`` holds every node and is driven with
 ``spin_once`` in a loop (its ``spin()`` runs no callbacks here; ``MultiThreadedExecutor`` stalls
@@ -60,8 +62,10 @@ class Suite:
         params: dict[str, dict[str, Any]] | None = None,
         target_command_timeout: float | None = None,
         ros_args: Sequence[str] | None = None,
+        executor_per_node: bool = True,
     ) -> None:
         self.names = tuple(nodes)
+        self.executor_per_node = executor_per_node
         for n in self.names:
             if n not in NODE_NAMES:
                 raise SuiteError(f"unknown node {n!r}; choose from {', '.join(NODE_NAMES)}")
@@ -77,8 +81,11 @@ class Suite:
         self.nodes: dict[str, Any] = {}
         self.sim: Any = None
         self._target_bus: Any = None
-        self.executor: Any = None
+        self.executor: Any = None  # the caller's nodes (add_node), spun by spin()/spin_once()
+        self._executors: dict[str, Any] = {}
+        self._threads: list[threading.Thread] = []
         self._stop = threading.Event()
+        self._stop_spinners = threading.Event()
 
     # ------------------------------------------------------------------ life cycle
     def start(self) -> None:
@@ -103,10 +110,17 @@ class Suite:
             values = {**(extra or {}), **self.params.get(name, {})}
             return [Parameter(k, value=v) for k, v in values.items()]
 
+        bus_interface = self.interface
+        if self.interface == "virtual":
+            # The same in-process bus without python-can's per-frame deepcopy (fast_virtual.py).
+            from hexa_hil_bridge.fast_virtual import INTERFACE, register
+
+            register()
+            bus_interface = INTERFACE
         if "target_sim" in self.names:
             from hexa_hil_bridge.target_sim import TargetConfig, TargetSim
 
-            self._target_bus = can.Bus(interface=self.interface, channel=self.channel)
+            self._target_bus = can.Bus(interface=bus_interface, channel=self.channel)
             config = TargetConfig()
             if self.target_command_timeout is not None:
                 fw = dataclasses.replace(
@@ -120,7 +134,7 @@ class Suite:
 
             node = HilBridgeNode(
                 parameter_overrides=overrides(
-                    "hil_bridge", {"interface": self.interface, "channel": self.channel}
+                    "hil_bridge", {"interface": bus_interface, "channel": self.channel}
                 )
             )
             self._add("hil_bridge", node)
@@ -141,11 +155,30 @@ class Suite:
 
     def _add(self, name: str, node: Any) -> None:
         self.nodes[name] = node
-        self.executor.add_node(node)
+        if not self.executor_per_node:
+            self.executor.add_node(node)
+            return
+        from rclpy.experimental import EventsExecutor
+
+        executor = EventsExecutor()
+        executor.add_node(node)
+        self._executors[name] = executor
+        thread = threading.Thread(
+            target=self._spin_thread, args=(executor,), name=f"spin_{name}", daemon=True
+        )
+        self._threads.append(thread)
+        thread.start()
+
+    def _spin_thread(self, executor: Any) -> None:
+        import rclpy
+
+        while not self._stop_spinners.is_set() and rclpy.ok():
+            executor.spin_once(timeout_sec=0.05)
 
     def add_node(self, node: Any) -> None:
-        """An extra node of the caller's (e.g. the demo's driver) in the same executor."""
-        self._add(node.get_name(), node)
+        """An extra node of the caller's (e.g. the demo's driver), spun by spin()/spin_once()."""
+        self.nodes[node.get_name()] = node
+        self.executor.add_node(node)
 
     def spin_once(self, timeout: float = 0.1) -> None:
         self.executor.spin_once(timeout_sec=timeout)
@@ -166,6 +199,11 @@ class Suite:
     def stop(self) -> None:
         import rclpy
 
+        self._stop_spinners.set()
+        for thread in self._threads:
+            thread.join(timeout=2.0)
+        for executor in self._executors.values():
+            executor.shutdown()
         for name in reversed(list(self.nodes)):
             node = self.nodes[name]
             try:
@@ -176,7 +214,8 @@ class Suite:
                 elif hasattr(node, "shutdown"):
                     node.shutdown()
             finally:
-                self.executor.remove_node(node)
+                if name not in self._executors:
+                    self.executor.remove_node(node)
                 node.destroy_node()
         self.nodes.clear()
         if self.sim is not None:

@@ -44,7 +44,7 @@ from .motion import (
     _parse_twist,
     _pose_text,
 )
-from .pose import Pose, matrix_from_quaternion, quaternion_from_rpy, rpy_from_matrix
+from .pose import Pose, matrix_from_quaternion, rpy_from_matrix
 
 __all__ = ["plan_timed_path"]
 
@@ -81,6 +81,22 @@ def _clamped_spline(
     d1v = (-mi * v**2 + mj * u**2) / (2 * hi) - yi / hi + mi * hi / 6 + yj / hi - mj * hi / 6
     d2v = (mi * v + mj * u) / hi
     return val, d1v, d2v
+
+
+def _quaternions_from_rpy(rpy: FloatArray) -> FloatArray:
+    """Vectorised :func:`~hexa_kinematics.pose.quaternion_from_rpy` ((N, 3) -> (N, 4) xyzw)."""
+    h = 0.5 * rpy
+    cr, sr = np.cos(h[:, 0]), np.sin(h[:, 0])
+    cp, sp = np.cos(h[:, 1]), np.sin(h[:, 1])
+    cy, sy = np.cos(h[:, 2]), np.sin(h[:, 2])
+    return np.column_stack(
+        [
+            sr * cp * cy - cr * sp * sy,
+            cr * sp * cy + sr * cp * sy,
+            cr * cp * sy - sr * sp * cy,
+            cr * cp * cy + sr * sp * sy,
+        ]
+    )
 
 
 def _rpy(q: Sequence[float]) -> FloatArray:
@@ -156,7 +172,7 @@ def plan_timed_path(
     ang, dang, ddang = _clamped_spline(
         t_k, np.array(rpy), _rpy_rates_from_omega(rpy[0], w0), np.zeros(3), times
     )
-    quats = np.array([quaternion_from_rpy(*row) for row in ang])
+    quats = _quaternions_from_rpy(ang)
     flip = np.cumprod(np.where(np.einsum("ij,ij->i", quats[1:], quats[:-1]) < 0, -1.0, 1.0))
     quats[1:] *= flip[:, None]  # sign-continuous
     omega = _omega_from_rpy_rates(ang, dang)

@@ -99,3 +99,12 @@ def test_goal_stream_trajectory_goal_needs_every_time() -> None:
     assert ev[0].status == GoalStatusCode.REJECTED and "has no time" in ev[0].text
     ev = s.trajectory_goal(0.0, [Waypoint(p.position, p.quaternion, t) for p, t in circle()])
     assert ev[-1].status == GoalStatusCode.ACTIVE and ev[-1].goal_id == "trajectory-2"
+
+
+def test_vectorised_quaternions_match_the_scalar_function() -> None:
+    from hexa_kinematics.timed_path import _quaternions_from_rpy
+
+    rng = np.random.default_rng(3)
+    rpy = rng.uniform(-3.0, 3.0, (50, 3))
+    want = np.array([hk.quaternion_from_rpy(*r) for r in rpy])
+    assert np.abs(_quaternions_from_rpy(rpy) - want).max() < 1e-15
