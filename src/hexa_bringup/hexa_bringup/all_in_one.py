@@ -13,11 +13,14 @@ target must run here when the bus is virtual (the runner then uses
 frame). Over SocketCAN (``--interface socketcan --channel vcan0``) the target may run anywhere
 (``target_sim`` executable) or be a real board.
 
-How it runs (DESIGN.md section 4): one ``EventsExecutor`` holds every node and is driven with
-``spin_once`` in a loop (its ``spin()`` runs no callbacks here; ``MultiThreadedExecutor`` stalls
-with timers plus subscriptions); the fixed-rate loops are the nodes' own deadline threads, not
-executor timers; ``sys.setswitchinterval`` as in every node's main. ``--ros-args`` (e.g.
-``--params-file``) apply to every node by its name, as with separate processes.
+How it runs (DESIGN.md section 4): each node has its own ``EventsExecutor``, driven with
+``spin_once`` in a loop on a thread of its own (``spin_<node>``), so one node's callbacks never
+queue behind another's; ``EventsExecutor.spin()`` runs no callbacks here and
+``MultiThreadedExecutor`` stalls with timers plus subscriptions, so neither is used. The
+fixed-rate loops are the nodes' own deadline threads, not executor timers;
+``sys.setswitchinterval`` as in every node's main. ``--ros-args`` (e.g. ``--params-file``) apply
+to every node by its name, as with separate processes. Nodes added by the caller
+(:meth:`Suite.add_node`) share one executor spun by :meth:`Suite.spin` / :meth:`Suite.spin_once`.
 SIGINT/SIGTERM stop the loop; nodes are torn down in reverse order (the bridge last but the
 target: commands stop before the target does).
 """
