@@ -8,6 +8,7 @@ from pathlib import Path
 
 import can
 import rclpy
+import yaml
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 from rclpy.lifecycle import TransitionCallbackReturn
@@ -17,7 +18,9 @@ from rosbags.highlevel import AnyReader
 from hexa_hil_bridge import protocol as p
 from hexa_hil_bridge.can_record import dbc_sha256
 from hexa_hil_bridge.hil_bridge_node import HilBridgeNode
+from hexa_hil_bridge.run_metadata import default_controller_config_path
 from hexa_hil_bridge.target_sim import TargetSim
+from hexa_kinematics.geometry import Geometry, default_geometry_path
 
 
 def _bridge(ctx, ch: str, path: Path) -> HilBridgeNode:  # type: ignore[no-untyped-def]
@@ -74,6 +77,13 @@ def test_recording_matches_the_bus(tmp_path, monkeypatch) -> None:  # type: igno
         decoded = [msg for _s, _c, _m, msg in reader.iter_decoded_messages()]
     assert meta["hexa"]["dbc_sha256"] == dbc_sha256(p.dbc_path())
     assert meta["hexa"]["protocol_version"] == str(p.PROTOCOL_VERSION)
+    # geometry and gains: the installed defaults (no geometry_file / controller_config given)
+    geometry = Geometry.from_yaml(default_geometry_path()).to_mapping()
+    assert yaml.safe_load(meta["hexa"]["geometry"]) == geometry
+    controller_yaml = default_controller_config_path()
+    assert controller_yaml is not None
+    assert meta["hexa"]["controller_config"] == controller_yaml.read_text()
+    assert "kp:" in meta["hexa"]["controller_config"]
     assert len(decoded) == sum(counts.values())
     fb = [d for d in decoded if d.id in p.ID_FEEDBACK]
     stamps = [d.header.stamp.sec + d.header.stamp.nanosec * 1e-9 for d in fb]

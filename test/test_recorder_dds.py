@@ -10,6 +10,7 @@ import time
 from pathlib import Path
 
 import rclpy
+import yaml
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 from procs import stop
@@ -17,6 +18,8 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosbags.highlevel import AnyReader
 from sensor_msgs.msg import JointState
 
+from hexa_hil_bridge.run_metadata import default_controller_config_path
+from hexa_kinematics.geometry import default_geometry_path
 from hexa_msgs_py.msg import CanFrame
 
 DOMAIN_ID = 20 + (os.getpid() + 53) % 80
@@ -27,11 +30,16 @@ def test_recorder_records_what_was_published(tmp_path: Path) -> None:
     env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN_ID), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     env["ROS_LOG_DIR"] = str(tmp_path / "ros_log")
     log = tmp_path / "recorder.out"
+    geometry_file = tmp_path / "geometry.yaml"  # a configured geometry, not the default one
+    geometry_file.write_text(
+        default_geometry_path().read_text().replace("rod_length: 0.35", "rod_length: 0.36")
+    )
     with open(log, "w") as out:
         proc = subprocess.Popen(
             [sys.executable, "-m", "hexa_hil_bridge.recorder_node", "--ros-args",
              "-p", f"path:={tmp_path / 'bag'}", "-p", "stem:=rec",
-             "-p", "topics:=['/hexa/drive_states', '/hexa/can/rx']"],
+             "-p", "topics:=['/hexa/drive_states', '/hexa/can/rx']",
+             "-p", f"geometry_file:={geometry_file}"],
             stdout=out, stderr=subprocess.STDOUT, env=env,
         )  # fmt: skip
     context = rclpy.Context()
@@ -73,6 +81,12 @@ def test_recorder_records_what_was_published(tmp_path: Path) -> None:
                 pos.append(msg.position[0])
             else:
                 data.append(msg.data[0])
+        meta = {m.name: dict(m.metadata) for m in reader.iter_metadata()}["hexa"]
+    assert meta["geometry_file"] == str(geometry_file)
+    assert yaml.safe_load(meta["geometry"])["rod_length"] == 0.36
+    controller_yaml = default_controller_config_path()
+    assert controller_yaml is not None and meta["controller_config_file"] == str(controller_yaml)
+    assert meta["controller_config"] == controller_yaml.read_text()
     assert pos == [float(i) for i in range(N)]
     assert data == [i % 256 for i in range(N)]
     with AnyReader([path]) as bag:  # the bytes as DDS delivered them decode strictly

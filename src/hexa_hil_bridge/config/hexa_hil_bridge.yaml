@@ -19,5 +19,7 @@ hil_bridge:
     record_path: bags         # directory of the CAN recording
     record_max_bytes: 0       # rotate the recording file at this size (0: never)
     record_max_seconds: 0.0   # rotate the recording file after this long (0: never)
+    geometry_file: ""         # geometry YAML for the recording's metadata (empty: hexa_kinematics')
+    controller_config: ""     # controller parameter file for the metadata (empty: installed)
     diagnostics_period: 1.0   # s: period of /diagnostics
     autostart: true           # configure and activate at start (no lifecycle manager needed)

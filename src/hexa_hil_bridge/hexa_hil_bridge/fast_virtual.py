@@ -59,6 +59,6 @@ def register() -> None:
     interfaces.BACKENDS[INTERFACE] = (__name__, "FastVirtualBus")
     # python-can checks the name against VALID_INTERFACES, imported by value into can.util.
     for module in (interfaces, util):
-        valid = module.VALID_INTERFACES
+        valid: frozenset[str] = getattr(module, "VALID_INTERFACES", frozenset())
         if INTERFACE not in valid:
-            module.VALID_INTERFACES = frozenset(valid | {INTERFACE})
+            setattr(module, "VALID_INTERFACES", frozenset(valid | {INTERFACE}))  # noqa: B010

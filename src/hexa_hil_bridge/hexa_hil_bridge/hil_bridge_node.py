@@ -39,6 +39,7 @@ from .bridge_core import JOINT_NAMES, BridgeConfig, BridgeCore, BridgeError, Dri
 from .bridge_runner import BridgeRunner
 from .can_record import CanRecorder, dbc_sha256
 from .mcap_writer import RecorderError
+from .run_metadata import mechanism_metadata
 
 PARAMETERS: dict[str, tuple[Any, str]] = {
     "interface": ("socketcan", "python-can interface: socketcan, virtual, or any python-can name"),
@@ -56,6 +57,8 @@ PARAMETERS: dict[str, tuple[Any, str]] = {
     "record_path": ("bags", "directory of the CAN recording"),
     "record_max_bytes": (0, "rotate the recording file at this size (0: never)"),
     "record_max_seconds": (0.0, "rotate the recording file after this long (0: never)"),
+    "geometry_file": ("", "geometry YAML for the recording's metadata (empty: hexa_kinematics')"),
+    "controller_config": ("", "controller parameter file for the metadata (empty: installed)"),
     "diagnostics_period": (1.0, "s: period of /diagnostics"),
     "autostart": (True, "configure and activate at start (no lifecycle manager needed)"),
 }
@@ -237,11 +240,15 @@ class HilBridgeNode(LifecycleNode):
 
     def _open_recorder(self, param: dict[str, Any]) -> CanRecorder | None:
         """The bridge's own CAN recording; a failure is reported and the bridge runs without."""
+        mechanism, warnings = mechanism_metadata(param["geometry_file"], param["controller_config"])
+        for warning in warnings:  # metadata never stops the recording
+            self.get_logger().warning(warning)
         meta = {
             "node": "hil_bridge",
             "protocol_version": str(p.PROTOCOL_VERSION),
             "dbc_sha256": dbc_sha256(p.dbc_path()),
             "hexa_hil_bridge_version": __version__,
+            **mechanism,
             **{f"param.{k}": str(v) for k, v in sorted(param.items())},
         }
         try:

@@ -5,9 +5,12 @@ is raw (``raw=True``: the CDR bytes go straight into the file), with the publish
 (best effort if any publisher is). ``log_time`` is the receive time; ``publish_time`` is the
 receive time too, because rclpy's EventsExecutor cannot pass the message info (DDS source
 timestamp) to a callback. Parameters: ``topics``, ``path`` (output directory), ``max_bytes``,
-``max_seconds``, ``compression``, ``stem``. A recording failure is logged and reported on
-``/diagnostics`` (ERROR) and the node keeps running. SIGINT/SIGTERM finish the file. The file
-format is in :mod:`hexa_hil_bridge.mcap_writer`.
+``max_seconds``, ``compression``, ``stem``, ``geometry_file`` and ``controller_config`` (the run
+metadata: geometry and gains, see :mod:`hexa_hil_bridge.run_metadata`; empty: the installed
+package files). A recording failure is logged and reported on ``/diagnostics`` (ERROR) and the
+node keeps running; the diagnostics also count the messages received per topic
+(``received <topic>``). SIGINT/SIGTERM finish the file. The file format is in
+:mod:`hexa_hil_bridge.mcap_writer`.
 """
 
 from __future__ import annotations
@@ -25,11 +28,15 @@ from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
+from . import __version__
 from .mcap_writer import McapBagWriter, QosEntry, RecorderError
+from .run_metadata import mechanism_metadata
 
 DEFAULT_TOPICS = [
     "/hexa/goal_pose",
     "/hexa/goal_path",
+    "/hexa/goal_trajectory",
+    "/hexa/controller/requests",
     "/hexa/drive_setpoints",
     "/hexa/drive_commands",
     "/hexa/drive_states",
@@ -48,6 +55,8 @@ PARAMETERS: dict[str, Any] = {
     "max_seconds": 0.0,
     "compression": "zstd",
     "diagnostics_period": 1.0,
+    "geometry_file": "",
+    "controller_config": "",
 }
 
 
@@ -62,13 +71,18 @@ def _qos_name(value: Any) -> str:
 
 
 class RecorderNode(Node):
-    def __init__(self) -> None:
-        super().__init__("recorder")
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__("recorder", **kwargs)
         for name, default in PARAMETERS.items():
             self.declare_parameter(name, default)
         gp = self.get_parameter
         self.wanted = [str(t) for t in gp("topics").value]
         stem = str(gp("stem").value) or time.strftime("hexa_%Y%m%d-%H%M%S")
+        mechanism, warnings = mechanism_metadata(
+            str(gp("geometry_file").value), str(gp("controller_config").value)
+        )
+        for warning in warnings:  # metadata never stops the recording
+            self.get_logger().warning(warning)
         self.writer = McapBagWriter(
             str(gp("path").value),
             stem,
@@ -79,9 +93,13 @@ class RecorderNode(Node):
                 "recorder": "hexa_hil_bridge recorder",
                 "topics": ",".join(self.wanted),
                 "ros_distro": "jazzy",
+                "hexa_hil_bridge_version": __version__,
+                **mechanism,
+                **{f"param.{k}": str(gp(k).value) for k in sorted(PARAMETERS)},
             },
         )
         self.subs: dict[str, Any] = {}
+        self.received: dict[str, int] = {}  # per topic: shows which publishers it hears
         self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self._reported_error = False
         self._guard(self.writer.start)
@@ -132,13 +150,16 @@ class RecorderNode(Node):
             self._publish_diag()
             return
         msg_type = get_message(type_name)
+        received = self.received
+        received[topic] = 0
 
         def on_message(data: bytes) -> None:
             # rclpy's EventsExecutor cannot deliver the message info (DDS source timestamp) to
             # a callback (SystemError): the send time is not available here, so publish_time is
             # the receive time too.
-            received = time.time_ns()
-            self._guard(self.writer.write, topic, data, received, received)
+            now = time.time_ns()
+            received[topic] += 1
+            self._guard(self.writer.write, topic, data, now, now)
 
         self.subs[topic] = self.create_subscription(msg_type, topic, on_message, qos, raw=True)
         self.get_logger().info(f"recording {topic} ({type_name})")
@@ -161,6 +182,7 @@ class RecorderNode(Node):
             "dropped": str(w.dropped),
             "topics": ",".join(sorted(self.subs)),
             "waiting_for": ",".join(t for t in self.wanted if t not in self.subs),
+            **{f"received {t}": str(n) for t, n in sorted(self.received.items())},
         }
         status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
         msg = DiagnosticArray()
