@@ -70,8 +70,12 @@ workspace: $(BUILD_STAMP)
 	$(ENV)
 	python -m hexa_kinematics.workspace --out out
 
-# For now the demo is the workspace report; the bringup issue replaces it.
-demo: workspace
+# The main job: the whole HIL loop on the simulated target (one process, virtual CAN bus), a
+# scenario, a summary, plots and the bag in out/. CAN_INTERFACE=socketcan CAN_CHANNEL=vcan0 runs
+# target_sim as its own process over SocketCAN; TARGET=none uses a real board instead.
+demo: $(BUILD_STAMP)
+	$(ENV)
+	python -m hexa_bringup.demo --out out
 
 # Golden bags for regress: the demo scenario on the simulated target, in lockstep (deterministic).
 # Run after an intended change of behaviour, check the regress tables, commit test/data.

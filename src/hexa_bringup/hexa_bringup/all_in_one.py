@@ -18,7 +18,7 @@ How it runs (DESIGN.md section 4): each node has its own ``EventsExecutor``, dri
 queue behind another's; ``EventsExecutor.spin()`` runs no callbacks here and
 ``MultiThreadedExecutor`` stalls with timers plus subscriptions, so neither is used. The
 fixed-rate loops are the nodes' own deadline threads, not executor timers;
-``sys.setswitchinterval`` as in every node's main. ``--ros-args`` (e.g. ``--params-file``) apply
+``sys.setswitchinterval(SWITCH_INTERVAL)`` (50 µs). ``--ros-args`` (e.g. ``--params-file``) apply
 to every node by its name, as with separate processes. Nodes added by the caller
 (:meth:`Suite.add_node`) share one executor spun by :meth:`Suite.spin` / :meth:`Suite.spin_once`.
 SIGINT/SIGTERM stop the loop; nodes are torn down in reverse order (the bridge last but the
@@ -37,6 +37,7 @@ from typing import Any
 
 NODE_NAMES = ("ik_service", "controller", "hil_bridge", "target_sim", "recorder")
 DEFAULT_NODES = ("ik_service", "controller", "hil_bridge", "target_sim")
+SWITCH_INTERVAL = 0.00005  #: s, sys.setswitchinterval of the all-in-one process
 
 
 class SuiteError(ValueError):
@@ -97,9 +98,10 @@ class Suite:
         from rclpy.experimental import EventsExecutor
         from rclpy.parameter import Parameter
 
-        from hexa_kinematics.ros_main import REALTIME_SWITCH_INTERVAL
-
-        sys.setswitchinterval(REALTIME_SWITCH_INTERVAL)
+        # 50 µs, not run_node's 200 µs: here one interpreter holds every node, so a deadline
+        # thread competes for the GIL with many more threads (measured in the demo: 200 µs let
+        # the feedback age reach tens of ms and the loop go unstable; 50 µs did not).
+        sys.setswitchinterval(SWITCH_INTERVAL)
         if not rclpy.ok():
             # Our own SIGINT/SIGTERM handling (request_stop): rclpy's handler would invalidate
             # the context while the nodes' deadline threads still publish.
@@ -155,6 +157,17 @@ class Suite:
             from hexa_hil_bridge.recorder_node import RecorderNode
 
             self._add("recorder", RecorderNode(parameter_overrides=overrides("recorder")))
+        self._settle_process()
+
+    @staticmethod
+    def _settle_process() -> None:
+        """After start-up: freeze the start-up objects out of the garbage collector (a full
+        collection over rclpy's and numpy's ~35,000 objects holds the GIL for ~8 ms, stalling
+        every deadline thread of the process)."""
+        import gc
+
+        gc.collect()
+        gc.freeze()
 
     def _add(self, name: str, node: Any) -> None:
         self.nodes[name] = node

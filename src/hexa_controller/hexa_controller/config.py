@@ -101,6 +101,10 @@ class ControllerConfig:
     feedback_stale_cycles: int = 5  #: consecutive stale cycles while enabled: FAULT
     setpoint_max_age: float = 0.05  #: s, older setpoints: hold the last setpoint, v = a = 0
     enable_timeout: float = 0.5  #: s, ENABLING gives up (DISABLED) without fresh feedback
+    #: Predict the measured positions and the setpoint forward by their ages with their
+    #: velocities (q + qdot age, q_sp + v_sp age): the host's delivery delay is taken out of the
+    #: loop. Ages of 0 (lockstep) change nothing.
+    latency_compensation: bool = True
 
     def __post_init__(self) -> None:
         for name in _AXIS_KEYS:
@@ -132,6 +136,10 @@ class ControllerConfig:
                 raise ControllerConfigError(
                     f"{name}: must be a number in [{lo:g}, {hi:g}], got {v!r}"
                 )
+        if not isinstance(self.latency_compensation, bool):
+            raise ControllerConfigError(
+                f"latency_compensation: must be true or false, got {self.latency_compensation!r}"
+            )
         n = self.feedback_stale_cycles
         if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= 1000:
             raise ControllerConfigError(

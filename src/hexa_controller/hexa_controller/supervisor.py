@@ -36,6 +36,11 @@ Setpoints:
   A setpoint that moves more than ``max_setpoint_step`` from the last active one in one cycle is
   a FAULT (this includes a fresh setpoint far from the hold position).
 
+Latency compensation (``latency_compensation``, default on): the measured positions are
+predicted forward by the feedback's age with the measured velocities, and a fresh setpoint by its
+age with its velocity, before the control law; the hold setpoint and the jump check use the
+predicted setpoint. With ages of 0 (lockstep) nothing changes.
+
 Faults: following error ``|q_sp - q| > max_following_error`` on any axis; feedback older than
 ``feedback_max_age`` (or missing) for ``feedback_stale_cycles`` consecutive cycles; a NaN or inf in
 the setpoints or states; a setpoint jump. Following error and setpoint jump are events (gone once
@@ -295,10 +300,14 @@ class Controller:
         if q is None or qd is None:
             q, qd = self._last_q, (0.0,) * NUM_AXES
         assert q is not None and qd is not None
+        if c.latency_compensation and fresh and states is not None and states.age > 0.0:
+            q = tuple(a + v * states.age for a, v in zip(q, qd, strict=True))
         if sp_fresh:
             assert sp is not None
             target = sp
             vel = spv if spv is not None else _ZERO
+            if c.latency_compensation and sp_age > 0.0 and spv is not None:
+                target = tuple(a + v * sp_age for a, v in zip(sp, spv, strict=True))
             acc = spa if spa is not None else _ZERO
             holding = False
         else:

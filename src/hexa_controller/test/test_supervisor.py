@@ -300,3 +300,34 @@ def test_diagnostics_keys() -> None:
     c = enabled()
     d = c.diagnostics()
     assert d["state"] == "ENABLED" and "reason" in d
+
+
+def _twin(config: ControllerConfig) -> Controller:
+    c = Controller(config)
+    c.enable()
+    c.update(sp(), fb(), DT)
+    assert c.state == ControllerState.ENABLED
+    return c
+
+
+def test_latency_compensation_predicts_feedback_and_setpoint_by_their_age() -> None:
+    v = tuple(0.2 * (k + 1) for k in range(6))
+    age_fb, age_sp = 0.004, 0.003
+    late = _twin(ControllerConfig())
+    fresh = _twin(ControllerConfig())
+    q_late = tuple(a + 0.001 for a in Q0)
+    out_late = late.update(Setpoints(Q0, v, None, age_sp), DriveStates(q_late, v, age_fb), DT)
+    # The same cycle with the inputs already moved forward by their ages, at age 0.
+    out_fresh = fresh.update(
+        Setpoints(tuple(a + b * age_sp for a, b in zip(Q0, v, strict=True)), v, None, 0.0),
+        DriveStates(tuple(a + b * age_fb for a, b in zip(q_late, v, strict=True)), v, 0.0),
+        DT,
+    )
+    assert out_late.efforts == pytest.approx(out_fresh.efforts, abs=1e-12)
+    assert any(abs(e) > 1e-3 for e in out_late.efforts)
+    # Off: the ages are ignored, and the output differs.
+    off = _twin(ControllerConfig(latency_compensation=False))
+    out_off = off.update(Setpoints(Q0, v, None, age_sp), DriveStates(q_late, v, age_fb), DT)
+    assert out_off.efforts != pytest.approx(out_late.efforts, abs=1e-6)
+    with pytest.raises(ValueError, match="latency_compensation"):
+        ControllerConfig(latency_compensation="yes")  # type: ignore[arg-type]

@@ -61,6 +61,7 @@ PARAMETERS: dict[str, tuple[Any, str]] = {
     "control_rate": (500.0, "Hz: rate of /hexa/drive_setpoints (10..2000)"),
     "fk_max_jump": (0.01, "m: an FK estimate further than this from the last one is a branch jump"),
     "marker_rate": (10.0, "Hz: rate of /hexa/markers (0: off)"),
+    "platform_pose_rate": (0.0, "Hz: most /hexa/platform_pose per second (0: one per drive state)"),
     "diagnostics_period": (1.0, "s: period of /diagnostics"),
     "linear_velocity": (0.05, "m/s: platform speed limit"),
     "linear_acceleration": (0.5, "m/s^2"),
@@ -126,6 +127,11 @@ class IkServiceNode(Node):
         self.create_subscription(Path, "/hexa/goal_trajectory", self._on_goal_trajectory, 20)
         self.create_subscription(JointState, "/hexa/drive_states", self._on_drive_states, 10)
         self.create_timer(float(self.get_parameter("diagnostics_period").value), self._diagnostics)
+        pose_rate = float(self.get_parameter("platform_pose_rate").value)
+        if not pose_rate >= 0.0:
+            raise ConfigError(f"parameter platform_pose_rate = {pose_rate} must be >= 0 Hz")
+        self._pose_period = 1.0 / pose_rate if pose_rate > 0.0 else 0.0
+        self._next_pose = 0.0
         marker_rate = float(self.get_parameter("marker_rate").value)
         if marker_rate > 0:
             self.create_timer(1.0 / marker_rate, self._markers)
@@ -278,6 +284,11 @@ class IkServiceNode(Node):
 
     # ------------------------------------------------------------------ state estimation
     def _on_drive_states(self, msg: JointState) -> None:
+        if self._pose_period > 0.0:
+            now = time.monotonic()
+            if now < self._next_pose:
+                return
+            self._next_pose = max(self._next_pose + self._pose_period, now - self._pose_period)
         try:
             by = dict(zip(msg.name, msg.position, strict=True))
             q = [float(by[n]) for n in JOINT_NAMES]

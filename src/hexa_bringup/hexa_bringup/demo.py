@@ -1,0 +1,669 @@
+"""``demo``: the full HIL loop on the simulated target, in real time, with a scenario.
+
+``make demo`` runs it. One process (the all-in-one :class:`~hexa_bringup.all_in_one.Suite`):
+ik_service, controller, hil_bridge (recording its CAN frames), recorder (every topic) and
+target_sim on a python-can virtual bus, plus the demo's own driver node, which does what a
+user's node would do over DDS: enables the controller (``/hexa/controller/enable``), publishes the
+scenario's goals (:mod:`hexa_bringup.scenario`: home, a 2 cm circle with tilt, a tilt sweep, a
+360° yaw turn, an unreachable goal that must be rejected, home) and listens to
+``/hexa/goal_status`` and ``/diagnostics`` (and counts ``/hexa/drive_states``). The tracking
+figures come from the recorded bag afterwards (setpoints and drive states with their stamps).
+
+Options (also as environment variables, which ``make demo`` passes on):
+``--interface``/``CAN_INTERFACE`` (``virtual``; ``socketcan`` runs target_sim as a separate
+process on ``--channel``/``CAN_CHANNEL``, default ``vcan0``) and ``--target``/``TARGET``
+(``sim``; ``none`` = a real board on the bus, no target_sim).
+
+Output in ``--out`` (``out/``): ``demo_summary.json`` (every number of the printed summary),
+``demo_drives.png`` (commanded vs measured per drive, tracking error), ``demo_pose_error.png``
+(platform pose error over time), ``demo_loop_period.png`` (loop period histograms) and the bag
+directory ``demo_bag/`` (``demo_topics_0.mcap`` from the recorder, ``demo_can_0.mcap`` from the
+bridge). Tracking error = commanded drive position (the setpoint stream, interpolated at the
+feedback's timestamp) minus measured position; pose error = FK of the commanded drives vs FK of
+the measured ones.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import shutil
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .all_in_one import Suite, SuiteError
+from .lockstep import DEMO_IK_OVERRIDES, REQUESTS_TOPIC
+from .scenario import Step, demo_scenario
+
+DEMO_TOPICS = [
+    "/hexa/goal_pose",
+    "/hexa/goal_path",
+    "/hexa/goal_trajectory",
+    "/hexa/goal_status",
+    "/hexa/drive_setpoints",
+    "/hexa/drive_states",
+    "/hexa/drive_commands",
+    "/hexa/platform_pose",
+    REQUESTS_TOPIC,
+    "/diagnostics",
+]
+
+
+def _stamp(h: Any) -> float:
+    return float(h.stamp.sec) + float(h.stamp.nanosec) * 1e-9
+
+
+def make_driver(steps: Sequence[Step]) -> Any:
+    """The driver node (built here so this module imports without rclpy)."""
+    from actionlib_msgs.msg import GoalStatus
+    from diagnostic_msgs.msg import DiagnosticArray
+    from geometry_msgs.msg import PoseStamped
+    from nav_msgs.msg import Path as PathMsg
+    from rclpy.node import Node
+    from std_srvs.srv import SetBool, Trigger
+
+    class DemoDriver(Node):
+        def __init__(self) -> None:
+            super().__init__("demo_driver")
+            self.lock = threading.Condition()
+            self.statuses: list[tuple[float, str, int, str]] = []
+            self.watch = False  # set once enabled: any later non-ENABLED state is recorded
+            self.left_enabled: list[str] = []
+            self.diag: dict[str, dict[str, str]] = {}
+            self.pub_pose = self.create_publisher(PoseStamped, "/hexa/goal_pose", 10)
+            self.pub_path = self.create_publisher(PathMsg, "/hexa/goal_path", 10)
+            self.pub_traj = self.create_publisher(PathMsg, "/hexa/goal_trajectory", 10)
+            self.create_subscription(GoalStatus, "/hexa/goal_status", self._on_status, 50)
+            self.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, 50)
+            self.enable_client = self.create_client(SetBool, "/hexa/controller/enable")
+            self.reset_client = self.create_client(Trigger, "/hexa/controller/reset")
+            self.diag_message: dict[str, str] = {}
+
+        def _on_status(self, m: Any) -> None:
+            with self.lock:
+                self.statuses.append((time.monotonic(), m.goal_id.id, int(m.status), m.text))
+                self.lock.notify_all()
+
+        @property
+        def feedback(self) -> int:
+            """Drive states the bridge has published (from its diagnostics)."""
+            try:
+                return int(self.diag.get("hexa/hil_bridge", {}).get("states_published", 0))
+            except ValueError:
+                return 0
+
+        def _on_diag(self, m: Any) -> None:
+            for s in m.status:
+                self.diag[s.name] = {kv.key: kv.value for kv in s.values}
+                self.diag_message[s.name] = s.message
+                if s.name == "hexa/controller" and self.watch:
+                    state = self.diag[s.name].get("state", "")
+                    if state != "ENABLED" and (
+                        not self.left_enabled or self.left_enabled[-1] != s.message
+                    ):
+                        self.left_enabled.append(s.message)
+
+        def publish_goal(self, step: Step) -> None:
+            def pose_msg(w: Any, frame: str = "hexa_base") -> Any:
+                ps = PoseStamped()
+                ps.header.frame_id = frame
+                sec, nsec = divmod(int(round(w.t * 1e9)), 1_000_000_000)
+                ps.header.stamp.sec, ps.header.stamp.nanosec = sec, nsec
+                p, q = ps.pose.position, ps.pose.orientation
+                p.x, p.y, p.z = w.position
+                q.x, q.y, q.z, q.w = w.orientation
+                return ps
+
+            if step.kind == "pose":
+                msg = pose_msg(step.poses[0])
+                msg.header.stamp.sec = msg.header.stamp.nanosec = 0
+                self.pub_pose.publish(msg)
+                return
+            path = PathMsg()
+            path.header.frame_id = "hexa_base"  # stamp 0: pose stamps are s after receipt
+            path.poses = [pose_msg(w) for w in step.poses]
+            (self.pub_path if step.kind == "path" else self.pub_traj).publish(path)
+
+        def wait_status(self, start: int, codes: set[int], timeout: float) -> tuple | None:
+            """The first goal status at index >= start with a code in ``codes``."""
+            end = time.monotonic() + timeout
+            with self.lock:
+                while True:
+                    for s in self.statuses[start:]:
+                        if s[2] in codes:
+                            return s
+                    left = end - time.monotonic()
+                    if left <= 0:
+                        return None
+                    self.lock.wait(left)
+
+    return DemoDriver()
+
+
+class Demo:
+    def __init__(self, out: Path, interface: str, channel: str, target: str) -> None:
+        self.out = out
+        self.interface, self.channel, self.target = interface, channel, target
+        self.steps = demo_scenario()
+        self.bag_dir = out / "demo_bag"
+        self.phases: list[dict[str, Any]] = []
+        self.rejected_reason: str | None = None
+        self.errors: list[str] = []
+        self.target_proc: subprocess.Popen[str] | None = None
+        self.recorder_proc: subprocess.Popen[str] | None = None
+
+    def run(self) -> dict[str, Any]:
+        if self.bag_dir.exists():
+            shutil.rmtree(self.bag_dir)
+        self.bag_dir.mkdir(parents=True)
+        nodes = ["ik_service", "controller", "hil_bridge"]
+        # The topic recorder is a process of its own, as `ros2 bag record` would be: it takes
+        # ~2,500 messages/s, which in the suite's interpreter would compete for its GIL.
+        topics = "[" + ",".join(DEMO_TOPICS) + "]"
+        self.recorder_proc = subprocess.Popen(
+            [sys.executable, "-m", "hexa_hil_bridge.recorder_node", "--ros-args",
+             "-p", f"path:={self.bag_dir}", "-p", "stem:=demo_topics", "-p", f"topics:={topics}"],
+            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+        )  # fmt: skip
+        if self.target == "sim" and self.interface == "virtual":
+            nodes.append("target_sim")
+        elif self.target == "sim":
+            self.target_proc = subprocess.Popen(
+                [sys.executable, "-m", "hexa_hil_bridge.target_sim",
+                 "--interface", self.interface, "--channel", self.channel],
+                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+            )  # fmt: skip
+        params: dict[str, dict[str, Any]] = {
+            # FK for /hexa/platform_pose at 50 Hz, not at every drive state (500 Hz): in one
+            # interpreter every callback is time the deadline threads wait for the GIL.
+            "ik_service": {**DEMO_IK_OVERRIDES, "platform_pose_rate": 50.0},
+            # Stale feedback: 20 ms (the node's default is 10 ms), for the same reason.
+            "controller": {"diagnostics_period": 0.25, "feedback_max_age": 0.02},
+            "hil_bridge": {
+                "record": True,
+                "record_path": str(self.bag_dir),
+                "diagnostics_period": 0.5,
+            },
+        }
+        # The simulated target's command watchdog: 20 ms on the real firmware; here the whole
+        # suite shares one interpreter (GIL) and two cores, so it is relaxed to 100 ms, as in
+        # the system tests. A real board keeps its own.
+        suite = Suite(
+            nodes,
+            interface=self.interface,
+            channel=self.channel,
+            params=params,
+            target_command_timeout=0.1,
+        )
+        t_start = time.monotonic()
+        driver = None
+        try:
+            suite.start()
+            driver = make_driver(self.steps)
+            suite.add_node(driver)
+            worker = threading.Thread(target=self._script, args=(suite, driver), daemon=True)
+            worker.start()
+            while worker.is_alive():
+                suite.spin_once(0.05)
+            wall = time.monotonic() - t_start
+            ctrl = suite.nodes["controller"]
+            ik = suite.nodes["ik_service"]
+            bridge = suite.nodes["hil_bridge"]
+            loop = {
+                "controller": _periods(ctrl.periods, ctrl.config.rate_hz, ctrl.overruns),
+                "ik_stream": _periods(ik.periods, ik.rate, ik.missed_ticks),
+            }
+            stats = vars(bridge.core.stats).copy() if bridge.core is not None else {}
+            nonzero = int(ctrl.nonzero_while_disabled)
+        finally:
+            _stop_process(self.recorder_proc, "recorder")  # closes the bag (SIGINT)
+            suite.stop()
+            if self.target_proc is not None:
+                _stop_process(self.target_proc, "target_sim")
+        self._rename_can_bag()
+        assert driver is not None
+        return self._summary(driver, loop, stats, nonzero, wall)
+
+    # ------------------------------------------------------------------ the script
+    def _script(self, suite: Suite, driver: Any) -> None:
+        from std_srvs.srv import SetBool, Trigger
+
+        t0 = time.monotonic()
+        try:
+            self._say(t0, "start", "waiting for drive feedback")
+            _wait(lambda: driver.feedback > 10, 10.0, "drive feedback from the target")
+            _wait(lambda: driver.enable_client.service_is_ready(), 10.0, "the controller")
+            _wait(lambda: driver.reset_client.service_is_ready(), 10.0, "the controller")
+            time.sleep(0.5)  # start-up settles (DDS discovery, the recorder subscribing)
+            for attempt in range(5):
+                state = driver.diag.get("hexa/controller", {}).get("state", "")
+                if state in ("FAULT", "ESTOP"):  # e.g. feedback stale while starting up
+                    fut = driver.reset_client.call_async(Trigger.Request())
+                    _wait(fut.done, 5.0, "the reset service")
+                    time.sleep(0.3)
+                fut = driver.enable_client.call_async(SetBool.Request(data=True))
+                _wait(fut.done, 5.0, "the enable service")
+                res = fut.result()
+                for _ in range(20):
+                    time.sleep(0.1)
+                    state = driver.diag.get("hexa/controller", {}).get("state", "")
+                    if state == "ENABLED":
+                        break
+                if res.success and state == "ENABLED":
+                    break
+                reason = driver.diag_message.get("hexa/controller", "")
+                self._say(t0, "start", f"enable attempt {attempt + 1}: {res.message}; {reason}")
+            else:
+                raise RuntimeError("the controller did not reach ENABLED")
+            bridge_ok = _wait_soft(
+                lambda: driver.diag.get("hexa/hil_bridge", {}).get("target_state") == "ENABLED",
+                3.0,
+            )
+            self._say(t0, "start", f"controller ENABLED, target {'ENABLED' if bridge_ok else '?'}")
+            time.sleep(0.3)
+            driver.watch = True
+            for step in self.steps:
+                self._run_step(t0, driver, step)
+            driver.watch = False
+        except Exception as exc:  # noqa: BLE001 - reported in the summary, never hangs
+            self.errors.append(f"{type(exc).__name__}: {exc}")
+            print(f"demo: {exc}", file=sys.stderr, flush=True)
+
+    def _run_step(self, t0: float, driver: Any, step: Step) -> None:
+        start_index = len(driver.statuses)
+        begin = time.monotonic()
+        wall_begin = time.time()
+        driver.publish_goal(step)
+        first = driver.wait_status(start_index, {1, 5}, 5.0)  # ACTIVE or REJECTED
+        phase: dict[str, Any] = {"phase": step.phase, "kind": step.kind}
+        if first is None:
+            raise RuntimeError(f"{step.phase}: no goal status within 5 s")
+        phase["goal_id"], phase["status_text"] = first[1], first[3]
+        if step.expect == "reject":
+            phase["result"] = "rejected" if first[2] == 5 else "ACCEPTED (wrong)"
+            if first[2] == 5:
+                self.rejected_reason = first[3]
+            self._say(t0, step.phase, f"{phase['result']}: {first[3]}")
+        else:
+            if first[2] != 1:
+                raise RuntimeError(f"{step.phase}: goal rejected: {first[3]}")
+            self._say(t0, step.phase, first[3])
+            while True:
+                done = driver.wait_status(start_index, {3, 2, 4}, 1.0)
+                fe = driver.diag.get("hexa/controller", {})
+                worst = max(
+                    (abs(float(v)) for k, v in fe.items() if k.startswith("following_error_")),
+                    default=float("nan"),
+                )
+                if done is not None:
+                    phase["result"] = {3: "reached", 2: "preempted", 4: "aborted"}[done[2]]
+                    break
+                self._say(t0, step.phase, f"moving, following error max {worst:.3f} mrad")
+                if time.monotonic() - begin > 120.0:
+                    raise RuntimeError(f"{step.phase}: not reached within 120 s")
+        time.sleep(step.settle)
+        phase["t_start"] = begin - t0
+        phase["t_end"] = time.monotonic() - t0
+        phase["stamp_range"] = (wall_begin, time.time())
+        self.phases.append(phase)
+
+    @staticmethod
+    def _say(t0: float, phase: str, text: str) -> None:
+        print(f"[{time.monotonic() - t0:6.1f} s] {phase:7} {text}", flush=True)
+
+    def _rename_can_bag(self) -> None:
+        for f in sorted(self.bag_dir.glob("*.mcap")):
+            if not f.name.startswith("demo_topics"):
+                f.rename(self.bag_dir / f"demo_can_{f.stem.rsplit('_', 1)[-1]}.mcap")
+
+    # ------------------------------------------------------------------ analysis
+    def _summary(
+        self, driver: Any, loop: dict[str, Any], stats: dict[str, Any], nonzero: int, wall: float
+    ) -> dict[str, Any]:
+        from hexa_kinematics import Geometry, forward
+
+        sp_t, sp_q, st_t, st_q = _drive_series(self.bag_dir / "demo_topics_0.mcap")
+        summary: dict[str, Any] = {
+            "wall_time_s": round(wall, 2),
+            "errors": self.errors,
+            "phases": self.phases,
+            "rejected_goal_reason": self.rejected_reason,
+            "loop": loop,
+            "can": {
+                k: stats.get(k)
+                for k in ("tx_frames", "rx_frames", "rx_feedback", "rx_malformed", "late_feedback")
+            },
+            "nonzero_commands_while_disabled": nonzero,
+        }
+        ranges = [p["stamp_range"] for p in self.phases if "stamp_range" in p]
+        if len(sp_t) < 10 or len(st_t) < 10 or not ranges:
+            summary["ok"] = False
+            return summary
+        lo, hi = ranges[0][0], ranges[-1][1]
+        sel = (st_t >= lo) & (st_t <= hi)
+        t, q = st_t[sel], st_q[sel]
+        order = np.argsort(sp_t)
+        sp_t, sp_q = sp_t[order], sp_q[order]
+        cmd = np.column_stack([np.interp(t, sp_t, sp_q[:, k]) for k in range(6)])
+        err = cmd - q
+        rms = np.sqrt((err**2).mean(axis=0))
+        peak = np.abs(err).max(axis=0)
+        g = Geometry.default()
+        pos_err, ang_err = [], []
+        est = None
+        step = max(1, len(t) // 4000)
+        idx = np.arange(0, len(t), step)
+        fk_failures = 0
+        for k in idx:
+            try:
+                want = forward(g, list(cmd[k]), est)
+                got = forward(g, list(q[k]), want)
+            except ValueError:  # e.g. measured drives far off after a fault: no assembly
+                fk_failures += 1
+                pos_err.append(math.nan)
+                ang_err.append(math.nan)
+                continue
+            est = want
+            d, a = got.distance(want)
+            pos_err.append(d)
+            ang_err.append(a)
+        pe, ae = np.asarray(pos_err), np.degrees(np.asarray(ang_err))
+        if fk_failures:
+            self.errors.append(f"FK of the measured drives failed for {fk_failures} samples")
+            pe, ae = np.nan_to_num(pe, nan=np.inf), np.nan_to_num(ae, nan=np.inf)
+        summary["tracking"] = {
+            "samples": int(len(t)),
+            "rms_mrad": [round(float(v) * 1e3, 4) for v in rms],
+            "max_mrad": [round(float(v) * 1e3, 4) for v in peak],
+        }
+        summary["pose_error"] = {
+            "samples": int(len(idx)),
+            "position_rms_mm": round(float(np.sqrt((pe**2).mean())) * 1e3, 5),
+            "position_max_mm": round(float(pe.max()) * 1e3, 5),
+            "angle_rms_deg": round(float(np.sqrt((ae**2).mean())), 6),
+            "angle_max_deg": round(float(ae.max()), 6),
+        }
+        summary["bag"] = _bag_counts(self.bag_dir)
+        summary["controller_left_enabled"] = list(driver.left_enabled)
+        summary["scenario_completed"] = bool(
+            self.rejected_reason is not None
+            and all(p.get("result") in ("reached", "rejected") for p in self.phases)
+            and len(self.phases) == len(self.steps)
+            and nonzero == 0
+        )
+        pe_s = summary["pose_error"]
+        summary["within_bounds"] = {
+            "tracking_rms_le_0.5_mrad": max(summary["tracking"]["rms_mrad"]) <= 0.5,
+            "pose_position_rms_le_0.2_mm": pe_s["position_rms_mm"] <= 0.2,
+            "pose_angle_rms_le_0.02_deg": pe_s["angle_rms_deg"] <= 0.02,
+        }
+        # OK: every goal did what it should AND the drives followed (the controller stayed
+        # ENABLED). The bounds are reported, not part of OK.
+        summary["ok"] = bool(
+            summary["scenario_completed"] and not self.errors and not driver.left_enabled
+        )
+        self._plots(t - lo, cmd, q, err, (t[idx] - lo, pe, ae), loop, driver, lo)
+        return summary
+
+    def _plots(
+        self,
+        t: np.ndarray,
+        cmd: np.ndarray,
+        q: np.ndarray,
+        err: np.ndarray,
+        pose: tuple[np.ndarray, np.ndarray, np.ndarray],
+        loop: dict[str, Any],
+        driver: Any,
+        t_ref: float,
+    ) -> None:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        from hexa_hil_bridge.bridge_core import JOINT_NAMES
+
+        def shade(ax: Any) -> None:
+            for i, p in enumerate(self.phases):
+                if "stamp_range" not in p:
+                    continue
+                a, b = p["stamp_range"][0] - t_ref, p["stamp_range"][1] - t_ref
+                ax.axvspan(a, b, color="0.93" if i % 2 else "0.86", zorder=0)
+                ax.text((a + b) / 2, 1.0, p["phase"], transform=ax.get_xaxis_transform(),
+                        ha="center", va="bottom", fontsize=7)  # fmt: skip
+
+        fig, axes = plt.subplots(6, 2, figsize=(14, 13), sharex=True)
+        for k in range(6):
+            a1, a2 = axes[k]
+            shade(a1)
+            a1.plot(t, np.degrees(cmd[:, k]), lw=1.6, color="tab:blue", label="commanded")
+            a1.plot(t, np.degrees(q[:, k]), lw=0.8, ls="--", color="tab:orange", label="measured")
+            a1.set_ylabel(f"{JOINT_NAMES[k]}\n[deg]")
+            shade(a2)
+            a2.plot(t, err[:, k] * 1e3, lw=0.6, color="tab:red")
+            rms = float(np.sqrt((err[:, k] ** 2).mean())) * 1e3
+            a2.set_ylabel("error [mrad]")
+            a2.text(0.01, 0.85, f"RMS {rms:.3f} mrad", transform=a2.transAxes, fontsize=8)
+        axes[0][0].legend(loc="lower left", fontsize=8)
+        axes[0][0].set_title("drive position: commanded vs measured", pad=14)
+        axes[0][1].set_title("tracking error (commanded − measured)", pad=14)
+        axes[-1][0].set_xlabel("time [s]")
+        axes[-1][1].set_xlabel("time [s]")
+        fig.tight_layout()
+        fig.savefig(self.out / "demo_drives.png", dpi=90)
+        plt.close(fig)
+
+        tp, pe, ae = pose
+        fig, (b1, b2) = plt.subplots(2, 1, figsize=(12, 6), sharex=True)
+        for ax in (b1, b2):
+            shade(ax)
+        b1.plot(tp, pe * 1e3, lw=0.8, color="tab:purple")
+        b1.set_ylabel("position error [mm]")
+        b1.set_title("platform pose error: FK(commanded drives) vs FK(measured drives)", pad=14)
+        b2.plot(tp, ae, lw=0.8, color="tab:green")
+        b2.set_ylabel("orientation error [deg]")
+        b2.set_xlabel("time [s]")
+        fig.tight_layout()
+        fig.savefig(self.out / "demo_pose_error.png", dpi=90)
+        plt.close(fig)
+
+        fig, axes2 = plt.subplots(1, 2, figsize=(12, 4))
+        for ax, (name, d) in zip(axes2, loop.items(), strict=True):
+            periods = np.asarray(d.get("samples_us", []))
+            if periods.size:
+                ax.hist(periods, bins=200, log=True, color="tab:blue")
+            ax.axvline(d["nominal_us"], color="k", lw=0.8)
+            ax.set_title(
+                f"{name}: p50 {d['p50_us']:.0f} µs, p99 {d['p99_us']:.0f} µs, "
+                f"max {d['max_us']:.0f} µs"
+            )
+            ax.set_xlabel("loop period [µs]")
+            ax.set_ylabel("count")
+        fig.tight_layout()
+        fig.savefig(self.out / "demo_loop_period.png", dpi=90)
+        plt.close(fig)
+
+
+def _periods(periods: Any, rate: float, missed: int) -> dict[str, Any]:
+    """Statistics of a node's loop periods (s; a list, or a ring buffer with ``recent()``)."""
+    values = periods.recent() if hasattr(periods, "recent") else periods
+    p = np.asarray(values, dtype=np.float64) * 1e6
+    nominal = 1e6 / rate
+    if p.size == 0:
+        return {"nominal_us": nominal, "p50_us": -1, "p99_us": -1, "max_us": -1, "missed": missed}
+    err = np.abs(p - nominal)
+    return {
+        "nominal_us": nominal,
+        "p50_us": round(float(np.percentile(p, 50)), 1),
+        "p99_us": round(float(np.percentile(p, 99)), 1),
+        "max_us": round(float(p.max()), 1),
+        "error_p99_us": round(float(np.percentile(err, 99)), 1),
+        "over_two_periods": int((p > 2 * nominal).sum()),
+        "missed_or_overruns": int(missed),
+        "cycles": int(p.size + 1),
+        "samples_us": [round(float(v), 1) for v in p],
+    }
+
+
+def _drive_series(bag: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(setpoint stamps, setpoint positions, state stamps, state positions) from the bag."""
+    from .regress import RegressError, _ordered, _stamp, read_bag
+
+    try:
+        recs, _ = read_bag(bag)
+    except RegressError as exc:
+        print(f"demo: {exc}", file=sys.stderr)
+        return np.zeros(0), np.zeros((0, 6)), np.zeros(0), np.zeros((0, 6))
+    out: dict[str, tuple[list[float], list[list[float]]]] = {
+        "/hexa/drive_setpoints": ([], []),
+        "/hexa/drive_states": ([], []),
+    }
+    for r in recs:
+        if r.topic in out:
+            pos = _ordered(r.msg, "position")
+            if pos:
+                out[r.topic][0].append(_stamp(r.msg.header))
+                out[r.topic][1].append(pos)
+    (a, b), (c, d) = out["/hexa/drive_setpoints"], out["/hexa/drive_states"]
+    return np.asarray(a), np.asarray(b), np.asarray(c), np.asarray(d)
+
+
+def _bag_counts(directory: Path) -> dict[str, Any]:
+    """Messages per topic in every file of the bag, read back with the mcap library."""
+    from mcap.reader import make_reader
+
+    out: dict[str, Any] = {}
+    for f in sorted(directory.glob("*.mcap")):
+        with f.open("rb") as fh:
+            summary = make_reader(fh).get_summary()
+        counts: dict[str, int] = {}
+        if summary is not None and summary.statistics is not None:
+            for cid, n in summary.statistics.channel_message_counts.items():
+                counts[summary.channels[cid].topic] = int(n)
+        out[f.name] = {"bytes": f.stat().st_size, "messages": counts}
+    return out
+
+
+def _stop_process(proc: subprocess.Popen[str] | None, name: str) -> None:
+    """SIGINT (a clean close), then SIGKILL after 10 s; its output goes to ours on failure."""
+    import signal
+
+    if proc is None or proc.poll() is not None:
+        return
+    proc.send_signal(signal.SIGINT)
+    try:
+        out, _ = proc.communicate(timeout=10)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        out, _ = proc.communicate()
+        print(f"demo: {name} did not stop on SIGINT; killed", file=sys.stderr)
+    if proc.returncode not in (0, -2):
+        print(f"demo: {name} exited with {proc.returncode}:\n{out[-2000:]}", file=sys.stderr)
+
+
+def _wait(pred: Any, timeout: float, what: str) -> None:
+    if not _wait_soft(pred, timeout):
+        raise RuntimeError(f"timed out after {timeout} s waiting for {what}")
+
+
+def _wait_soft(pred: Any, timeout: float) -> bool:
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if pred():
+            return True
+        time.sleep(0.02)
+    return bool(pred())
+
+
+def print_summary(s: dict[str, Any]) -> None:
+    from hexa_hil_bridge.bridge_core import JOINT_NAMES
+
+    print("\n=== hexa demo summary ===")
+    for p in s["phases"]:
+        print(f"  {p['phase']:7} {p.get('result', '?'):9} {p.get('status_text', '')[:90]}")
+    if "tracking" in s:
+        tr = s["tracking"]
+        print(f"tracking error per drive ({tr['samples']} feedback samples), commanded - measured:")
+        for name, r, m in zip(JOINT_NAMES, tr["rms_mrad"], tr["max_mrad"], strict=True):
+            print(f"  {name}: RMS {r:.4f} mrad, max {m:.4f} mrad")
+        pe = s["pose_error"]
+        print(
+            f"platform pose error: position RMS {pe['position_rms_mm']:.4f} mm "
+            f"(max {pe['position_max_mm']:.4f}), orientation RMS {pe['angle_rms_deg']:.5f}° "
+            f"(max {pe['angle_max_deg']:.5f}°)"
+        )
+    for name, d in s["loop"].items():
+        print(
+            f"loop {name}: period p50 {d['p50_us']} µs, p99 {d['p99_us']} µs, max {d['max_us']} µs"
+            f" (nominal {d['nominal_us']:.0f}); > 2 periods: {d.get('over_two_periods', '?')}, "
+            f"missed/overruns: {d['missed_or_overruns']}"
+        )
+    c = s["can"]
+    print(
+        f"CAN frames: sent {c['tx_frames']}, received {c['rx_frames']} "
+        f"(feedback {c['rx_feedback']}, malformed {c['rx_malformed']})"
+    )
+    print(f"rejected goal: {s['rejected_goal_reason']}")
+    for reason in s.get("controller_left_enabled", []):
+        print(f"controller left ENABLED: {reason}")
+    if "within_bounds" in s:
+        print(
+            "bounds: "
+            + ", ".join(f"{k} {'yes' if v else 'NO'}" for k, v in s["within_bounds"].items())
+        )
+    for name, b in s.get("bag", {}).items():
+        total = sum(b["messages"].values())
+        print(
+            f"bag {name}: {total} messages on {len(b['messages'])} topics, "
+            f"{b['bytes'] / 1e6:.1f} MB"
+        )
+    for e in s["errors"]:
+        print(f"ERROR: {e}")
+    print("result:", "OK" if s.get("ok") else "FAILED")
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="demo", description=__doc__.split("\n\n")[0])
+    ap.add_argument("--out", type=Path, default=Path("out"))
+    ap.add_argument("--interface", default=os.environ.get("CAN_INTERFACE") or "virtual")
+    ap.add_argument("--channel", default=os.environ.get("CAN_CHANNEL") or "")
+    ap.add_argument("--target", default=os.environ.get("TARGET") or "sim", choices=("sim", "none"))
+    a = ap.parse_args(argv)
+    channel = a.channel or ("hexa_demo" if a.interface == "virtual" else "vcan0")
+    if a.interface == "virtual" and a.target == "none":
+        print("demo: TARGET=none needs a real bus (CAN_INTERFACE=socketcan)", file=sys.stderr)
+        return 2
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    a.out.mkdir(parents=True, exist_ok=True)
+    demo = Demo(a.out, a.interface, channel, a.target)
+    print(
+        f"demo: ik_service, controller, hil_bridge, recorder"
+        f"{', target_sim' if a.target == 'sim' else ''} on {a.interface} {channel}; "
+        f"ROS_DOMAIN_ID={os.environ.get('ROS_DOMAIN_ID', '0')}",
+        flush=True,
+    )
+    try:
+        summary = demo.run()
+    except SuiteError as exc:
+        print(f"demo: {exc}", file=sys.stderr)
+        return 2
+    for d in summary["loop"].values():
+        d.pop("samples_us", None)
+    (a.out / "demo_summary.json").write_text(json.dumps(summary, indent=2))
+    print_summary(summary)
+    print(f"written: {a.out}/demo_summary.json, demo_drives.png, demo_pose_error.png, "
+          f"demo_loop_period.png, {demo.bag_dir}/")  # fmt: skip
+    return 0 if summary.get("ok") else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
