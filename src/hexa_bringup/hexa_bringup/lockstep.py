@@ -312,12 +312,16 @@ def rms(values: Sequence[Sequence[float]]) -> np.ndarray:
 
 
 # ---------------------------------------------------------------------- golden bags
-#: The IK limits of the demo scenario (the rest are the ik_service defaults): a faster yaw turn.
-DEMO_IK_OVERRIDES: dict[str, float] = {"angular_velocity": 1.5}
+#: The IK limits of the live demo (the rest are the ik_service defaults): the yaw turn at up to
+#: 1.0 rad/s (default 0.5: a 24 s turn).
+DEMO_IK_OVERRIDES: dict[str, float] = {"angular_velocity": 1.0}
+#: The golden bags run the same scenario with a faster yaw turn (1.5 rad/s) so that the yaw bag
+#: stays under 2 MB; regress takes the limits from each bag's metadata (``ik_overrides``).
+GOLDEN_IK_OVERRIDES: dict[str, float] = {"angular_velocity": 1.5}
 
 
-def demo_limits() -> MotionLimits:
-    return MotionLimits.from_mapping(DEMO_IK_OVERRIDES)
+def demo_limits(overrides: Mapping[str, float] | None = None) -> MotionLimits:
+    return MotionLimits.from_mapping(dict(DEMO_IK_OVERRIDES if overrides is None else overrides))
 
 
 def record_phase(directory: Path, step_names: Sequence[str], stem: str) -> tuple[Path, LockstepRig]:
@@ -328,12 +332,12 @@ def record_phase(directory: Path, step_names: Sequence[str], stem: str) -> tuple
     meta = run_metadata(
         {
             "scenario_steps": list(step_names),
-            "ik_overrides": DEMO_IK_OVERRIDES,
+            "ik_overrides": GOLDEN_IK_OVERRIDES,
             "control_rate_hz": ControllerConfig().rate_hz,
         }
     )
     sink = BagSink(directory, stem, meta)
-    rig = LockstepRig(limits=demo_limits(), sink=sink)
+    rig = LockstepRig(limits=demo_limits(GOLDEN_IK_OVERRIDES), sink=sink)
     try:
         rig.enable()
         rig.run_for(0.05)
