@@ -5,7 +5,14 @@ drive states and setpoints at 500 Hz by a node in another process, and — in a 
 with the same feed — a plain rclpy timer at the same rate as the reference. Reports the period
 error p50/p99/max, the share of periods longer than two, missed ticks and the process CPU (user +
 system time / wall time) of each run. Goal (issue 5): 1 kHz held with p99 <= 150 us and < 0.1 %
-of the periods longer than two.
+of the periods longer than two. Both runs get the controller's process settings
+(``controller_node.configure_process``: switch interval, frozen GC); the controller's cycle thread
+also asks for SCHED_FIFO as in the node (``HEXA_CONTROLLER_REALTIME=0``: not). A third run
+(``--no-floor``: skipped) measures the machine's floor: a bare thread sleeping to deadlines the
+same way, at the same priority, without ROS, feed or GIL contention. ``--repeat N`` repeats the
+runs N times per rate and prints the median and range of the p99s: on a shared 2-core machine
+single runs are noisy; the load average before each repetition and the CPU steal time during
+each run are printed.
 """
 
 from __future__ import annotations
@@ -53,7 +60,20 @@ def _cpu() -> float:
     return r.ru_utime + r.ru_stime
 
 
-def _stats(periods: Any, rate: float, seconds: float, ticks: int) -> dict[str, float]:
+_TICK = os.sysconf("SC_CLK_TCK") if hasattr(os, "sysconf") else 100
+
+
+def _steal() -> float:
+    """CPU time (s, all CPUs) the hypervisor gave to others while this VM wanted to run, from
+    /proc/stat; 0 on bare metal or where absent. Meanwhile no thread of this VM runs."""
+    try:
+        fields = Path("/proc/stat").read_text().split("\n", 1)[0].split()
+        return int(fields[8]) / _TICK if len(fields) > 8 else 0.0
+    except (OSError, ValueError):
+        return 0.0
+
+
+def _stats(periods: Any, rate: float, seconds: float, ticks: int) -> dict[str, Any]:
     p = np.asarray(periods)
     err = np.abs(p - 1.0 / rate)
     return {
@@ -72,7 +92,8 @@ def run(rate: float, seconds: float, reference: bool, executor: str = "events") 
     from rclpy.parameter import Parameter
     from sensor_msgs.msg import JointState
 
-    from .controller_node import ControllerNode
+    from .controller_node import JOINT_NAMES, ControllerNode, configure_process
+    from .joint_state_cdr import JointStateDecoder
 
     ctx = rclpy.Context()
     rclpy.init(context=ctx)
@@ -85,10 +106,16 @@ def run(rate: float, seconds: float, reference: bool, executor: str = "events") 
     if reference:
         ref = rclpy.create_node("bench_timer", context=ctx)
         ref.create_timer(1.0 / rate, lambda: ticks.append(time.monotonic()))
-        # The same subscriptions as the controller, so the executor has the same work to do.
-        got: list[Any] = []
-        ref.create_subscription(JointState, "/hexa/drive_setpoints", got.append, 10)
-        ref.create_subscription(JointState, "/hexa/drive_states", lambda m: got.clear(), 10)
+        # The same subscriptions as the controller (raw, the same decoding), so the executor has
+        # the same work to do.
+        dec = JointStateDecoder(JOINT_NAMES)
+        got: list[Any] = [None]
+
+        def take(buf: Any) -> None:
+            got[0] = dec.decode(buf)
+
+        for topic in ("/hexa/drive_setpoints", "/hexa/drive_states"):
+            ref.create_subscription(JointState, topic, take, 10, raw=True)
         nodes.append(ref)
     else:
         ctrl = ControllerNode(
@@ -99,6 +126,7 @@ def run(rate: float, seconds: float, reference: bool, executor: str = "events") 
             ],
         )
         nodes.append(ctrl)
+    configure_process()  # the process settings of controller_node.main(), in both runs
     ex = (EventsExecutor if executor == "events" else SingleThreadedExecutor)(context=ctx)
     for n in nodes:
         ex.add_node(n)
@@ -109,21 +137,25 @@ def run(rate: float, seconds: float, reference: bool, executor: str = "events") 
         if ctrl is not None:
             ctrl.periods.clear()
         ticks.clear()
-        c0, w0 = _cpu(), time.monotonic()
+        c0, s0, w0 = _cpu(), _steal(), time.monotonic()
         end = w0 + seconds
         while time.monotonic() < end:
             ex.spin_once(timeout_sec=0.1)
-        cpu = (_cpu() - c0) / (time.monotonic() - w0)
+        wall = time.monotonic() - w0
+        cpu = (_cpu() - c0) / wall
+        steal = (_steal() - s0) / wall
         if ctrl is not None:
-            periods = list(ctrl.periods)
+            periods = ctrl.periods.recent()
             out = _stats(periods, rate, seconds, len(periods) + 1)
             out["overruns"] = ctrl.overruns
-            e = np.asarray(ctrl.exec_times[-len(periods) :])
+            e = ctrl.exec_times.recent(len(periods))
             out["exec_p50_us"] = float(np.percentile(e, 50) * 1e6)
             out["exec_p99_us"] = float(np.percentile(e, 99) * 1e6)
+            out["loop_scheduling"] = ctrl.loop_scheduling
         else:
             out = _stats(np.diff(ticks), rate, seconds, len(ticks))
         out["cpu_percent"] = 100.0 * cpu
+        out["steal_percent"] = 100.0 * steal  # of one CPU, like cpu_percent
         return out
     finally:
         feeder.send_signal(signal.SIGINT)
@@ -139,10 +171,71 @@ def run(rate: float, seconds: float, reference: bool, executor: str = "events") 
         rclpy.try_shutdown(context=ctx)
 
 
+def run_floor(rate: float, seconds: float) -> dict[str, Any]:
+    """The machine's own floor: a bare thread sleeping to absolute deadlines, as the controller's
+    cycle thread does (same SCHED_FIFO request), with no ROS, no feed and no other thread
+    wanting the GIL. What is left is the kernel's (and the hypervisor's) wake-up jitter."""
+    import threading
+
+    from .controller_node import LOOP_PRIORITY
+    from .realtime import make_current_thread_realtime
+
+    starts: list[float] = []
+    note: list[str] = []
+
+    def loop() -> None:
+        note.append(make_current_thread_realtime(LOOP_PRIORITY))
+        dt = 1.0 / rate
+        deadline = time.monotonic() + 1.0  # start after 1 s, as the others measure after 1 s
+        end = deadline + seconds
+        while deadline < end:
+            deadline += dt
+            delay = deadline - time.monotonic()
+            if delay > 0:
+                time.sleep(delay)
+            starts.append(time.monotonic())
+
+    c0, s0, w0 = _cpu(), _steal(), time.monotonic()
+    thread = threading.Thread(target=loop, name="floor_loop")
+    thread.start()
+    thread.join()
+    wall = time.monotonic() - w0
+    out = _stats(np.diff(starts), rate, seconds, len(starts))
+    out["cpu_percent"] = 100.0 * (_cpu() - c0) / wall
+    out["steal_percent"] = 100.0 * (_steal() - s0) / wall
+    out["loop_scheduling"] = note[0] if note else "?"
+    return out
+
+
+def _line(name: str, r: dict[str, Any]) -> str:
+    return (
+        f"  {name:30s}: period error p50/p99/max {r['error_p50_us']:.0f}/"
+        f"{r['error_p99_us']:.0f}/{r['error_max_us']:.0f} us, > 2 periods "
+        f"{r['over_2x_percent']:.3f} %, ticks missed {r['ticks_missed']}, "
+        f"CPU {r['cpu_percent']:.1f} % (steal {r['steal_percent']:.1f} %)"
+    )
+
+
+def _goal(r: dict[str, Any]) -> bool:
+    return bool(r["error_p99_us"] <= 150 and r["over_2x_percent"] < 0.1)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="hexa_controller.bench_loop", description=__doc__)
-    ap.add_argument("--seconds", type=float, default=30.0)
+    ap.add_argument("--seconds", type=float, default=30.0, help="length of each run")
     ap.add_argument("--rates", default="500,1000")
+    ap.add_argument(
+        "--repeat",
+        type=int,
+        default=1,
+        help="pairs of runs (controller, then timer) per rate; prints median and range of p99",
+    )
+    ap.add_argument(
+        "--no-floor",
+        dest="floor",
+        action="store_false",
+        help="skip the third run of each repetition: a bare deadline thread without ROS",
+    )
     ap.add_argument("--json", type=Path)
     ap.add_argument(
         "--executor",
@@ -152,33 +245,59 @@ def main(argv: list[str] | None = None) -> int:
     )
     args = ap.parse_args(argv)
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    sys.setswitchinterval(0.0002)  # as controller_node.main() does
     rows = []
     ok = True
     for rate in (float(r) for r in args.rates.split(",")):
-        c = run(rate, args.seconds, reference=False, executor=args.executor)
-        t = run(rate, args.seconds, reference=True, executor=args.executor)
-        rows.append({"rate_hz": rate, "controller": c, "rclpy_timer": t})
         print(
-            f"--- {rate:.0f} Hz, {args.seconds:.0f} s, fed with states and setpoints at 500 Hz, "
-            f"{args.executor} executor"
+            f"--- {rate:.0f} Hz, {args.seconds:g} s per run, fed with states and setpoints at "
+            f"500 Hz, {args.executor} executor"
         )
-        for name, r in (("controller (deadline thread)", c), ("plain rclpy timer (reference)", t)):
+        pairs = []
+        floors: list[float] = []
+        for k in range(args.repeat):
+            load = os.getloadavg()
+            c = run(rate, args.seconds, reference=False, executor=args.executor)
+            t = run(rate, args.seconds, reference=True, executor=args.executor)
+            f = run_floor(rate, args.seconds) if args.floor else None
+            c["load_average_1min"] = t["load_average_1min"] = load[0]
+            pairs.append((c, t))
+            row = {"rate_hz": rate, "run": k, "controller": c, "rclpy_timer": t}
+            if f is not None:
+                row["bare_thread"] = f
+                floors.append(f["error_p99_us"])
+            rows.append(row)
+            print(f"  run {k + 1}/{args.repeat}, load average {load[0]:.2f} (1 min) before it")
+            print(_line("controller (deadline thread)", c))
+            print(_line("plain rclpy timer (reference)", t))
+            if f is not None:
+                print(_line("bare thread, no ROS (floor)", f))
             print(
-                f"  {name:30s}: period error p50/p99/max {r['error_p50_us']:.0f}/"
-                f"{r['error_p99_us']:.0f}/{r['error_max_us']:.0f} us, > 2 periods "
-                f"{r['over_2x_percent']:.3f} %, ticks missed {r['ticks_missed']}, "
-                f"CPU {r['cpu_percent']:.1f} %"
+                f"  controller execution time p50/p99 {c['exec_p50_us']:.0f}/"
+                f"{c['exec_p99_us']:.0f} us; cycle thread: {c['loop_scheduling']}"
             )
-        print(
-            f"  controller execution time p50/p99 {c['exec_p50_us']:.0f}/{c['exec_p99_us']:.0f} us"
-        )
-        if rate >= 1000:
-            met = c["error_p99_us"] <= 150 and c["over_2x_percent"] < 0.1
-            ok &= met
+        cp = [c["error_p99_us"] for c, _ in pairs]
+        tp = [t["error_p99_us"] for _, t in pairs]
+        if args.repeat > 1:
             print(
-                f"  goal at 1 kHz (p99 <= 150 us, < 0.1 % over two periods): "
-                f"{'met' if met else 'MISSED'}"
+                f"  p99 over {args.repeat} runs, median (min-max): controller "
+                f"{np.median(cp):.0f} ({min(cp):.0f}-{max(cp):.0f}) us, plain timer "
+                f"{np.median(tp):.0f} ({min(tp):.0f}-{max(tp):.0f}) us"
+                + (
+                    f", bare thread {np.median(floors):.0f} ({min(floors):.0f}-"
+                    f"{max(floors):.0f}) us"
+                    if floors
+                    else ""
+                )
+            )
+        if rate >= 1000:
+            met = sum(_goal(c) for c, _ in pairs)
+            median_met = bool(
+                np.median(cp) <= 150 and np.median([c["over_2x_percent"] for c, _ in pairs]) < 0.1
+            )
+            ok &= median_met
+            print(
+                f"  goal at 1 kHz (p99 <= 150 us, < 0.1 % over two periods): met in {met} of "
+                f"{args.repeat} runs; on the medians: {'met' if median_met else 'MISSED'}"
             )
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)

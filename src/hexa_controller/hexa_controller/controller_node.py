@@ -3,7 +3,15 @@
 Subscribes ``/hexa/drive_setpoints`` and ``/hexa/drive_states`` (sensor_msgs/JointState), publishes
 ``/hexa/drive_commands`` (JointState, effort in N·m) from a thread sleeping to absolute deadlines
 (rclpy timers drop ticks, DESIGN.md §4). The newest setpoint and state are handed to the thread
-under a lock, so the loop never waits for DDS. Services: ``/hexa/controller/enable``
+under a lock, so the loop never waits for DDS.
+
+Timing (docs/control.md, "The node's loop"): the cycle thread runs at SCHED_FIFO priority
+:data:`LOOP_PRIORITY` where permitted (else normal scheduling, noted on /diagnostics; see
+:mod:`hexa_controller.realtime`). The subscriptions are raw: the executor thread, which holds the
+GIL the cycle thread waits for, only reads the positions and velocities out of the CDR bytes
+(:mod:`hexa_controller.joint_state_cdr`; other messages take the reference path, ``_ordered``).
+``main()`` sets a switch interval of :data:`SWITCH_INTERVAL` and freezes the garbage collector's
+start-up objects (:func:`configure_process`). Services: ``/hexa/controller/enable``
 (std_srvs/SetBool), ``/hexa/controller/estop`` and ``/hexa/controller/reset`` (std_srvs/Trigger).
 With ``manage_bridge`` (default) these also drive the HIL bridge: enable = bridge reset, then
 bridge enable; disable and e-stop are passed on. ``/diagnostics``: state and reason, loop period
@@ -15,24 +23,85 @@ ones take a number or a list of six); ``--params-file config/controller.yaml`` l
 
 from __future__ import annotations
 
+import gc
 import math
 import sys
 import threading
 import time
 from typing import Any
 
+import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool, Trigger
 
 from hexa_kinematics.ros_main import run_node
 
 from .config import ControllerConfig, ControllerConfigError
+from .joint_state_cdr import JointStateDecoder
+from .realtime import make_current_thread_realtime
 from .supervisor import Commands, Controller, ControllerState, DriveStates, Setpoints
 
 JOINT_NAMES = ("drive_a1", "drive_b1", "drive_a2", "drive_b2", "drive_a3", "drive_b3")
+
+LOOP_PRIORITY = 50  #: SCHED_FIFO priority of the cycle thread (HEXA_CONTROLLER_REALTIME=0: off)
+SWITCH_INTERVAL = 0.00005  #: s, sys.setswitchinterval of the controller's process (main())
+STATS_WINDOW = 5000  #: cycles in the /diagnostics period and execution-time statistics
+
+
+def configure_process() -> None:
+    """Process settings of the controller; :func:`main` applies them once the node exists.
+
+    - ``sys.setswitchinterval(SWITCH_INTERVAL)``: a thread waiting for the GIL asks the holder to
+      hand it over after this long (Python's default 5 ms, run_node's 0.2 ms). The cycle thread
+      waits at most about this long for an executor callback running Python.
+    - ``gc.freeze()`` after a collection: the start-up objects (rclpy, numpy, messages: ~35,000)
+      leave the collector's generations, so a full collection, whichever thread triggers it,
+      holds the GIL for far less than the 8 ms it takes with them.
+    """
+    sys.setswitchinterval(SWITCH_INTERVAL)
+    gc.collect()
+    gc.freeze()
+
+
+class Samples:
+    """The newest ``capacity`` float samples (loop periods, execution times) in a ring buffer.
+
+    One writer (the cycle thread) appends; readers copy with :meth:`recent`. :meth:`clear`
+    starts a new window without touching the writer's index (no lock, no lost update).
+    """
+
+    def __init__(self, capacity: int = 1 << 18) -> None:
+        self._buf = np.zeros(capacity)
+        self._cap = capacity
+        self._count = 0
+        self._start = 0
+
+    def append(self, value: float) -> None:
+        k = self._count
+        self._buf[k % self._cap] = value
+        self._count = k + 1
+
+    def clear(self) -> None:
+        self._start = self._count
+
+    def __len__(self) -> int:
+        return min(self._count - self._start, self._cap)
+
+    def recent(self, n: int | None = None) -> np.ndarray:
+        """A copy of the newest ``n`` samples (all since :meth:`clear` if None), oldest first."""
+        count = self._count
+        avail = min(count - self._start, self._cap)
+        n = avail if n is None else max(0, min(n, avail))
+        if n == 0:
+            return np.empty(0)
+        i, j = (count - n) % self._cap, count % self._cap
+        if i < j:
+            return self._buf[i:j].copy()
+        return np.concatenate((self._buf[i:], self._buf[:j]))
 
 
 def _ordered(msg: JointState, field: str) -> list[float] | None:
@@ -66,8 +135,9 @@ class ControllerNode(Node):
         self._setpoint: tuple[list[float], list[float] | None, float] | None = None
         self._state: tuple[list[float], list[float], float] | None = None
         self.rejected_inputs = 0
-        self.periods: list[float] = []
-        self.exec_times: list[float] = []
+        self.periods = Samples()  #: s, start-to-start time of consecutive cycles
+        self.exec_times = Samples()  #: s, wall time of each cycle
+        self.loop_scheduling = "starting"  #: how the cycle thread is scheduled (realtime.py)
         self.overruns = 0
         self.nonzero_while_disabled = 0  # must stay 0: checked by tests
         self.last: Commands | None = None
@@ -75,8 +145,11 @@ class ControllerNode(Node):
         self._msg = JointState()
         self._msg.name = list(JOINT_NAMES)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        self.create_subscription(JointState, "/hexa/drive_setpoints", self._on_setpoint, 10)
-        self.create_subscription(JointState, "/hexa/drive_states", self._on_state, 10)
+        self._decoder = JointStateDecoder(JOINT_NAMES)
+        self.create_subscription(
+            JointState, "/hexa/drive_setpoints", self._on_setpoint_raw, 10, raw=True
+        )
+        self.create_subscription(JointState, "/hexa/drive_states", self._on_state_raw, 10, raw=True)
         self.create_service(SetBool, "/hexa/controller/enable", self._srv_enable)
         self.create_service(Trigger, "/hexa/controller/estop", self._srv_estop)
         self.create_service(Trigger, "/hexa/controller/reset", self._srv_reset)
@@ -90,7 +163,35 @@ class ControllerNode(Node):
         self._thread.start()
 
     # ------------------------------------------------------------------ inputs (executor thread)
+    def _deserialize(self, buf: bytes) -> JointState | None:
+        try:
+            return deserialize_message(buf, JointState)
+        except Exception:  # noqa: BLE001 - malformed bytes: an input to reject, not a crash
+            self.rejected_inputs += 1
+            return None
+
+    def _on_setpoint_raw(self, buf: bytes) -> None:
+        fast = self._decoder.decode(buf)
+        if fast is None:  # not the common layout: the reference path decides
+            msg = self._deserialize(buf)
+            if msg is not None:
+                self._on_setpoint(msg)
+            return
+        with self.lock:
+            self._setpoint = (fast[0], fast[1], time.monotonic())
+
+    def _on_state_raw(self, buf: bytes) -> None:
+        fast = self._decoder.decode(buf)
+        if fast is None or fast[1] is None:  # (a state without velocities is rejected there)
+            msg = self._deserialize(buf)
+            if msg is not None:
+                self._on_state(msg)
+            return
+        with self.lock:
+            self._state = (fast[0], fast[1], time.monotonic())
+
     def _on_setpoint(self, msg: JointState) -> None:
+        """Reference path of a setpoint (any name order); the fast path must agree with it."""
         pos = _ordered(msg, "position")
         if pos is None:
             self.rejected_inputs += 1
@@ -104,6 +205,7 @@ class ControllerNode(Node):
             self._setpoint = (pos, vel, time.monotonic())
 
     def _on_state(self, msg: JointState) -> None:
+        """Reference path of a drive state; the fast path must agree with it."""
         pos = _ordered(msg, "position")
         vel = _ordered(msg, "velocity")
         if pos is None or vel is None:
@@ -114,6 +216,7 @@ class ControllerNode(Node):
 
     # ------------------------------------------------------------------ the loop
     def _loop(self) -> None:
+        self.loop_scheduling = make_current_thread_realtime(LOOP_PRIORITY)
         dt = 1.0 / self.config.rate_hz
         deadline = time.monotonic()
         last = None
@@ -127,15 +230,14 @@ class ControllerNode(Node):
                 deadline = time.monotonic()
             t0 = time.monotonic()
             step = dt if last is None else t0 - last
-            if last is not None and len(self.periods) < 200_000:
+            if last is not None:
                 self.periods.append(t0 - last)
             last = t0
             try:
                 self._cycle(t0, step)
             except Exception as exc:  # noqa: BLE001 - the loop must never die
                 self.get_logger().error(f"control cycle failed: {exc!r}", throttle_duration_sec=1.0)
-            if len(self.exec_times) < 200_000:
-                self.exec_times.append(time.monotonic() - t0)
+            self.exec_times.append(time.monotonic() - t0)
 
     def _cycle(self, now: float, dt: float) -> None:
         with self.lock:
@@ -203,11 +305,13 @@ class ControllerNode(Node):
         with self.lock:
             cmd = self.last
             extra = self.core.diagnostics()
-        p = sorted(self.periods[-5000:])
-        e = sorted(self.exec_times[-5000:])
+        # numpy: sorting 5000 samples takes ~20 µs (sorted() on lists: ~500 µs, all of it with
+        # the GIL held, so the cycle thread waited that long once per diagnostics period).
+        p = np.sort(self.periods.recent(STATS_WINDOW))
+        e = np.sort(self.exec_times.recent(STATS_WINDOW))
 
-        def pct(v: list[float], q: float) -> float:
-            return round(v[min(len(v) - 1, int(q * len(v)))] * 1e6, 1) if v else -1.0
+        def pct(v: np.ndarray, q: float) -> float:
+            return round(float(v[min(len(v) - 1, int(q * len(v)))]) * 1e6, 1) if len(v) else -1.0
 
         d = DiagnosticStatus()
         d.name = "hexa/controller"
@@ -229,6 +333,7 @@ class ControllerNode(Node):
             "exec_max_us": pct(e, 1.0),
             "rejected_inputs": self.rejected_inputs,
             "nonzero_while_disabled": self.nonzero_while_disabled,
+            "loop_scheduling": self.loop_scheduling,
         }
         if cmd is not None:
             for name, fe in zip(JOINT_NAMES, cmd.following_error, strict=True):
@@ -247,9 +352,15 @@ class ControllerNode(Node):
         self._thread.join(timeout=2.0)
 
 
+def _make_node() -> ControllerNode:
+    node = ControllerNode()
+    configure_process()  # after run_node's own switch interval, with the node's objects frozen
+    return node
+
+
 def main(args: list[str] | None = None) -> int:
     return run_node(
-        ControllerNode,
+        _make_node,
         args,
         name="controller",
         config_errors=(ControllerConfigError, ValueError, TypeError),
