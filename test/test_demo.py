@@ -91,7 +91,8 @@ def test_plots_and_bags_are_written(demo_run) -> None:
             r.deserialize(raw, c.msgtype)
             counts[c.topic] = counts.get(c.topic, 0) + 1
     for topic in ("/hexa/drive_setpoints", "/hexa/drive_states", "/hexa/drive_commands",
-                  "/hexa/goal_status", "/hexa/goal_trajectory", "/hexa/goal_path"):  # fmt: skip
+                  "/hexa/goal_status", "/hexa/goal_trajectory", "/hexa/goal_path",
+                  "/hexa/controller/requests"):  # fmt: skip
         assert counts.get(topic, 0) > 0, (topic, counts)
     with AnyReader([can_bag]) as r:
         n = sum(1 for _ in r.messages())

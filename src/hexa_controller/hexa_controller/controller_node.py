@@ -36,6 +36,7 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
+from std_msgs.msg import String
 from std_srvs.srv import SetBool, Trigger
 
 from hexa_kinematics.ros_main import run_node
@@ -145,6 +146,9 @@ class ControllerNode(Node):
         self._msg = JointState()
         self._msg.name = list(JOINT_NAMES)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        # Every service request, as it is applied to the core (so a bag can be regressed:
+        # regress replays them into the controller core at their log times).
+        self.pub_requests = self.create_publisher(String, "/hexa/controller/requests", 20)
         self._decoder = JointStateDecoder(JOINT_NAMES)
         self.create_subscription(
             JointState, "/hexa/drive_setpoints", self._on_setpoint_raw, 10, raw=True
@@ -272,9 +276,13 @@ class ControllerNode(Node):
         if then is not None:
             future.add_done_callback(lambda f: then())
 
+    def _request(self, what: str) -> None:
+        self.pub_requests.publish(String(data=what))
+
     def _srv_enable(self, req: SetBool.Request, res: SetBool.Response) -> SetBool.Response:
         with self.lock:
             ok, message = self.core.enable() if req.data else self.core.disable()
+        self._request("enable" if req.data else "disable")
         res.success, res.message = ok, message
         if ok and req.data:
             # Bridge: acknowledge a target reboot / old faults, then enable the target.
@@ -290,12 +298,14 @@ class ControllerNode(Node):
     def _srv_estop(self, req: Trigger.Request, res: Trigger.Response) -> Trigger.Response:
         with self.lock:
             res.success, res.message = self.core.estop()
+        self._request("estop")
         self._call_bridge(self._cli_estop, Trigger.Request())
         return res
 
     def _srv_reset(self, req: Trigger.Request, res: Trigger.Response) -> Trigger.Response:
         with self.lock:
             res.success, res.message = self.core.reset()
+        self._request("reset")
         if res.success:
             self._call_bridge(self._cli_reset, Trigger.Request())
         return res
