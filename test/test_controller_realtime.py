@@ -7,6 +7,7 @@ drive setpoints like the IK node does and watching /hexa/drive_commands and /dia
 
 from __future__ import annotations
 
+import bisect
 import math
 import os
 import sys
@@ -106,21 +107,29 @@ def test_hold_then_follow_a_ramp(rig: Rig) -> None:
     t0 = time.monotonic()
     t0_epoch = time.time()  # drive states are stamped with the CAN receive time (epoch)
     sent = 0
+    sent_log: list[tuple[float, list[float]]] = []  # (epoch time of publishing, setpoint)
     while (t := time.monotonic() - t0) < 3.0:
         ramp = max(0.0, t - 1.0)
-        rig.publish_setpoint([q + 0.2 * ramp for q in q0], [0.2 if t > 1.0 else 0.0] * 6)
+        target = [q + 0.2 * ramp for q in q0]
+        sent_log.append((time.time(), target))
+        rig.publish_setpoint(target, [0.2 if t > 1.0 else 0.0] * 6)
         sent += 1
         end = time.monotonic() + 0.002
         while time.monotonic() < end:
             rig.ex.spin_once(timeout_sec=0.001)
     rig.spin(0.2)
-    # Each measured state against the ramp at the time it was measured (its stamp), not when it
-    # reached this process: DDS delays on a loaded machine are not the controller's error.
+    # Each measured state against the setpoint this test had sent by the time it was measured
+    # (its stamp), not against the ideal ramp: when this process stalls, the setpoints stop and
+    # the controller holds (setpoint_max_age), which is right; DDS delays on a loaded machine are
+    # not the controller's error either.
     errs = []
+    times = [t for t, _ in sent_log]
     for st in rig.states:
-        ts = st.header.stamp.sec + st.header.stamp.nanosec * 1e-9 - t0_epoch
-        if 1.3 < ts < 3.0:
-            target = [q + 0.2 * max(0.0, ts - 1.0) for q in q0]
+        stamp = st.header.stamp.sec + st.header.stamp.nanosec * 1e-9
+        ts = stamp - t0_epoch
+        k = bisect.bisect_right(times, stamp) - 1
+        if 1.3 < ts < 3.0 and k >= 0:
+            target = sent_log[k][1]
             errs.append(max(abs(a - b) for a, b in zip(st.position, target, strict=True)))
     assert len(errs) > 100, (len(errs), sent)
     assert errs and max(errs) < math.radians(1.0), (
