@@ -36,4 +36,4 @@ controller:
     feedback_stale_cycles: 5   # consecutive cycles of stale feedback while enabled: FAULT
     setpoint_max_age: 0.05     # s: older setpoints are dropped: hold the last setpoint, v = a = 0
     enable_timeout: 0.5        # s: ENABLING without fresh feedback for this long gives up
-    latency_compensation: true # predict feedback and setpoint forward by their age (q + v·age)
+    latency_compensation: false # predict feedback and setpoint forward by their age (q + v·age)

@@ -104,7 +104,7 @@ class ControllerConfig:
     #: Predict the measured positions and the setpoint forward by their ages with their
     #: velocities (q + qdot age, q_sp + v_sp age): the host's delivery delay is taken out of the
     #: loop. Ages of 0 (lockstep) change nothing.
-    latency_compensation: bool = True
+    latency_compensation: bool = False
 
     def __post_init__(self) -> None:
         for name in _AXIS_KEYS:

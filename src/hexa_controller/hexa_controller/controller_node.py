@@ -142,7 +142,9 @@ class ControllerNode(Node):
         self.overruns = 0
         self.nonzero_while_disabled = 0  # must stay 0: checked by tests
         self.last: Commands | None = None
-        self.pub = self.create_publisher(JointState, "/hexa/drive_commands", 10)
+        # History 100: a recorder or other reader stalled for up to 0.2 s loses nothing (the
+        # controller-side subscribers keep their own depth).
+        self.pub = self.create_publisher(JointState, "/hexa/drive_commands", 100)
         self._msg = JointState()
         self._msg.name = list(JOINT_NAMES)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)

@@ -36,7 +36,8 @@ Setpoints:
   A setpoint that moves more than ``max_setpoint_step`` from the last active one in one cycle is
   a FAULT (this includes a fresh setpoint far from the hold position).
 
-Latency compensation (``latency_compensation``, default on): the measured positions are
+Latency compensation (``latency_compensation``, default off: with ages of tens of ms it
+extrapolates noise and destabilised the loop in a loaded run): the measured positions are
 predicted forward by the feedback's age with the measured velocities, and a fresh setpoint by its
 age with its velocity, before the control law; the hold setpoint and the jump check use the
 predicted setpoint. With ages of 0 (lockstep) nothing changes.

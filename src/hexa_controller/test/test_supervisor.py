@@ -313,8 +313,8 @@ def _twin(config: ControllerConfig) -> Controller:
 def test_latency_compensation_predicts_feedback_and_setpoint_by_their_age() -> None:
     v = tuple(0.2 * (k + 1) for k in range(6))
     age_fb, age_sp = 0.004, 0.003
-    late = _twin(ControllerConfig())
-    fresh = _twin(ControllerConfig())
+    late = _twin(ControllerConfig(latency_compensation=True))
+    fresh = _twin(ControllerConfig(latency_compensation=True))
     q_late = tuple(a + 0.001 for a in Q0)
     out_late = late.update(Setpoints(Q0, v, None, age_sp), DriveStates(q_late, v, age_fb), DT)
     # The same cycle with the inputs already moved forward by their ages, at age 0.

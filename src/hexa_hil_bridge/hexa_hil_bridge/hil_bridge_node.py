@@ -126,7 +126,8 @@ class HilBridgeNode(LifecycleNode):
         self._bitrate = max(1, int(param["bitrate"]))
         self._diag_prev = None
         self._publish_frames = bool(param["publish_can_frames"])
-        self._pub_state = self.create_lifecycle_publisher(JointState, "/hexa/drive_states", 10)
+        # History 100: a reader stalled for up to 0.2 s (e.g. the recorder) loses nothing.
+        self._pub_state = self.create_lifecycle_publisher(JointState, "/hexa/drive_states", 100)
         self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         if self._publish_frames:
             self._pub_rx = self.create_publisher(CanFrame, "/hexa/can/rx", 100)

@@ -112,11 +112,12 @@ class IkServiceNode(Node):
         self.periods: list[float] = []
         self.missed_ticks = 0
 
-        self.pub_sp = self.create_publisher(JointState, "/hexa/drive_setpoints", 10)
+        # History 100: a reader stalled for up to 0.2 s (e.g. the recorder) loses nothing.
+        self.pub_sp = self.create_publisher(JointState, "/hexa/drive_setpoints", 100)
         self._setpoint_msg = JointState()
         self._setpoint_msg.name = list(JOINT_NAMES)
         self.pub_status = self.create_publisher(GoalStatus, "/hexa/goal_status", 200)
-        self.pub_pose = self.create_publisher(PoseStamped, "/hexa/platform_pose", 10)
+        self.pub_pose = self.create_publisher(PoseStamped, "/hexa/platform_pose", 100)
         self.pub_markers = self.create_publisher(MarkerArray, "/hexa/markers", 2)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self.create_service(SolveIK, "/hexa/solve_ik", self._srv_ik)
