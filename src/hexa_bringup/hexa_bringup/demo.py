@@ -58,10 +58,6 @@ DEMO_TOPICS = [
 ]
 
 
-def _stamp(h: Any) -> float:
-    return float(h.stamp.sec) + float(h.stamp.nanosec) * 1e-9
-
-
 def make_driver(steps: Sequence[Step]) -> Any:
     """The driver node (built here so this module imports without rclpy)."""
     from actionlib_msgs.msg import GoalStatus

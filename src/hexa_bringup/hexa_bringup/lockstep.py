@@ -42,7 +42,7 @@ from hexa_hil_bridge.bridge_core import JOINT_NAMES, BridgeCore, DriveState
 from hexa_hil_bridge.can_record import CANFRAME_TYPE, TOPIC_RX, TOPIC_TX, canframe_cdr
 from hexa_hil_bridge.mcap_writer import McapBagWriter
 from hexa_hil_bridge.target_sim import TargetConfig, TargetSim
-from hexa_kinematics import Geometry, forward
+from hexa_kinematics import Geometry
 from hexa_kinematics.goal_stream import GoalEvent, GoalStream, Waypoint
 from hexa_kinematics.motion import MotionLimits
 
@@ -139,6 +139,7 @@ class LockstepRig:
         self.events: list[tuple[float, GoalEvent]] = []
         self.log = CycleLog.empty() if keep_log else None
         self.last: Commands | None = None
+        self.steps_from = 0  #: index into ``log`` where the scenario steps began
 
     def close(self) -> None:
         self.bus_host.shutdown()
@@ -272,13 +273,6 @@ class LockstepRig:
         self.run_for(step.settle)
         return events
 
-    def platform_pose_error(self) -> tuple[float, float]:
-        """(position m, angle rad) between the commanded pose and the FK of the measured drives."""
-        assert self.state is not None
-        est = forward(self.geometry, list(self.state.positions), self.goals.pose)
-        d, a = est.distance(self.goals.pose)
-        return float(d), float(a)
-
 
 def apply_request(ctrl: Controller, what: str) -> tuple[bool, str]:
     if what == "enable":
@@ -304,11 +298,6 @@ def run_metadata(extra: Mapping[str, Any]) -> dict[str, str]:
     }
     out.update({k: v if isinstance(v, str) else json.dumps(v) for k, v in extra.items()})
     return out
-
-
-def rms(values: Sequence[Sequence[float]]) -> np.ndarray:
-    a = np.asarray(values, dtype=np.float64)
-    return np.sqrt((a**2).mean(axis=0)) if a.size else np.zeros(6)
 
 
 # ---------------------------------------------------------------------- golden bags
@@ -341,6 +330,8 @@ def record_phase(directory: Path, step_names: Sequence[str], stem: str) -> tuple
     try:
         rig.enable()
         rig.run_for(0.05)
+        assert rig.log is not None
+        rig.steps_from = len(rig.log.t)  # the scenario steps start here (after enabling)
         for name in step_names:
             rig.run_step(steps[name])
     finally:
@@ -379,10 +370,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         final = path.with_name(f"{stem}.mcap")
         path.replace(final)
         size = final.stat().st_size
+        assert rig.log is not None
+        err = np.asarray(rig.log.setpoints[rig.steps_from :]) - np.asarray(
+            rig.log.positions[rig.steps_from :]
+        )
+        rms = float(np.sqrt((err**2).mean(axis=0)).max()) if err.size else 0.0
+        peak = float(np.abs(err).max()) if err.size else 0.0
         print(
             f"{final}: {size / 1e6:.2f} MB, {rig.cycles} cycles "
             f"({rig.cycles / rig.rate:.1f} s simulated), "
-            f"{sum(rig.sink.counts.values()) if rig.sink else 0} messages"
+            f"{sum(rig.sink.counts.values()) if rig.sink else 0} messages; tracking during "
+            f"{'+'.join(names)}: RMS {rms * 1e3:.3f} mrad (worst drive), max {peak * 1e3:.2f} mrad"
         )
         if size > 2_000_000:
             print(f"{final}: larger than 2 MB", file=sys.stderr)

@@ -34,7 +34,7 @@ import json
 import math
 import sys
 from collections import deque
-from collections.abc import Iterator, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -490,10 +490,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     if a.json:
         a.json.write_text(json.dumps([r.as_dict() for r in reports], indent=2))
     return 0 if all(r.ok for r in reports) else 1
-
-
-def iter_fields(rep: Report) -> Iterator[FieldStats]:
-    yield from rep.fields.values()
 
 
 if __name__ == "__main__":

@@ -54,6 +54,8 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
+from hexa_kinematics.ros_main import stop_process as stop
+
 from .can_record import canframe_cdr
 from .mcap_writer import McapBagWriter, message_definition
 
@@ -305,18 +307,6 @@ def ros_env(domain_id: int, log_dir: Path) -> dict[str, str]:
 def start(cmd: list[str], env: dict[str, str], log: Path) -> subprocess.Popen[Any]:
     with open(log, "wb") as out:
         return subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT, env=env)
-
-
-def stop(proc: subprocess.Popen[Any], timeout: float = 10.0) -> None:
-    """SIGINT (rclpy cleans up its shared-memory segments), then SIGKILL if it hangs."""
-    if proc.poll() is not None:
-        return
-    os.kill(proc.pid, signal.SIGINT)
-    try:
-        proc.wait(timeout=timeout)
-    except subprocess.TimeoutExpired:
-        os.kill(proc.pid, signal.SIGKILL)
-        proc.wait(timeout=timeout)
 
 
 def cpu_seconds(pid: int) -> float:
