@@ -65,7 +65,7 @@ def test_every_goal_does_what_it_should(demo_run) -> None:
     strict=False,
     reason="not met reliably in real time on 2 shared cores: the whole suite in one Python "
     "process (GIL) sees feedback delays of 10-45 ms, the loop can go unstable in the fast yaw "
-    "turn and fault; the lockstep run of the same scenario meets the bounds (issue 7 note)",
+    "turn and fault; in lockstep the circle and yaw are within them (issue 7 note)",
 )
 def test_drives_follow_within_the_bounds(demo_run) -> None:
     out, _ = demo_run
