@@ -413,13 +413,17 @@ def test_record_a_live_run_and_read_it_back(tmp_path: Path) -> None:
         # This test is about the recording: a controller that faulted on this loaded 2-core
         # machine (its loop runs here on feedback up to 50 ms old, see the relaxed supervision
         # above) still leaves a complete recording to check, so a fault is reported, not failed.
-        state = live.value("hexa/controller", "state")
-        if state == "ENABLED":
+        # The diagnostics read here can be up to a period old: a fault in that time makes the
+        # disable answer "nothing to disable (FAULT)", so the end state is DISABLED or FAULT.
+        if live.value("hexa/controller", "state") == "ENABLED":
             res = live.call(SetBool, "/hexa/controller/enable", SetBool.Request(data=False))
             assert res.success, res.message
-            live.wait(lambda: live.value("hexa/controller", "state") == "DISABLED", "DISABLED")
-        else:
-            assert state == "FAULT", json.dumps(live.diag, indent=1)
+        live.wait(
+            lambda: live.value("hexa/controller", "state") in ("DISABLED", "FAULT"),
+            "DISABLED (or FAULT)",
+            detail=lambda: live.diag.get("hexa/controller"),
+        )
+        if live.value("hexa/controller", "state") == "FAULT":
             print("controller faulted during the run:", live.value("hexa/controller", "reason"))
         live.wait(lambda: live.value("hexa/ik_service", "goals_reached") == "2", "ik counters")
         ik_counts = {k: int(live.value("hexa/ik_service", f"goals_{k}")) for k in
