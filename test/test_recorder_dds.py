@@ -56,10 +56,13 @@ def test_recorder_records_what_was_published(tmp_path: Path) -> None:
             time.sleep(0.05)
         time.sleep(0.3)
         start_ns = time.time_ns()
+        sent: list[tuple[int, int]] = []  # per JointState: the clock just before and after publish
         for i in range(N):
             m = JointState()
             m.name, m.position = ["drive_a1"], [float(i)]
+            before = time.time_ns()
             js.publish(m)
+            sent.append((before, time.time_ns()))
             f = CanFrame()
             f.id, f.dlc, f.data, f.is_rx = 0x123, 2, [i % 256, 7], True
             cf.publish(f)
@@ -78,6 +81,9 @@ def test_recorder_records_what_was_published(tmp_path: Path) -> None:
         for _s, ch, m, msg in reader.iter_decoded_messages(log_time_order=False):
             assert m.log_time >= m.publish_time >= start_ns
             if ch.topic == "/hexa/drive_states":
+                # publish_time is the send time (the DDS source timestamp), not the receive time
+                before, after = sent[int(msg.position[0])]
+                assert before <= m.publish_time <= after, (before, m.publish_time, after)
                 pos.append(msg.position[0])
             else:
                 data.append(msg.data[0])

@@ -17,6 +17,8 @@ How it runs (DESIGN.md section 4): each node has its own ``EventsExecutor``, dri
 ``spin_once`` in a loop on a thread of its own (``spin_<node>``), so one node's callbacks never
 queue behind another's; ``EventsExecutor.spin()`` runs no callbacks here and
 ``MultiThreadedExecutor`` stalls with timers plus subscriptions, so neither is used. The
+recorder is the exception: it takes its messages itself (``RecorderNode.spin``, on its
+``spin_recorder`` thread), which is how it gets each message's send time. The
 fixed-rate loops are the nodes' own deadline threads, not executor timers;
 ``sys.setswitchinterval(SWITCH_INTERVAL)`` (50 µs). ``--ros-args`` (e.g. ``--params-file``) apply
 to every node by its name, as with separate processes. Nodes added by the caller
@@ -156,7 +158,17 @@ class Suite:
         if "recorder" in self.names:
             from hexa_hil_bridge.recorder_node import RecorderNode
 
-            self._add("recorder", RecorderNode(parameter_overrides=overrides("recorder")))
+            recorder = RecorderNode(parameter_overrides=overrides("recorder"))
+            self.nodes["recorder"] = recorder
+            # The recorder takes its messages itself (with their send times), on its own thread.
+            thread = threading.Thread(
+                target=recorder.spin,
+                args=(self._spinners_stopped,),
+                name="spin_recorder",
+                daemon=True,
+            )
+            self._threads.append(thread)
+            thread.start()
         self._settle_process()
 
     @staticmethod
@@ -185,10 +197,13 @@ class Suite:
         self._threads.append(thread)
         thread.start()
 
-    def _spin_thread(self, executor: Any) -> None:
+    def _spinners_stopped(self) -> bool:
         import rclpy
 
-        while not self._stop_spinners.is_set() and rclpy.ok():
+        return self._stop_spinners.is_set() or not rclpy.ok()
+
+    def _spin_thread(self, executor: Any) -> None:
+        while not self._spinners_stopped():
             executor.spin_once(timeout_sec=0.05)
 
     def add_node(self, node: Any) -> None:
@@ -230,7 +245,7 @@ class Suite:
                 elif hasattr(node, "shutdown"):
                     node.shutdown()
             finally:
-                if name not in self._executors:
+                if name not in self._executors and name != "recorder":
                     self.executor.remove_node(node)
                 node.destroy_node()
         self.nodes.clear()

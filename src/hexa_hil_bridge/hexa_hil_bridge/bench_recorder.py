@@ -16,7 +16,7 @@ Three parts (``--parts writer,dds,suite``; all by default):
     (reliable, depth 1000, as fast as it can at rate 0). Reports the messages published, the
     messages in the bag (received = written), the loss, and the CPU of both processes while
     publishing. Reference at the maximum rate: a bare subscriber with the recorder's subscription
-    and executor that only counts (what rclpy itself can take).
+    QoS on rclpy's EventsExecutor that only counts (what rclpy's fastest executor can take).
 ``suite``
     The extra CPU the recorder costs the running suite: bridge + target_sim
     (``test/helpers/bridge_with_sim.py``), ``controller`` and ``ik_service`` run for

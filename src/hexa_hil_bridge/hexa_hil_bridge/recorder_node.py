@@ -2,13 +2,21 @@
 
 Each topic's type is taken from the graph (retried until a publisher appears); the subscription
 is raw (``raw=True``: the CDR bytes go straight into the file), with the publishers' reliability
-(best effort if any publisher is). ``log_time`` is the receive time; ``publish_time`` is the
-receive time too, because rclpy's EventsExecutor cannot pass the message info (DDS source
-timestamp) to a callback. Parameters: ``topics``, ``path`` (output directory), ``max_bytes``,
-``max_seconds``, ``compression``, ``stem``, ``geometry_file`` and ``controller_config`` (the run
-metadata: geometry and gains, see :mod:`hexa_hil_bridge.run_metadata`; empty: the installed
-package files). A recording failure is logged and reported on ``/diagnostics`` (ERROR) and the
-node keeps running; the diagnostics also count the messages received per topic
+(best effort if any publisher is). ``log_time`` is the receive time (when the recorder takes
+the message); ``publish_time`` is the send time, the DDS source timestamp of the message info.
+
+The messages are not taken by an executor: rclpy's EventsExecutor cannot pass the message info
+to a callback, and the SingleThreadedExecutor takes one message per wait. :meth:`RecorderNode.spin`
+waits on the recorded topics' subscriptions itself and, when one is ready, takes every message
+it holds (``take_message``, which returns the bytes and the info). The node's timers and
+parameter services run on a SingleThreadedExecutor in the same thread, between two waits, so the
+writer is only ever used from that one thread.
+
+Parameters: ``topics``, ``path`` (output directory), ``max_bytes``, ``max_seconds``,
+``compression``, ``stem``, ``geometry_file`` and ``controller_config`` (the run metadata:
+geometry and gains, see :mod:`hexa_hil_bridge.run_metadata`; empty: the installed package
+files). A recording failure is logged and reported on ``/diagnostics`` (ERROR) and the node
+keeps running; the diagnostics also count the messages received per topic
 (``received <topic>``). SIGINT/SIGTERM finish the file. The file format is in
 :mod:`hexa_hil_bridge.mcap_writer`.
 """
@@ -23,10 +31,11 @@ from typing import Any
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rclpy.executors import ExternalShutdownException
-from rclpy.experimental import EventsExecutor
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.type_support import check_is_valid_msg_type
 
 from . import __version__
 from .mcap_writer import McapBagWriter, QosEntry, RecorderError
@@ -98,7 +107,8 @@ class RecorderNode(Node):
                 **{f"param.{k}": str(gp(k).value) for k in sorted(PARAMETERS)},
             },
         )
-        self.subs: dict[str, Any] = {}
+        self.subs: dict[str, _Recorded] = {}
+        self._wait_set: Any = None
         self.received: dict[str, int] = {}  # per topic: shows which publishers it hears
         self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self._reported_error = False
@@ -150,19 +160,73 @@ class RecorderNode(Node):
             self._publish_diag()
             return
         msg_type = get_message(type_name)
-        received = self.received
-        received[topic] = 0
-
-        def on_message(data: bytes) -> None:
-            # rclpy's EventsExecutor cannot deliver the message info (DDS source timestamp) to
-            # a callback (SystemError): the send time is not available here, so publish_time is
-            # the receive time too.
-            now = time.time_ns()
-            received[topic] += 1
-            self._guard(self.writer.write, topic, data, now, now)
-
-        self.subs[topic] = self.create_subscription(msg_type, topic, on_message, qos, raw=True)
+        self.received[topic] = 0
+        # A bare rcl subscription, not Node.create_subscription: no executor may take from it
+        # (spin() does, with the message info).
+        check_is_valid_msg_type(msg_type)  # also imports its type support
+        with self.handle:
+            handle = _rclpy.Subscription(self.handle, msg_type, topic, qos.get_c_qos_profile())
+        self.subs[topic] = _Recorded(topic, msg_type, handle)
+        self._wait_set = None  # rebuilt with the new subscription
         self.get_logger().info(f"recording {topic} ({type_name})")
+
+    def take(self, timeout: float) -> int:
+        """Wait up to ``timeout`` s for a message on any recorded topic, then write every
+        message the ready subscriptions hold. Returns the number written."""
+        subs = list(self.subs.values())
+        if not subs:
+            time.sleep(timeout)
+            return 0
+        if self._wait_set is None:
+            self._wait_set = _rclpy.WaitSet(len(subs), 0, 0, 0, 0, 0, self.context.handle)
+        ws = self._wait_set
+        ws.clear_entities()
+        for sub in subs:
+            ws.add_subscription(sub.handle)
+        ws.wait(int(timeout * 1e9))
+        ready = set(ws.get_ready_entities("subscription"))
+        n = 0
+        write, received = self.writer.write, self.received
+        for sub in subs:
+            if sub.handle.pointer not in ready:
+                continue
+            while True:
+                taken = sub.handle.take_message(sub.msg_type, True)
+                if taken is None:
+                    break
+                data, info = taken
+                now = time.time_ns()
+                # An rmw that gives no source timestamp (0) leaves publish_time = receive time.
+                sent = int(info.get("source_timestamp") or 0) or now
+                received[sub.topic] += 1
+                n += 1
+                try:
+                    write(sub.topic, data, now, sent)
+                except RecorderError as exc:
+                    self.get_logger().error(str(exc))
+                    self._publish_diag()
+        return n
+
+    def spin(self, should_stop: Any, executor: Any = None) -> None:
+        """Record until ``should_stop()``: take messages as they come, and run the node's timers
+        and parameter services (on ``executor``, default a new SingleThreadedExecutor) between
+        two waits, at least every 20 ms."""
+        own = executor is None
+        if own:
+            executor = SingleThreadedExecutor(context=self.context)
+            executor.add_node(self)
+        try:
+            next_spin = 0.0
+            while not should_stop() and self.context.ok():
+                self.take(0.02)
+                now = time.monotonic()
+                if now >= next_spin:
+                    executor.spin_once(timeout_sec=0.0)
+                    next_spin = now + 0.01
+        finally:
+            if own:
+                executor.remove_node(self)
+                executor.shutdown()
 
     def _publish_diag(self) -> None:
         w = self.writer
@@ -191,10 +255,24 @@ class RecorderNode(Node):
         self.diag_pub.publish(msg)
 
     def close(self) -> None:
+        """Finish the file and release the subscriptions (before destroy_node)."""
         try:
             self.writer.close()
         except RecorderError as exc:
             self.get_logger().error(str(exc))
+        for sub in self.subs.values():
+            sub.handle.destroy_when_not_in_use()
+        self.subs.clear()
+        self._wait_set = None
+
+
+class _Recorded:
+    """One recorded topic: its name, message class and bare rcl subscription."""
+
+    __slots__ = ("topic", "msg_type", "handle")
+
+    def __init__(self, topic: str, msg_type: Any, handle: Any) -> None:
+        self.topic, self.msg_type, self.handle = topic, msg_type, handle
 
 
 def main(args: list[str] | None = None) -> int:
@@ -208,16 +286,12 @@ def main(args: list[str] | None = None) -> int:
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
     node = RecorderNode()
-    executor = EventsExecutor()
-    executor.add_node(node)
     try:
-        while rclpy.ok() and not stop["now"]:
-            executor.spin_once(timeout_sec=0.1)
+        node.spin(lambda: stop["now"])
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
         node.close()
-        executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown()
     return 0
