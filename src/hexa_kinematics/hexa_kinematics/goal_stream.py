@@ -107,18 +107,36 @@ class GoalStream:
 
     # ------------------------------------------------------------------ ticking
     def tick(self, now: float) -> Setpoint:
-        """The setpoint at ``now``: the trajectory sample nearest in time, or the held one."""
+        """The setpoint at ``now``, or the held one.
+
+        Between two trajectory samples the drive angles are the cubic Hermite interpolant of the
+        two samples' angles and rates, the rates are interpolated linearly, so the setpoint is the
+        motion at ``now`` exactly and not the sample nearest in time: a tick late by up to half a
+        sample would otherwise carry a position error of up to ``rate·dt/2`` (1 mrad at 1 rad/s
+        and 2 ms). ``pose`` is the nearest sample's. The last sample is reached from the time it
+        is due."""
         reached: GoalEvent | None = None
         with self.lock:
             if self.traj is not None:
                 traj = self.traj
                 n = len(traj.times)
-                k = min(max(int(round((now - self.t0) / traj.dt)), 0), n - 1)
-                self.angles = tuple(float(v) for v in traj.angles[k])
-                self.velocity = tuple(float(v) for v in traj.velocities[k])
+                x = (now - self.t0) / traj.dt
+                # A tick on the sample grid (to float noise) takes the sample itself.
+                k = min(max(int(math.floor(x + 1e-6)), 0), n - 1)
+                s = x - k
+                if k == n - 1 or s <= 1e-6:
+                    self.angles = tuple(float(v) for v in traj.angles[k])
+                    self.velocity = tuple(float(v) for v in traj.velocities[k])
+                    near = k
+                else:
+                    self.angles, self.velocity = _hermite(
+                        traj.angles[k], traj.velocities[k],
+                        traj.angles[k + 1], traj.velocities[k + 1], s, traj.dt,
+                    )  # fmt: skip
+                    near = k + 1 if s >= 0.5 and k + 1 < n - 1 else k
                 self.pose = Pose._trusted(
-                    tuple(float(v) for v in traj.positions[k]),  # type: ignore[arg-type]
-                    tuple(float(v) for v in traj.quaternions[k]),  # type: ignore[arg-type]
+                    tuple(float(v) for v in traj.positions[near]),  # type: ignore[arg-type]
+                    tuple(float(v) for v in traj.quaternions[near]),  # type: ignore[arg-type]
                 )
                 if k == n - 1:
                     self.velocity = (0.0,) * 6
@@ -293,3 +311,21 @@ class GoalStream:
             k = min(len(traj.times) - 1, max(0, int(round((now - self.t0) / traj.dt)) + 1))
             pose, twist = traj.state_at(float(traj.times[k]))
             return pose, tuple(float(v) for v in traj.angles[k]), twist
+
+
+def _hermite(
+    q0: Any, v0: Any, q1: Any, v1: Any, s: float, dt: float
+) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """Cubic Hermite interpolation at ``s`` in [0, 1] between two samples ``dt`` apart:
+    (angles, rates), the rates interpolated linearly."""
+    s2 = s * s
+    s3 = s2 * s
+    h00, h10, h01, h11 = 2 * s3 - 3 * s2 + 1, (s3 - 2 * s2 + s) * dt, 3 * s2 - 2 * s3, (s3 - s2) * dt
+    angles = tuple(
+        float(h00 * a + h10 * b + h01 * c + h11 * d)
+        for a, b, c, d in zip(q0.tolist(), v0.tolist(), q1.tolist(), v1.tolist(), strict=True)
+    )
+    rates = tuple(
+        float(b + s * (d - b)) for b, d in zip(v0.tolist(), v1.tolist(), strict=True)
+    )
+    return angles, rates

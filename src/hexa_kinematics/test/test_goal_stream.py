@@ -112,3 +112,36 @@ def test_same_inputs_same_outputs() -> None:
         b, _ = run(s, 0.5, 1.0)
         outs.append(np.vstack([a, b]))
     assert (outs[0] == outs[1]).all()
+
+
+def test_a_tick_between_samples_gives_the_motion_at_that_time() -> None:
+    """Off the sample grid the setpoint is interpolated (cubic Hermite), not the nearest sample:
+    it agrees with the exact inverse kinematics of the planned pose at that instant far better
+    than the nearest sample does."""
+    s = stream()
+    goal = ((0.0, 0.0, Z0), hk.quaternion_from_rpy(0.0, 0.0, 0.6))  # a fast yaw: large rates
+    s.pose_goal(0.0, *goal)
+    traj = s.traj
+    assert traj is not None
+    k = int(np.argmax(np.abs(traj.velocities).max(axis=1)))  # the fastest sample
+    worst_interp = worst_nearest = 0.0
+    for frac in (0.25, 0.45, 0.55, 0.75):
+        t = (k + frac) * DT
+        sp = s.tick(t)
+        # the motion at t, to second order from both neighbouring samples (their mean)
+        q0, v0 = traj.angles[k], traj.velocities[k]
+        q1, v1 = traj.angles[k + 1], traj.velocities[k + 1]
+        a = (v1 - v0) / DT
+        from_left = q0 + v0 * frac * DT + 0.5 * a * (frac * DT) ** 2
+        from_right = q1 - v1 * (1 - frac) * DT + 0.5 * a * ((1 - frac) * DT) ** 2
+        exact = 0.5 * (from_left + from_right)
+        nearest = traj.angles[k + 1] if frac >= 0.5 else traj.angles[k]
+        worst_interp = max(worst_interp, float(np.abs(np.asarray(sp.angles) - exact).max()))
+        worst_nearest = max(worst_nearest, float(np.abs(nearest - exact).max()))
+        np.testing.assert_allclose(sp.velocity, v0 + frac * (v1 - v0), rtol=0, atol=1e-12)
+    assert float(np.abs(traj.velocities[k]).max()) > 0.2  # rad/s: the test means something
+    assert worst_nearest > 1e-4  # the old nearest-sample setpoint was off by this much
+    assert worst_interp < 1e-6, worst_interp
+    # On the grid it is the sample itself, bit for bit.
+    sp = s.tick((k + 2) * DT)
+    assert sp.angles == tuple(float(v) for v in traj.angles[k + 2])
