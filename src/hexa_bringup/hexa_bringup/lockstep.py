@@ -74,6 +74,13 @@ def _ns(t: float) -> int:
     return int(round(t * 1e9))
 
 
+def stamp_s(t: float) -> float:
+    """``t`` as the controller reads it back from a header stamp (sec + nanosec·1e-9), so that
+    regress, which reads the stamps from the bag, computes exactly what the rig did."""
+    sec, nsec = divmod(_ns(t), 1_000_000_000)
+    return sec + nsec * 1e-9
+
+
 class BagSink:
     """Writes the rig's messages into one MCAP file (``directory/<stem>_0.mcap``)."""
 
@@ -173,8 +180,13 @@ class LockstepRig:
             sink.write("/hexa/drive_setpoints", msgs.joint_state(t, sp.angles, sp.velocity), t)
         self._goal_events(sp.events)
         st = self.state
-        states = None if st is None else DriveStates(st.positions, st.velocities, t - st.stamp)
-        cmd = self.ctrl.update(Setpoints(sp.angles, sp.velocity, None, 0.0), states, self.dt)
+        states = (
+            None
+            if st is None
+            else DriveStates(st.positions, st.velocities, t - st.stamp, stamp_s(st.stamp))
+        )
+        setpoints = Setpoints(sp.angles, sp.velocity, None, 0.0, stamp_s(t))
+        cmd = self.ctrl.update(setpoints, states, self.dt)
         self.last = cmd
         if sink is not None:
             sink.write("/hexa/drive_commands", msgs.joint_state(t, (), (), cmd.efforts), t)

@@ -335,13 +335,20 @@ def _bridge_stage(recs: list[Record], rep: Report, tol: dict[str, float], t0: fl
         rep.notes.append("no /hexa/can/rx in the bag: the bridge stage did not run")
 
 
+def _stamp_or_none(m: Any) -> float | None:
+    """A message's header stamp in s (None if zero), as the controller node reads it."""
+    st = m.header.stamp
+    return _stamp(m.header) if st.sec or st.nanosec else None
+
+
 def _controller_stage(
     recs: list[Record], ctrl: Controller, rate: float, rep: Report, tol: dict[str, float], t0: float
 ) -> None:
     st = rep.stat("/hexa/drive_commands", "effort", tol)
     nominal = 1.0 / rate
-    setpoint: tuple[list[float], list[float] | None, float] | None = None
-    state: tuple[list[float], list[float], float] | None = None
+    # (positions, velocities, log time, header stamp or None)
+    setpoint: tuple[list[float], list[float] | None, float, float | None] | None = None
+    state: tuple[list[float], list[float], float, float | None] | None = None
     last_t: float | None = None
     for r in recs:
         t = r.log_ns * 1e-9
@@ -351,11 +358,11 @@ def _controller_stage(
         elif r.topic == "/hexa/drive_setpoints":
             pos = _ordered(m, "position")
             if pos:
-                setpoint = (pos, _ordered(m, "velocity") or None, t)
+                setpoint = (pos, _ordered(m, "velocity") or None, t, _stamp_or_none(m))
         elif r.topic == "/hexa/drive_states":
             pos, vel = _ordered(m, "position"), _ordered(m, "velocity")
             if pos and vel:
-                state = (pos, vel, t)
+                state = (pos, vel, t, _stamp_or_none(m))
         elif r.topic == "/hexa/drive_commands":
             dt = nominal if last_t is None else t - last_t
             if abs(dt - nominal) < 1e-7:
@@ -364,9 +371,11 @@ def _controller_stage(
             sp = (
                 None
                 if setpoint is None
-                else Setpoints(setpoint[0], setpoint[1], None, t - setpoint[2])
+                else Setpoints(setpoint[0], setpoint[1], None, t - setpoint[2], setpoint[3])
             )
-            ds = None if state is None else DriveStates(state[0], state[1], t - state[2])
+            ds = (
+                None if state is None else DriveStates(state[0], state[1], t - state[2], state[3])
+            )
             cmd = ctrl.update(sp, ds, dt)
             st.add(t - t0, _ordered(m, "effort") or [], cmd.efforts)
     if st.n == 0:

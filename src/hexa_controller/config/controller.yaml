@@ -37,3 +37,6 @@ controller:
     setpoint_max_age: 0.05     # s: older setpoints are dropped: hold the last setpoint, v = a = 0
     enable_timeout: 0.5        # s: ENABLING without fresh feedback for this long gives up
     latency_compensation: false # predict feedback and setpoint forward by their age (q + v·age)
+    align_setpoint: true        # error against the setpoint at the feedback's stamp (q_sp + v_sp·s,
+                                # s = state stamp − setpoint stamp, within ±setpoint_max_age)
+    setpoint_acceleration_from_velocity: true  # a_sp = Δv/Δstamp of consecutive setpoints (ka acts)

@@ -105,6 +105,14 @@ class ControllerConfig:
     #: velocities (q + qdot age, q_sp + v_sp age): the host's delivery delay is taken out of the
     #: loop. Ages of 0 (lockstep) change nothing.
     latency_compensation: bool = False
+    #: With stamps on both inputs, take the position error against the setpoint *at the
+    #: feedback's sample time*: q_sp + v_sp·s + a_sp·s²/2 with s = t_feedback - t_setpoint
+    #: (clamped to ±setpoint_max_age). A delay of the feedback then no longer shows up as a
+    #: following error of v·delay. Without stamps (or with latency_compensation) it does nothing.
+    align_setpoint: bool = True
+    #: Without accelerations in the setpoints, derive them from consecutive setpoints (the
+    #: change of velocity over the change of stamp), so the acceleration feedforward ka acts.
+    setpoint_acceleration_from_velocity: bool = True
 
     def __post_init__(self) -> None:
         for name in _AXIS_KEYS:
@@ -136,10 +144,12 @@ class ControllerConfig:
                 raise ControllerConfigError(
                     f"{name}: must be a number in [{lo:g}, {hi:g}], got {v!r}"
                 )
-        if not isinstance(self.latency_compensation, bool):
-            raise ControllerConfigError(
-                f"latency_compensation: must be true or false, got {self.latency_compensation!r}"
-            )
+        flags = ("latency_compensation", "align_setpoint", "setpoint_acceleration_from_velocity")
+        for flag in flags:
+            if not isinstance(getattr(self, flag), bool):
+                raise ControllerConfigError(
+                    f"{flag}: must be true or false, got {getattr(self, flag)!r}"
+                )
         n = self.feedback_stale_cycles
         if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= 1000:
             raise ControllerConfigError(

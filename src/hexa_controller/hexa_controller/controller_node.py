@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import gc
 import math
+import struct
 import sys
 import threading
 import time
@@ -66,6 +67,20 @@ def configure_process() -> None:
     sys.setswitchinterval(SWITCH_INTERVAL)
     gc.collect()
     gc.freeze()
+
+
+_STAMP = struct.Struct("<iI")
+
+
+def _stamp_of(buf: bytes) -> float | None:
+    """The header stamp (s) of little-endian JointState CDR; None if zero (not stamped)."""
+    sec, nsec = _STAMP.unpack_from(buf, 4)
+    return sec + nsec * 1e-9 if sec or nsec else None
+
+
+def _header_stamp(msg: Any) -> float | None:
+    st = msg.header.stamp
+    return st.sec + st.nanosec * 1e-9 if st.sec or st.nanosec else None
 
 
 class Samples:
@@ -133,8 +148,9 @@ class ControllerNode(Node):
         self.config = ControllerConfig.from_mapping(values)  # ControllerConfigError names the key
         self.core = Controller(self.config)
         self.lock = threading.Lock()
-        self._setpoint: tuple[list[float], list[float] | None, float] | None = None
-        self._state: tuple[list[float], list[float], float] | None = None
+        # (positions, velocities, receive time (monotonic), header stamp (s) or None)
+        self._setpoint: tuple[list[float], list[float] | None, float, float | None] | None = None
+        self._state: tuple[list[float], list[float], float, float | None] | None = None
         self.rejected_inputs = 0
         self.periods = Samples()  #: s, start-to-start time of consecutive cycles
         self.exec_times = Samples()  #: s, wall time of each cycle
@@ -183,8 +199,9 @@ class ControllerNode(Node):
             if msg is not None:
                 self._on_setpoint(msg)
             return
+        stamp = _stamp_of(buf)  # little-endian CDR: decode() checked it
         with self.lock:
-            self._setpoint = (fast[0], fast[1], time.monotonic())
+            self._setpoint = (fast[0], fast[1], time.monotonic(), stamp)
 
     def _on_state_raw(self, buf: bytes) -> None:
         fast = self._decoder.decode(buf)
@@ -193,8 +210,9 @@ class ControllerNode(Node):
             if msg is not None:
                 self._on_state(msg)
             return
+        stamp = _stamp_of(buf)
         with self.lock:
-            self._state = (fast[0], fast[1], time.monotonic())
+            self._state = (fast[0], fast[1], time.monotonic(), stamp)
 
     def _on_setpoint(self, msg: JointState) -> None:
         """Reference path of a setpoint (any name order); the fast path must agree with it."""
@@ -208,7 +226,7 @@ class ControllerNode(Node):
             return
         vel = _ordered(msg, "velocity") if len(msg.velocity) else None
         with self.lock:
-            self._setpoint = (pos, vel, time.monotonic())
+            self._setpoint = (pos, vel, time.monotonic(), _header_stamp(msg))
 
     def _on_state(self, msg: JointState) -> None:
         """Reference path of a drive state; the fast path must agree with it."""
@@ -218,7 +236,7 @@ class ControllerNode(Node):
             self.rejected_inputs += 1
             return
         with self.lock:
-            self._state = (pos, vel, time.monotonic())
+            self._state = (pos, vel, time.monotonic(), _header_stamp(msg))
 
     # ------------------------------------------------------------------ the loop
     def _loop(self) -> None:
@@ -248,8 +266,8 @@ class ControllerNode(Node):
     def _cycle(self, now: float, dt: float) -> None:
         with self.lock:
             sp, st = self._setpoint, self._state
-            setpoints = None if sp is None else Setpoints(sp[0], sp[1], None, now - sp[2])
-            states = None if st is None else DriveStates(st[0], st[1], now - st[2])
+            setpoints = None if sp is None else Setpoints(sp[0], sp[1], None, now - sp[2], sp[3])
+            states = None if st is None else DriveStates(st[0], st[1], now - st[2], st[3])
             cmd = self.core.update(setpoints, states, dt)
             self.last = cmd
         if cmd.state != ControllerState.ENABLED and any(e != 0.0 for e in cmd.efforts):

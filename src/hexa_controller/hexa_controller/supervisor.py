@@ -42,12 +42,22 @@ predicted forward by the feedback's age with the measured velocities, and a fres
 age with its velocity, before the control law; the hold setpoint and the jump check use the
 predicted setpoint. With ages of 0 (lockstep) nothing changes.
 
-Faults: following error ``|q_sp - q| > max_following_error`` on any axis; feedback older than
-``feedback_max_age`` (or missing) for ``feedback_stale_cycles`` consecutive cycles; a NaN or inf in
-the setpoints or states; a setpoint jump. Following error and setpoint jump are events (gone once
-reported); NaN/inf and stale feedback persist while the latest inputs show them, and block
-reset() until they are gone. The fault reaches the output in the same cycle: the update that
-sees the cause returns zeros and state FAULT.
+Setpoint alignment (``align_setpoint``, default on; not with latency compensation): when both
+inputs carry stamps (the setpoint's time, the feedback's sample time, on one clock), the position
+error is taken against the setpoint at the feedback's time, ``q_sp + v_sp·s + a_sp·s²/2`` with
+``s = t_feedback - t_setpoint`` clamped to ``±setpoint_max_age``. Feedback that arrives late then
+shows the true following error of its sample time, not that error plus ``v·delay`` (10 mrad at
+1 rad/s and 10 ms, which the loop answered with a 1.6 N·m kick). The hold setpoint, the jump
+check and the feedforward use the setpoint itself. Setpoint acceleration
+(``setpoint_acceleration_from_velocity``, default on): setpoints without accelerations get
+``(v_k - v_{k-1}) / (t_k - t_{k-1})`` from their stamps, so ``ka`` acts.
+
+Faults: following error ``|q_sp - q| > max_following_error`` on any axis (with the aligned
+``q_sp``); feedback older than ``feedback_max_age`` (or missing) for ``feedback_stale_cycles``
+consecutive cycles; a NaN or inf in the setpoints or states; a setpoint jump. Following error and
+setpoint jump are events (gone once reported); NaN/inf and stale feedback persist while the
+latest inputs show them, and block reset() until they are gone. The fault reaches the output in
+the same cycle: the update that sees the cause returns zeros and state FAULT.
 """
 
 from __future__ import annotations
@@ -99,8 +109,11 @@ class Setpoints:
 
     positions: Sequence[float]  # rad
     velocities: Sequence[float] | None = None  # rad/s (None: zero)
-    accelerations: Sequence[float] | None = None  # rad/s² (None: zero)
+    accelerations: Sequence[float] | None = None  # rad/s² (None: zero, or estimated)
     age: float = 0.0  # s
+    #: s, the time the setpoint is for (header stamp), on the clock of DriveStates.stamp;
+    #: None: unknown (no alignment, no acceleration estimate)
+    stamp: float | None = None
 
 
 @dataclass(frozen=True)
@@ -110,6 +123,7 @@ class DriveStates:
     positions: Sequence[float]  # rad, continuous
     velocities: Sequence[float]  # rad/s
     age: float = 0.0  # s
+    stamp: float | None = None  #: s, when the feedback was sampled (header stamp); None: unknown
 
 
 @dataclass(frozen=True)
@@ -163,6 +177,9 @@ class Controller:
         self._stale = 0
         self._enabling_since = 0.0
         self._hold: tuple[float, ...] | None = None  # active position setpoint while ENABLED
+        # the last setpoint with a stamp (stamp, velocities) and the acceleration estimated from it
+        self._sp_prev: tuple[float, tuple[float, ...]] | None = None
+        self._sp_acc: tuple[float, ...] = (0.0,) * NUM_AXES
         self._last_q: tuple[float, ...] | None = None
 
     # ------------------------------------------------------------------ requests
@@ -303,16 +320,28 @@ class Controller:
         assert q is not None and qd is not None
         if c.latency_compensation and fresh and states is not None and states.age > 0.0:
             q = tuple(a + v * states.age for a, v in zip(q, qd, strict=True))
+        shift = 0.0  # s: from the setpoint's time to the feedback's (align_setpoint)
         if sp_fresh:
-            assert sp is not None
+            assert sp is not None and setpoints is not None
             target = sp
             vel = spv if spv is not None else _ZERO
             if c.latency_compensation and sp_age > 0.0 and spv is not None:
                 target = tuple(a + v * sp_age for a, v in zip(sp, spv, strict=True))
-            acc = spa if spa is not None else _ZERO
+            acc = spa if spa is not None else self._estimated_acceleration(setpoints.stamp, vel)
             holding = False
+            if (
+                c.align_setpoint
+                and not c.latency_compensation
+                and fresh
+                and setpoints.stamp is not None
+                and states is not None
+                and states.stamp is not None
+            ):
+                lim = c.setpoint_max_age
+                shift = max(-lim, min(lim, states.stamp - setpoints.stamp))
         else:
             target, vel, acc, holding = self._hold, _ZERO, _ZERO, True
+            self._sp_prev, self._sp_acc = None, _ZERO
         jump = [abs(a - b) for a, b in zip(target, self._hold, strict=True)]
         k = max(range(NUM_AXES), key=lambda i: jump[i])
         if jump[k] > c.max_setpoint_step:
@@ -323,7 +352,13 @@ class Controller:
             )
             return self._zero(target)
         self._hold = target
-        err = tuple(a - b for a, b in zip(target, q, strict=True))
+        aligned = target
+        if shift != 0.0:
+            half = 0.5 * shift * shift
+            aligned = tuple(
+                p + v * shift + a * half for p, v, a in zip(target, vel, acc, strict=True)
+            )
+        err = tuple(a - b for a, b in zip(aligned, q, strict=True))
         k = max(range(NUM_AXES), key=lambda i: abs(err[i]))
         if abs(err[k]) > c.max_following_error:
             self._fault(
@@ -333,7 +368,7 @@ class Controller:
             )
             return self._zero(target)
         efforts = tuple(
-            loop.update(target[i], vel[i], acc[i], q[i], qd[i], dt)
+            loop.update(aligned[i], vel[i], acc[i], q[i], qd[i], dt)
             for i, loop in enumerate(self.loops)
         )
         return Commands(
@@ -347,6 +382,29 @@ class Controller:
         )
 
     # ------------------------------------------------------------------ internals
+    def _estimated_acceleration(
+        self, stamp: float | None, vel: tuple[float, ...]
+    ) -> tuple[float, ...]:
+        """Setpoint acceleration from the change of velocity since the previous setpoint (by
+        their stamps), held while the same setpoint repeats; zero without stamps, after a gap
+        longer than setpoint_max_age, or when the option is off."""
+        c = self.config
+        if not c.setpoint_acceleration_from_velocity or stamp is None:
+            return _ZERO
+        prev = self._sp_prev
+        if prev is not None:
+            gap = stamp - prev[0]
+            if gap == 0.0:
+                return self._sp_acc
+            if 0.0 < gap <= c.setpoint_max_age:
+                self._sp_acc = tuple((v - w) / gap for v, w in zip(vel, prev[1], strict=True))
+            else:
+                self._sp_acc = _ZERO
+        else:
+            self._sp_acc = _ZERO
+        self._sp_prev = (stamp, vel)
+        return self._sp_acc
+
     def _zero(self, target: tuple[float, ...] | None) -> Commands:
         for loop in self.loops:
             loop.reset()
@@ -374,6 +432,7 @@ class Controller:
         self.reason = reason
         if target != ControllerState.ENABLED:
             self._hold = None
+            self._sp_prev, self._sp_acc = None, _ZERO
             for loop in self.loops:
                 loop.reset()
 

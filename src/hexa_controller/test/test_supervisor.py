@@ -331,3 +331,71 @@ def test_latency_compensation_predicts_feedback_and_setpoint_by_their_age() -> N
     assert out_off.efforts != pytest.approx(out_late.efforts, abs=1e-6)
     with pytest.raises(ValueError, match="latency_compensation"):
         ControllerConfig(latency_compensation="yes")  # type: ignore[arg-type]
+
+
+def test_setpoint_alignment_takes_the_error_at_the_feedbacks_sample_time() -> None:
+    """A moving setpoint stamped 10 ms after the feedback was sampled: aligned, the controller
+    sees the error of the feedback's time (here zero), not that plus v·10 ms."""
+    v = tuple(0.5 + 0.1 * k for k in range(6))
+    t_fb, lag = 100.0, 0.010
+    q_then = Q0  # the drives were exactly on the setpoint when sampled
+    sp_now = tuple(a + b * lag for a, b in zip(Q0, v, strict=True))  # the setpoint 10 ms later
+
+    def run(config: ControllerConfig) -> Commands:
+        c = _twin(config)
+        return c.update(
+            Setpoints(sp_now, v, ZERO, 0.0, t_fb + lag), DriveStates(q_then, v, lag, t_fb), DT
+        )
+
+    aligned = run(ControllerConfig())
+    assert max(abs(e) for e in aligned.following_error) < 1e-12
+    plain = run(ControllerConfig(align_setpoint=False))
+    assert plain.following_error == pytest.approx([b * lag for b in v], abs=1e-12)
+    # The kp kick of v·lag is gone from the output: kp·v·lag is 0.8-1.6 N·m here.
+    kp = ControllerConfig().kp[0]
+    for a, p, b in zip(aligned.efforts, plain.efforts, v, strict=True):
+        assert p - a == pytest.approx(kp * b * lag, rel=0.05)
+    # The hold setpoint (and so the jump check) is the setpoint itself, not the aligned one.
+    assert aligned.setpoint == pytest.approx(sp_now, abs=1e-12)
+    # The shift is clamped to ±setpoint_max_age: a feedback stamp 10 s old moves it only 50 ms.
+    c = _twin(ControllerConfig())
+    far = c.update(Setpoints(sp_now, v, ZERO, 0.0, t_fb + 10.0), DriveStates(Q0, v, 0.0, t_fb), DT)
+    lim = ControllerConfig().setpoint_max_age
+    want = [a - b * lim - q for a, b, q in zip(sp_now, v, Q0, strict=True)]
+    assert list(far.following_error) == pytest.approx(want, abs=1e-12)
+    # Without stamps nothing is aligned.
+    c = _twin(ControllerConfig())
+    out = c.update(Setpoints(sp_now, v, ZERO, 0.0), DriveStates(q_then, v, lag), DT)
+    assert out.following_error == pytest.approx(plain.following_error, abs=1e-12)
+    with pytest.raises(ValueError, match="align_setpoint"):
+        ControllerConfig(align_setpoint=1)  # type: ignore[arg-type]
+
+
+def test_setpoint_acceleration_from_consecutive_setpoints_feeds_ka() -> None:
+    """Setpoints without accelerations: a = dv/dt of consecutive stamps drives ka·a."""
+    a = tuple(2.0 + k for k in range(6))  # rad/s²
+    cfg = ControllerConfig(align_setpoint=False)
+    c = _twin(cfg)
+    ref = _twin(ControllerConfig(align_setpoint=False, setpoint_acceleration_from_velocity=False))
+    t = 50.0
+    v0 = tuple(0.1 for _ in range(6))
+    first = Setpoints(Q0, v0, None, 0.0, t)
+    c.update(first, fb(v=v0), DT)
+    ref.update(first, fb(v=v0), DT)
+    v1 = tuple(x + y * DT for x, y in zip(v0, a, strict=True))
+    second = Setpoints(Q0, v1, None, 0.0, t + DT)
+    out = c.update(second, fb(v=v1), DT)
+    out_ref = ref.update(second, fb(v=v1), DT)
+    ka = cfg.ka[0]
+    for e, r, acc in zip(out.efforts, out_ref.efforts, a, strict=True):
+        assert e - r == pytest.approx(ka * acc, rel=1e-6)
+    # The same setpoint again (no new message): the estimate is held, not zeroed.
+    again = c.update(second, fb(v=v1), DT)
+    again_ref = ref.update(second, fb(v=v1), DT)
+    for e, r, acc in zip(again.efforts, again_ref.efforts, a, strict=True):
+        assert e - r == pytest.approx(ka * acc, rel=1e-6)
+    # A gap longer than setpoint_max_age: no estimate across it.
+    late = Setpoints(Q0, v0, None, 0.0, t + 1.0)
+    out = c.update(late, fb(v=v0), DT)
+    out_ref = ref.update(late, fb(v=v0), DT)
+    assert out.efforts == pytest.approx(out_ref.efforts, abs=1e-12)

@@ -320,7 +320,8 @@ def _hermite(
     (angles, rates), the rates interpolated linearly."""
     s2 = s * s
     s3 = s2 * s
-    h00, h10, h01, h11 = 2 * s3 - 3 * s2 + 1, (s3 - 2 * s2 + s) * dt, 3 * s2 - 2 * s3, (s3 - s2) * dt
+    h00, h01 = 2 * s3 - 3 * s2 + 1, 3 * s2 - 2 * s3
+    h10, h11 = (s3 - 2 * s2 + s) * dt, (s3 - s2) * dt
     angles = tuple(
         float(h00 * a + h10 * b + h01 * c + h11 * d)
         for a, b, c, d in zip(q0.tolist(), v0.tolist(), q1.tolist(), v1.tolist(), strict=True)

@@ -179,18 +179,21 @@ class IkServiceNode(Node):
                 self.missed_ticks += missed
                 deadline += missed * dt
             now = time.monotonic()
+            wall_ns = time.time_ns()  # read with `now`: the stamp is the time the setpoint is for
             if last is not None and len(self.periods) < 100_000:
                 self.periods.append(now - last)
             last = now
             try:
-                self._tick(now)
+                self._tick(now, wall_ns)
             except Exception as exc:  # noqa: BLE001 - the stream must never die
                 self.get_logger().error(f"setpoint tick failed: {exc!r}", throttle_duration_sec=1.0)
 
-    def _tick(self, now: float) -> None:
+    def _tick(self, now: float, wall_ns: int | None = None) -> None:
         sp = self.stream.tick(now)
         msg = self._setpoint_msg  # one message, reused every tick (this is the hot path)
-        ns = time.time_ns()  # system time: this node uses no sim time
+        # Stamp: the system time (this node uses no sim time) of `now`, the instant the setpoint
+        # is sampled for; the controller aligns it with the feedback's stamp.
+        ns = time.time_ns() if wall_ns is None else wall_ns
         msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(ns, 1_000_000_000)
         msg.position = list(sp.angles)
         msg.velocity = list(sp.velocity)
