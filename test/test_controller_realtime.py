@@ -72,6 +72,13 @@ def rig(tmp_path_factory):  # type: ignore[no-untyped-def]
             "--ros-args",
             "-p",
             "diagnostics_period:=0.2",
+            # Relaxed for 2 shared cores (as in the round-trip test): the feedback's age now
+            # counts from its CAN stamp, so the bridge process's own delays count too, and on
+            # this machine they reach tens of ms at times. This test is about following.
+            "-p",
+            "feedback_max_age:=0.05",
+            "-p",
+            "feedback_stale_cycles:=25",
         ],
     }
     with session(

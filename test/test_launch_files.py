@@ -777,6 +777,7 @@ def test_node_parameter_extraction_agrees_with_the_code_and_yaml_files() -> None
     assert set(controller.parameters) == set(ControllerConfig().as_ros_params()) | {
         "manage_bridge",
         "diagnostics_period",
+        "feedback_age_from_stamp",
     }
     checked = 0
     launched = {

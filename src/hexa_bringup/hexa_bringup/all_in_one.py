@@ -173,13 +173,13 @@ class Suite:
 
     @staticmethod
     def _settle_process() -> None:
-        """After start-up: freeze the start-up objects out of the garbage collector (a full
-        collection over rclpy's and numpy's ~35,000 objects holds the GIL for ~8 ms, stalling
-        every deadline thread of the process)."""
-        import gc
+        """After start-up: :func:`~hexa_kinematics.gc_policy.quiet_gc` (no full collections,
+        survivors frozen every second). A full collection holds the GIL throughout: 8 ms over
+        the start-up objects, and 16-70 ms in the demo once the run's data had built up, which
+        stalled every deadline thread of the process."""
+        from hexa_kinematics.gc_policy import quiet_gc
 
-        gc.collect()
-        gc.freeze()
+        quiet_gc()
 
     def _add(self, name: str, node: Any) -> None:
         self.nodes[name] = node

@@ -23,7 +23,6 @@ ones take a number or a list of six); ``--params-file config/controller.yaml`` l
 
 from __future__ import annotations
 
-import gc
 import math
 import struct
 import sys
@@ -40,6 +39,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from std_srvs.srv import SetBool, Trigger
 
+from hexa_kinematics.gc_policy import quiet_gc
 from hexa_kinematics.ros_main import run_node
 
 from .config import ControllerConfig, ControllerConfigError
@@ -60,13 +60,13 @@ def configure_process() -> None:
     - ``sys.setswitchinterval(SWITCH_INTERVAL)``: a thread waiting for the GIL asks the holder to
       hand it over after this long (Python's default 5 ms, run_node's 0.2 ms). The cycle thread
       waits at most about this long for an executor callback running Python.
-    - ``gc.freeze()`` after a collection: the start-up objects (rclpy, numpy, messages: ~35,000)
-      leave the collector's generations, so a full collection, whichever thread triggers it,
-      holds the GIL for far less than the 8 ms it takes with them.
+    - :func:`hexa_kinematics.gc_policy.quiet_gc`: the start-up objects (rclpy, numpy, messages:
+      ~35,000) are frozen out of the collector, automatic full collections are off and the
+      survivors are frozen every second, so no collection holds the GIL for long (a full one
+      took 8 ms with the start-up objects, and grows with what the process keeps).
     """
     sys.setswitchinterval(SWITCH_INTERVAL)
-    gc.collect()
-    gc.freeze()
+    quiet_gc()
 
 
 _STAMP = struct.Struct("<iI")
@@ -144,6 +144,17 @@ class ControllerNode(Node):
             ),
         )
         self.declare_parameter("diagnostics_period", 1.0)
+        self.declare_parameter(
+            "feedback_age_from_stamp",
+            True,
+            ParameterDescriptor(
+                description="feedback age = now - the drive state's header stamp (its CAN "
+                "receive time) when later than its DDS receive time: a backlog before the "
+                "publish counts as age too (needs the bridge's clock = this one)"
+            ),
+        )
+        self._age_from_stamp = bool(self.get_parameter("feedback_age_from_stamp").value)
+        self.stamp_ages = Samples(1 << 16)  #: s, now - drive state stamp, per cycle
         values = {n: self.get_parameter(n).value for n in defaults}
         self.config = ControllerConfig.from_mapping(values)  # ControllerConfigError names the key
         self.core = Controller(self.config)
@@ -267,7 +278,15 @@ class ControllerNode(Node):
         with self.lock:
             sp, st = self._setpoint, self._state
             setpoints = None if sp is None else Setpoints(sp[0], sp[1], None, now - sp[2], sp[3])
-            states = None if st is None else DriveStates(st[0], st[1], now - st[2], st[3])
+            states = None
+            if st is not None:
+                age = now - st[2]
+                if st[3] is not None:
+                    stamp_age = time.time() - st[3]
+                    self.stamp_ages.append(stamp_age)
+                    if self._age_from_stamp and stamp_age > age:
+                        age = stamp_age
+                states = DriveStates(st[0], st[1], age, st[3])
             cmd = self.core.update(setpoints, states, dt)
             self.last = cmd
         if cmd.state != ControllerState.ENABLED and any(e != 0.0 for e in cmd.efforts):
@@ -339,6 +358,7 @@ class ControllerNode(Node):
         # the GIL held, so the cycle thread waited that long once per diagnostics period).
         p = np.sort(self.periods.recent(STATS_WINDOW))
         e = np.sort(self.exec_times.recent(STATS_WINDOW))
+        a = np.sort(self.stamp_ages.recent(STATS_WINDOW))
 
         def pct(v: np.ndarray, q: float) -> float:
             return round(float(v[min(len(v) - 1, int(q * len(v)))]) * 1e6, 1) if len(v) else -1.0
@@ -361,6 +381,10 @@ class ControllerNode(Node):
             "overruns": self.overruns,
             "exec_p50_us": pct(e, 0.5),
             "exec_max_us": pct(e, 1.0),
+            # how old the drive states are by their stamps (CAN receive time) when used
+            "feedback_stamp_age_p50_us": pct(a, 0.5),
+            "feedback_stamp_age_p99_us": pct(a, 0.99),
+            "feedback_stamp_age_max_us": pct(a, 1.0),
             "rejected_inputs": self.rejected_inputs,
             "nonzero_while_disabled": self.nonzero_while_disabled,
             "loop_scheduling": self.loop_scheduling,

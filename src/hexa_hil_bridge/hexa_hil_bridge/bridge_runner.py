@@ -31,6 +31,7 @@ class BridgeRunner:
         on_frame: FrameCallback | None = None,
         send_timeout: float = 0.002,
         lock: threading.Lock | None = None,
+        late_state_cycles: float = 2.0,
     ) -> None:
         self.bus = bus
         self.core = core
@@ -41,6 +42,10 @@ class BridgeRunner:
         self.loop_overruns = 0
         self.tx_errors = 0
         self.handler_errors = 0
+        #: complete feedback sets not handed to ``on_state`` because their frame was already more
+        #: than ``late_state_cycles`` cycles old when its turn came (newer ones are queued behind)
+        self.late_states_skipped = 0
+        self.late_state_age = late_state_cycles / core.config.cycle_hz if late_state_cycles else 0.0
         self.last_handler_error: BaseException | None = None
         self.periods: list[float] = []  #: measured cycle periods (s), bounded
         self._stop = threading.Event()
@@ -118,6 +123,13 @@ class BridgeRunner:
                     msg.arbitration_id, msg.data, time.monotonic(), is_error=msg.is_error_frame
                 )
             if state is not None and self.on_state is not None:
+                # Behind (the receive thread did not get the GIL or the CPU for a while): the
+                # frames queued behind this one carry newer sets, so publishing this stale one
+                # only adds work and delay. Decoded it is (the core's state stays exact).
+                late = self.late_state_age
+                if late and time.time() - msg.timestamp > late:
+                    self.late_states_skipped += 1
+                    return
                 self.on_state(state, msg.timestamp)
         except Exception as exc:  # noqa: BLE001 - a bad frame must never kill the receive thread
             self.handler_errors += 1

@@ -86,6 +86,8 @@ class HilBridgeNode(LifecycleNode):
         self._diag_prev: tuple[float, tuple[int, int, int, int]] | None = None
         self._bitrate = 1_000_000
         self._pub_state: Any = None
+        self._state_msg = JointState()
+        self._state_msg.name = list(JOINT_NAMES)
         self._pub_diag: Any = None
         self._pub_rx: Any = None
         self._pub_tx: Any = None
@@ -211,10 +213,9 @@ class HilBridgeNode(LifecycleNode):
     # ------------------------------------------------------------------ ROS I/O
     def _publish_state(self, state: DriveState, can_time: float) -> None:
         """Runner's receive thread: one complete feedback set -> /hexa/drive_states."""
-        js = JointState()
-        js.header.stamp = _stamp(can_time)
-        js.header.frame_id = ""
-        js.name = list(JOINT_NAMES)
+        js = self._state_msg  # one message, reused: only this thread publishes drive states
+        sec = math.floor(can_time)
+        js.header.stamp.sec, js.header.stamp.nanosec = int(sec), int((can_time - sec) * 1e9)
         js.position = list(state.positions)
         js.velocity = list(state.velocities)
         js.effort = list(state.efforts)
@@ -354,6 +355,7 @@ class HilBridgeNode(LifecycleNode):
         values["loop_overruns"] = r.loop_overruns if r else 0
         values["tx_errors"] = r.tx_errors if r else 0
         values["rx_handler_errors"] = r.handler_errors if r else 0
+        values["late_states_skipped"] = r.late_states_skipped if r else 0
         rec = self.recorder
         if rec is not None:
             values["recording_file"] = str(rec.writer.current_file)

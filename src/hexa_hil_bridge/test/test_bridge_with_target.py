@@ -231,3 +231,33 @@ def test_estop_latches(rig: Rig) -> None:
     with rig.runner.lock:
         rig.core.reset()
     wait_for(lambda: target_state(rig) == p.State.IDLE, 1.0, "target IDLE after reset")
+
+
+@pytest.mark.parametrize("old_frames", [False, True])
+def test_feedback_sets_that_arrive_late_are_decoded_but_not_published(old_frames: bool) -> None:
+    """A set whose frame is more than two cycles old when the receive thread gets to it is not
+    handed on (newer ones are queued behind it); fresh ones are. ``preserve_timestamps`` on the
+    target's bus keeps the frames' own timestamp: 0, i.e. very old."""
+    ch = f"hexa_bridge_late_{os.getpid()}_{next(_channels)}"
+    bus_host = can.Bus(interface="virtual", channel=ch)
+    bus_target = can.Bus(interface="virtual", channel=ch, preserve_timestamps=old_frames)
+    sim = TargetSim(bus_target, TargetConfig())
+    core = BridgeCore(BridgeConfig())
+    got: list[DriveState] = []
+    runner = BridgeRunner(bus_host, core, on_state=lambda s, _t: got.append(s))
+    runner.start()
+    try:
+        for _ in range(20):
+            sim.step()
+            time.sleep(0.002)
+        wait_for(lambda: core.stats.rx_frames >= 20, 2.0, "frames")
+        time.sleep(0.05)
+    finally:
+        runner.stop()
+        bus_host.shutdown()
+        bus_target.shutdown()
+    assert core.stats.rx_malformed == 0
+    if old_frames:
+        assert got == [] and runner.late_states_skipped >= 10, runner.late_states_skipped
+    else:
+        assert len(got) >= 10 and runner.late_states_skipped == 0

@@ -41,6 +41,7 @@ from geometry_msgs.msg import Pose as PoseMsg
 from nav_msgs.msg import Path
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from visualization_msgs.msg import Marker, MarkerArray
 
@@ -126,7 +127,10 @@ class IkServiceNode(Node):
         self.create_subscription(PoseStamped, "/hexa/goal_pose", self._on_goal_pose, 200)
         self.create_subscription(Path, "/hexa/goal_path", self._on_goal_path, 20)
         self.create_subscription(Path, "/hexa/goal_trajectory", self._on_goal_trajectory, 20)
-        self.create_subscription(JointState, "/hexa/drive_states", self._on_drive_states, 10)
+        # Raw: deserialized only for the states that are used (platform_pose_rate).
+        self.create_subscription(
+            JointState, "/hexa/drive_states", self._on_drive_states_raw, 10, raw=True
+        )
         self.create_timer(float(self.get_parameter("diagnostics_period").value), self._diagnostics)
         pose_rate = float(self.get_parameter("platform_pose_rate").value)
         if not pose_rate >= 0.0:
@@ -287,12 +291,21 @@ class IkServiceNode(Node):
         return res
 
     # ------------------------------------------------------------------ state estimation
-    def _on_drive_states(self, msg: JointState) -> None:
+    def _on_drive_states_raw(self, data: bytes) -> None:
         if self._pose_period > 0.0:
             now = time.monotonic()
             if now < self._next_pose:
                 return
             self._next_pose = max(self._next_pose + self._pose_period, now - self._pose_period)
+        try:
+            msg = deserialize_message(data, JointState)
+        except Exception:  # noqa: BLE001 - not a JointState: counted like a failed FK
+            self.fk_failures += 1
+            self.fk_last_error = "drive state could not be deserialized"
+            return
+        self._on_drive_states(msg)
+
+    def _on_drive_states(self, msg: JointState) -> None:
         try:
             by = dict(zip(msg.name, msg.position, strict=True))
             q = [float(by[n]) for n in JOINT_NAMES]
