@@ -507,6 +507,17 @@ def test_record_a_live_run_and_read_it_back(tmp_path: Path) -> None:
     assert meta["recorder"] == "hexa_hil_bridge recorder"
     assert yaml.safe_load(meta["geometry"]) == g.to_mapping()
     assert "kp:" in meta["controller_config"]
+    # The live nodes' own parameters, as the recorder read them from each node (regress uses
+    # them): the values this test gave them, not the defaults.
+    from hexa_bringup.regress import read_bag, recorded_parameters
+
+    _recs, all_meta = read_bag(files[0])
+    ctrl = recorded_parameters(all_meta, "/controller")
+    assert ctrl["feedback_max_age"] == 0.05 and ctrl["feedback_stale_cycles"] == 25, ctrl
+    assert ctrl["kp"] == [165.0] * 6, ctrl
+    ik = recorded_parameters(all_meta, "/ik_service")
+    assert ik["diagnostics_period"] == 0.2 and ik["angular_velocity"] == 0.5, ik
+    assert recorded_parameters(all_meta, "/hil_bridge")["silent_cycles"] == 50
 
     # ---- the CAN bag against the bus
     can_files = sorted(can_bag.glob("*.mcap"))

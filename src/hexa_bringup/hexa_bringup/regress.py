@@ -30,6 +30,7 @@ deviation, tolerance, first divergence time), ``--json FILE``; exit status 0 = n
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import sys
@@ -184,8 +185,22 @@ def _stamp(h: Any) -> float:
     return float(h.stamp.sec) + float(h.stamp.nanosec) * 1e-9
 
 
+PARAMETERS_PREFIX = "parameters:"  #: metadata records of the recorder: parameters:<node name>
+
+
+def recorded_parameters(meta: dict[str, str], node: str) -> dict[str, Any]:
+    """The parameters of ``node`` (e.g. ``/ik_service``) the bag's recorder read from it, as
+    Python values; empty if it has none."""
+    raw = meta.get(PARAMETERS_PREFIX + node)
+    if raw is None:
+        return {}
+    return {k: json.loads(v) for k, v in json.loads(raw).items()}
+
+
 def read_bag(path: Path) -> tuple[list[Record], dict[str, str]]:
-    """Every message of the bag, decoded, in file order; and the ``hexa`` metadata record."""
+    """Every message of the bag, decoded, in file order; and the ``hexa`` metadata record, plus
+    each ``parameters:<node>`` record (the live nodes' parameters, written by the recorder) as
+    one JSON string under that name."""
     from mcap.reader import make_reader
     from rosbags.typesys import get_types_from_msg
 
@@ -197,7 +212,9 @@ def read_bag(path: Path) -> tuple[list[Record], dict[str, str]]:
             reader = make_reader(fh)
             for md in reader.iter_metadata():
                 if md.name == "hexa":
-                    meta = dict(md.metadata)
+                    meta = {**meta, **dict(md.metadata)}
+                elif md.name.startswith(PARAMETERS_PREFIX):
+                    meta[md.name] = json.dumps(dict(md.metadata))
         with path.open("rb") as fh:
             reader = make_reader(fh)
             registered: set[str] = set()
@@ -397,12 +414,26 @@ def regress(
     overrides: dict[str, float] = {}
     if "ik_overrides" in meta:
         overrides.update(json.loads(meta["ik_overrides"]))
+    # A live recording: the motion limits the ik_service node actually ran with.
+    limit_names = {f.name for f in dataclasses.fields(MotionLimits)}
+    for key, value in recorded_parameters(meta, "/ik_service").items():
+        if key in limit_names:
+            overrides[key] = value
     overrides.update(ik_params or {})
     try:
         limits = MotionLimits.from_mapping(overrides)
     except MotionError as exc:
         raise RegressError(f"IK limits: {exc}") from None
-    cfg = controller_config or ControllerConfig.from_yaml(default_controller_config())
+    cfg = controller_config
+    if cfg is None:
+        cfg = ControllerConfig.from_yaml(default_controller_config())
+        live = recorded_parameters(meta, "/controller")
+        if live:  # the controller's own parameters, as it ran
+            known = {f.name for f in dataclasses.fields(ControllerConfig)}
+            try:
+                cfg = ControllerConfig.from_mapping({k: v for k, v in live.items() if k in known})
+            except ValueError as exc:
+                raise RegressError(f"the bag's /controller parameters: {exc}") from None
     g = geometry or Geometry.default()
     rate = float(cfg.rate_hz)
     topics = {r.topic for r in recs}

@@ -255,6 +255,7 @@ class McapBagWriter:
         self._clock = clock
         self._lock = threading.RLock()
         self._topics: dict[str, _Topic] = {}
+        self._extra_metadata: dict[str, dict[str, str]] = {}
         self._stream: IO[bytes] | None = None
         self._writer: Writer | None = None
         self._index = 0
@@ -320,6 +321,24 @@ class McapBagWriter:
             self._topics[topic] = entry
             if self._writer is not None:
                 self._guard(self._register, entry)
+
+    def add_metadata(self, name: str, values: Mapping[str, str]) -> None:
+        """A metadata record ``name`` written now into the open file and at the start of every
+        later file (rotation). ``hexa`` and ``rosbag2`` are taken; a second call with the same
+        name replaces the values for later files (the open one then holds both records).
+
+        :raises ValueError: ``name`` is empty, ``hexa`` or ``rosbag2``.
+        :raises RecorderError: the file cannot be written.
+        """
+        if not name or name in ("hexa", "rosbag2"):
+            raise ValueError(f"metadata name must not be empty, 'hexa' or 'rosbag2': {name!r}")
+        record = {str(k): str(v) for k, v in values.items()}
+        with self._lock:
+            if self._closed or self.failed:
+                return
+            self._extra_metadata[name] = record
+            if self._writer is not None:
+                self._guard(self._writer.add_metadata, name, record)
 
     def write(
         self, topic: str, data: bytes, log_time_ns: int, publish_time_ns: int | None = None
@@ -429,6 +448,8 @@ class McapBagWriter:
         self._first_ns = self._last_ns = 0
         if self.run_metadata:
             writer.add_metadata("hexa", self.run_metadata)
+        for name, record in self._extra_metadata.items():
+            writer.add_metadata(name, record)
         for entry in self._topics.values():
             entry.count = 0
             self._register(entry)

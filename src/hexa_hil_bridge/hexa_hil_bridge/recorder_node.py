@@ -15,15 +15,17 @@ writer is only ever used from that one thread.
 Parameters: ``topics``, ``path`` (output directory), ``max_bytes``, ``max_seconds``,
 ``compression``, ``stem``, ``geometry_file`` and ``controller_config`` (the run metadata:
 geometry and gains, see :mod:`hexa_hil_bridge.run_metadata`; empty: the installed package
-files). A recording failure is logged and reported on ``/diagnostics`` (ERROR) and the node
-keeps running; the diagnostics also count the messages received per topic
-(``received <topic>``). SIGINT/SIGTERM finish the file. The file format is in
-:mod:`hexa_hil_bridge.mcap_writer`.
+files) and ``parameters_of`` (nodes whose parameters are read over their parameter services
+once each appears, and written as ``parameters:<node>`` metadata records). A recording
+failure is logged and reported on ``/diagnostics`` (ERROR) and the node keeps running; the
+diagnostics also count the messages received per topic (``received <topic>``). SIGINT/SIGTERM
+finish the file. The file format is in :mod:`hexa_hil_bridge.mcap_writer`.
 """
 
 from __future__ import annotations
 
 import importlib
+import json
 import signal
 import sys
 import time
@@ -34,6 +36,8 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
+from rclpy.parameter import parameter_value_to_python
+from rclpy.parameter_client import AsyncParameterClient
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.type_support import check_is_valid_msg_type
 
@@ -66,6 +70,7 @@ PARAMETERS: dict[str, Any] = {
     "diagnostics_period": 1.0,
     "geometry_file": "",
     "controller_config": "",
+    "parameters_of": ["/ik_service", "/controller", "/hil_bridge"],
 }
 
 
@@ -113,6 +118,11 @@ class RecorderNode(Node):
         self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self._reported_error = False
         self._guard(self.writer.start)
+        # The live nodes' parameters, read once each appears: parameters:<node> records.
+        self.parameter_nodes = [str(n) for n in gp("parameters_of").value if str(n)]
+        self.parameters_recorded: list[str] = []
+        self._param_clients: dict[str, AsyncParameterClient] = {}
+        self._param_pending: set[str] = set()
         self.create_timer(0.2, self._tick)
         self.create_timer(float(gp("diagnostics_period").value), self._publish_diag)
         self._tick()
@@ -134,6 +144,58 @@ class RecorderNode(Node):
                 if topic in types and types[topic]:
                     self._subscribe(topic, types[topic][0])
         self._guard(self.writer.poll)
+        self._fetch_parameters()
+
+    # ------------------------------------------------------------------ node parameters
+    def _fetch_parameters(self) -> None:
+        waiting = [
+            n
+            for n in self.parameter_nodes
+            if n not in self.parameters_recorded and n not in self._param_pending
+        ]
+        if not waiting:
+            return
+        present = {
+            (ns.rstrip("/") + "/" + name) for name, ns in self.get_node_names_and_namespaces()
+        }
+        for node in waiting:
+            if node not in present:
+                continue
+            client = self._param_clients.get(node)
+            if client is None:
+                client = self._param_clients[node] = AsyncParameterClient(self, node)
+            if not client.services_are_ready():
+                continue
+            self._param_pending.add(node)
+            client.list_parameters().add_done_callback(
+                lambda f, node=node: self._got_parameter_names(node, f)
+            )
+
+    def _got_parameter_names(self, node: str, future: Any) -> None:
+        try:
+            names = sorted(future.result().result.names)
+        except Exception as exc:  # noqa: BLE001 - the node went away: try again later
+            self.get_logger().warning(f"parameters of {node}: {exc!r}")
+            self._param_pending.discard(node)
+            return
+        self._param_clients[node].get_parameters(names).add_done_callback(
+            lambda f: self._got_parameter_values(node, names, f)
+        )
+
+    def _got_parameter_values(self, node: str, names: list[str], future: Any) -> None:
+        self._param_pending.discard(node)
+        try:
+            values = future.result().values
+        except Exception as exc:  # noqa: BLE001
+            self.get_logger().warning(f"parameters of {node}: {exc!r}")
+            return
+        record = {}
+        for name, value in zip(names, values, strict=False):
+            v = parameter_value_to_python(value)
+            record[name] = json.dumps(v.tolist() if hasattr(v, "tolist") else v)
+        self._guard(self.writer.add_metadata, f"parameters:{node}", record)
+        self.parameters_recorded.append(node)
+        self.get_logger().info(f"recorded the {len(record)} parameters of {node}")
 
     def _subscribe(self, topic: str, type_name: str) -> None:
         infos = self.get_publishers_info_by_topic(topic)
@@ -246,6 +308,7 @@ class RecorderNode(Node):
             "dropped": str(w.dropped),
             "topics": ",".join(sorted(self.subs)),
             "waiting_for": ",".join(t for t in self.wanted if t not in self.subs),
+            "parameters_recorded": ",".join(self.parameters_recorded),
             **{f"received {t}": str(n) for t, n in sorted(self.received.items())},
         }
         status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
