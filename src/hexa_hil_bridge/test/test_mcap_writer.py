@@ -254,3 +254,22 @@ def test_missing_definition_is_a_recorder_error(tmp_path: Path) -> None:
     w = McapBagWriter(tmp_path)
     with pytest.raises(RecorderError, match="no message definition for nopkg/msg/Nope"):
         w.add_topic("/x", "nopkg/msg/Nope")
+
+
+def test_extra_metadata_in_the_open_file_and_every_rotated_one(tmp_path: Path) -> None:
+    w = McapBagWriter(tmp_path, "m", max_bytes=6_000, run_metadata={"kp": "160"})
+    w.add_topic("/hexa/drive_states", "sensor_msgs/msg/JointState")
+    w.write("/hexa/drive_states", serialize_message(joint_state(0)), T0)
+    w.add_metadata("parameters:/controller", {"kp": "[165.0]", "feedback_max_age": 0.05})  # type: ignore[dict-item]
+    for i in range(1, 400):
+        w.write("/hexa/drive_states", serialize_message(joint_state(i)), T0 + i)
+    w.close()
+    assert len(w.files) >= 2, w.files
+    for f in w.files:
+        with open(f, "rb") as fh:
+            meta = {m.name: m.metadata for m in make_reader(fh).iter_metadata()}
+        assert meta["parameters:/controller"] == {"kp": "[165.0]", "feedback_max_age": "0.05"}
+        assert meta["hexa"] == {"kp": "160"}
+    for bad in ("", "hexa", "rosbag2"):
+        with pytest.raises(ValueError, match="metadata name"):
+            w.add_metadata(bad, {})
