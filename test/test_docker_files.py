@@ -65,7 +65,8 @@ COMMON_INTERFACES = {
 }  # fmt: skip
 #: Tools a RUN line may call: in ros:jazzy, or installed by an earlier RUN line (pip).
 BASE_TOOLS = {"apt-get", "rm", "chmod", "python3", "colcon", "source", "mkdir", "ln", "cp"}
-#: rosdep key -> PyPI name where they differ (the rest: python3-NAME -> NAME).
+#: rosdep key -> PyPI name where they differ (the rest: python3-NAME -> NAME; rosdep's pip keys
+#: python3-NAME-pip -> NAME, and only pip satisfies those).
 PIP_NAMES = {"python3-yaml": "pyyaml", "python3-can": "python-can"}
 
 
@@ -299,7 +300,10 @@ def _check_dependencies(image: Image) -> list[str]:
             for dep in (e.text or "" for e in root.iter(tag)):
                 if dep in workspace or dep in BASE_IMAGE_ROS:
                     continue
-                if dep.startswith("python3-"):
+                if dep.startswith("python3-") and dep.endswith("-pip"):
+                    if dep[len("python3-") : -len("-pip")] in image.pip:
+                        continue
+                elif dep.startswith("python3-"):
                     pip_name = PIP_NAMES.get(dep, dep[len("python3-") :])
                     if dep in image.apt or pip_name in image.pip:
                         continue
@@ -492,6 +496,7 @@ DOCKERFILE_MISTAKES = [
     ('"hexa_bringup", "hexa_sim', '"hexa_brinup", "hexa_sim', "installs no launch file"),
     ("mcap==1.6.0", "mcap==1.5.0", "requirements.txt pins mcap==1.6.0"),
     ("        python3-can \\\n", "", "python3-can: not installed"),
+    ("        cantools==45.1.0 \\\n", "", "python3-cantools-pip: not installed"),
     ("        ros-jazzy-common-interfaces \\\n", "", "sensor_msgs: not installed"),
     ("FROM ros:jazzy", "FROM ros:humble", "FROM ros:jazzy"),
     ("source /opt/ros/jazzy/setup.bash", "source /opt/ros/jazzy/setup.sh", "setup.sh"),

@@ -21,6 +21,7 @@ from hexa_msgs_py.msg import CanFrame
 
 HELPER = Path(__file__).resolve().parent / "helpers" / "bridge_with_sim.py"
 DOMAIN_ID = 20 + (os.getpid() + 37) % 80
+CHANNEL = f"hexa_dds_{os.getpid()}"  # the bridge's virtual CAN channel
 KP, KD = 160.0, 4.3  # PD for the default simulated drive (see test_bridge_with_target.py)
 
 
@@ -74,7 +75,7 @@ def client(tmp_path_factory):  # type: ignore[no-untyped-def]
         "240",
         "--publish-can-frames",
         "--channel",
-        f"hexa_dds_{os.getpid()}",
+        CHANNEL,
     ]
     with session(
         tmp_path_factory.mktemp("hil_bridge_dds"),
@@ -111,6 +112,8 @@ def test_raw_can_frames_are_published(client: BridgeClient) -> None:
     assert all(f.is_rx and not f.is_extended and f.dlc == len(f.data) for f in client.rx)
     assert p.ID_HEARTBEAT in {f.id for f in client.tx}
     assert not any(f.is_rx for f in client.tx)
+    # header.frame_id: the CAN channel, as ROS 2 socketcan drivers do
+    assert {f.header.frame_id for f in client.rx + client.tx} == {CHANNEL}
 
 
 def test_enable_hold_reject_malformed_then_watchdog(client: BridgeClient) -> None:

@@ -67,6 +67,7 @@ def test_recording_matches_the_bus(tmp_path, monkeypatch) -> None:  # type: igno
             counts[conn.topic] += 1
             ids[conn.topic].add(m.id)
             assert m.is_rx == (conn.topic == "/hexa/can/rx") and m.dlc == len(m.data)
+            assert m.header.frame_id == ch  # the CAN channel, as ROS 2 socketcan drivers do
     assert counts["/hexa/can/rx"] == stats.rx_frames == sim.frames_sent
     assert counts["/hexa/can/tx"] == stats.tx_frames
     assert ids["/hexa/can/rx"] == set(p.ID_FEEDBACK) | {p.ID_STATUS, p.ID_EFFORT}
@@ -85,6 +86,7 @@ def test_recording_matches_the_bus(tmp_path, monkeypatch) -> None:  # type: igno
     assert meta["hexa"]["controller_config"] == controller_yaml.read_text()
     assert "kp:" in meta["hexa"]["controller_config"]
     assert len(decoded) == sum(counts.values())
+    assert {d.header.frame_id for d in decoded} == {ch}
     fb = [d for d in decoded if d.id in p.ID_FEEDBACK]
     stamps = [d.header.stamp.sec + d.header.stamp.nanosec * 1e-9 for d in fb]
     assert stamps == sorted(stamps) and abs(stamps[-1] - time.time()) < 30

@@ -17,7 +17,9 @@
   <exec_depend>python3-can</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
-  <exec_depend>python3-cantools</exec_depend>
+  <!-- cantools is no Debian/Ubuntu package: rosdistro's rosdep/python.yaml has no
+       python3-cantools key, only python3-cantools-pip (pip: cantools). -->
+  <exec_depend>python3-cantools-pip</exec_depend>
 
   <test_depend>ament_index_python</test_depend>
   <test_depend>python3-pytest</test_depend>

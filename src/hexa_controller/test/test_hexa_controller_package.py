@@ -54,6 +54,6 @@ def test_names_and_versions_match():
 def test_installed_share_and_resource_marker():
     share = Path(get_package_share_directory(PKG))
     assert (share / "package.xml").is_file()
-    assert (share / "config" / f"{PKG}.yaml").is_file()
+    assert (share / "config" / "controller.yaml").is_file()  # the parameter file of `controller`
     content, prefix = get_resource("packages", PKG)
     assert Path(prefix, "share", PKG) == share

@@ -1,6 +1,7 @@
 """The bridge's own CAN recording, without ROS: every frame sent and received, into MCAP.
 
-Frames are written as hexa_msgs_py/CanFrame (header stamp = the bus/kernel timestamp) on
+Frames are written as hexa_msgs_py/CanFrame (header stamp = the bus/kernel timestamp, header
+frame_id = the CAN channel the recorder is given, as ROS 2 socketcan drivers do) on
 ``/hexa/can/rx`` and ``/hexa/can/tx``. :func:`canframe_cdr` encodes them directly to CDR with
 ``struct`` (exactly the bytes rmw would put on the wire; rclpy's ``serialize_message`` in these
 wheels can add stray bytes at the end, which strict readers such as rosbags reject).
@@ -42,7 +43,11 @@ def canframe_cdr(
     is_fd: bool = False,
     frame_id: str = "",
 ) -> bytes:
-    """CDR bytes of a hexa_msgs_py/CanFrame (field order of CanFrame.msg)."""
+    """CDR bytes of a hexa_msgs_py/CanFrame (field order of CanFrame.msg).
+
+    ``frame_id`` goes into header.frame_id (the CAN channel); empty by default, as in the
+    lockstep rig's golden bags.
+    """
     sec, nsec = divmod(int(stamp_ns), 1_000_000_000)
     fid = frame_id.encode() + b"\x00"
     out = bytearray(struct.pack("<iII", sec, nsec, len(fid)))
@@ -71,7 +76,9 @@ class CanRecorder:
         stem: str = "hexa_can",
         max_bytes: int = 0,
         max_seconds: float = 0.0,
+        frame_id: str = "",
     ) -> None:
+        self.frame_id = frame_id  #: header.frame_id of every recorded frame (the CAN channel)
         self.writer = McapBagWriter(
             directory, stem, max_bytes=max_bytes, max_seconds=max_seconds, run_metadata=run_metadata
         )
@@ -108,6 +115,7 @@ class CanRecorder:
             is_rtr=is_rtr,
             is_error=is_error,
             is_fd=is_fd,
+            frame_id=self.frame_id,
         )
         self._queue.append((TOPIC_RX if is_rx else TOPIC_TX, cdr, time.time_ns(), stamp))
 

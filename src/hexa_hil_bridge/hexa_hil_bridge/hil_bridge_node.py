@@ -85,6 +85,7 @@ class HilBridgeNode(LifecycleNode):
         self.recording_error = "none"
         self._diag_prev: tuple[float, tuple[int, int, int, int]] | None = None
         self._bitrate = 1_000_000
+        self._channel = ""  #: header.frame_id of the CanFrame messages (the CAN channel)
         self._pub_state: Any = None
         self._state_msg = JointState()
         self._state_msg.name = list(JOINT_NAMES)
@@ -126,6 +127,7 @@ class HilBridgeNode(LifecycleNode):
         if param["record"]:
             self.recorder = self._open_recorder(param)
         self._bitrate = max(1, int(param["bitrate"]))
+        self._channel = str(param["channel"])
         self._diag_prev = None
         self._publish_frames = bool(param["publish_can_frames"])
         # History 100: a reader stalled for up to 0.2 s (e.g. the recorder) loses nothing.
@@ -259,6 +261,7 @@ class HilBridgeNode(LifecycleNode):
                 meta,
                 max_bytes=int(param["record_max_bytes"]),
                 max_seconds=float(param["record_max_seconds"]),
+                frame_id=str(param["channel"]),
             )
         except (RecorderError, OSError, ValueError) as exc:
             self.recording_error = f"recording off: {exc}"
@@ -267,10 +270,10 @@ class HilBridgeNode(LifecycleNode):
         self.get_logger().info(f"recording CAN frames into {rec.writer.current_file}")
         return rec
 
-    @staticmethod
-    def _frame_msg(msg: can.Message, rx: bool) -> CanFrame:
+    def _frame_msg(self, msg: can.Message, rx: bool) -> CanFrame:
         f = CanFrame()
         f.header.stamp = _stamp(msg.timestamp)
+        f.header.frame_id = self._channel  # the CAN channel, as ROS 2 socketcan drivers do
         f.id = int(msg.arbitration_id)
         f.is_rtr = bool(msg.is_remote_frame)
         f.is_extended = bool(msg.is_extended_id)
