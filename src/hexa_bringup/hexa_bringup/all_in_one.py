@@ -154,7 +154,10 @@ class Suite:
         if "ik_service" in self.names:
             from hexa_kinematics.ik_service_node import IkServiceNode
 
-            self._add("ik_service", IkServiceNode(parameter_overrides=overrides("ik_service")))
+            # Planning in a worker process: here it would share the GIL with every deadline
+            # thread of the suite (planner_pool.py).
+            ik_params = overrides("ik_service", {"plan_in_subprocess": True})
+            self._add("ik_service", IkServiceNode(parameter_overrides=ik_params))
         if "recorder" in self.names:
             from hexa_hil_bridge.recorder_node import RecorderNode
 

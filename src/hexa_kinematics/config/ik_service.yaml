@@ -18,3 +18,4 @@ ik_service:
     angular_jerk: 100.0        # rad/s^3
     drive_velocity: 3.0        # rad/s: limit of every drive
     drive_acceleration: 40.0   # rad/s^2: limit of every drive
+    plan_in_subprocess: false  # plan goals in a worker process (the all-in-one runner: true)

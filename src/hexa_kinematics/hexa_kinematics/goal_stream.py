@@ -87,7 +87,18 @@ def check_frame(frame_id: str) -> None:
 class GoalStream:
     """Setpoint state plus the goal logic (see the module docstring)."""
 
-    def __init__(self, geometry: Geometry, limits: MotionLimits, rate: float) -> None:
+    def __init__(
+        self,
+        geometry: Geometry,
+        limits: MotionLimits,
+        rate: float,
+        planner: Callable[..., Trajectory] | None = None,
+    ) -> None:
+        #: ``planner(function, *args, **kwargs)`` runs one of the planning functions
+        #: (plan_motion, plan_path, plan_timed_path) and returns its trajectory or raises its
+        #: error; default: a direct call. :class:`.planner_pool.PlannerPool` runs them in a
+        #: worker process instead, so that planning does not compete for this one's GIL.
+        self.planner: Callable[..., Trajectory] = planner or _call
         self.geometry = geometry
         self.limits = limits
         self.dt = 1.0 / rate
@@ -171,7 +182,8 @@ class GoalStream:
             goal = Pose(position, orientation)  # ValueError names what is wrong
             start, angles, twist = self._start_state(now)
             self._check_reachable(goal, angles, "goal")
-            return plan_motion(
+            return self.planner(
+                plan_motion,
                 self.geometry,
                 start,
                 goal,
@@ -243,11 +255,11 @@ class GoalStream:
             start, angles, twist = self._start_state(now)
             for i, (pose, _) in enumerate(targets):
                 self._check_reachable(pose, angles, f"{kind} pose {i}")
-            planner = plan_timed_path if timed else plan_path
-            return planner(
+            return self.planner(
+                plan_timed_path if timed else plan_path,
                 self.geometry,
                 start,
-                targets,  # type: ignore[arg-type]  # timed: every arrival is a float
+                targets,  # timed: every arrival is a float
                 self.limits,
                 dt=self.dt,
                 start_angles=angles,
@@ -311,6 +323,10 @@ class GoalStream:
             k = min(len(traj.times) - 1, max(0, int(round((now - self.t0) / traj.dt)) + 1))
             pose, twist = traj.state_at(float(traj.times[k]))
             return pose, tuple(float(v) for v in traj.angles[k]), twist
+
+
+def _call(function: Callable[..., Trajectory], *args: Any, **kwargs: Any) -> Trajectory:
+    return function(*args, **kwargs)
 
 
 def _hermite(

@@ -54,6 +54,7 @@ from .goal_stream import FRAME, GoalStatusCode, GoalStream, Waypoint
 from .inverse import inverse
 from .jacobian import condition_number
 from .motion import MotionLimits
+from .planner_pool import PlannerPool
 from .pose import Pose
 from .ros_main import run_node
 
@@ -72,6 +73,11 @@ PARAMETERS: dict[str, tuple[Any, str]] = {
     "angular_jerk": (100.0, "rad/s^3"),
     "drive_velocity": (3.0, "rad/s: limit of every drive"),
     "drive_acceleration": (40.0, "rad/s^2: limit of every drive"),
+    "plan_in_subprocess": (
+        False,
+        "plan goals in a worker process (planner_pool): planning then does not share this "
+        "process's GIL with its deadline threads (the all-in-one runner turns it on)",
+    ),
 }
 
 
@@ -104,7 +110,10 @@ class IkServiceNode(Node):
             self.declare_parameter(name, default, ParameterDescriptor(description=description))
         self.geometry, self.limits, self.rate = self._read_config()
         # The goal logic and the setpoint state: ROS-free (regress runs the same core).
-        self.stream = GoalStream(self.geometry, self.limits, self.rate)
+        self.planner_pool: PlannerPool | None = None
+        if self.get_parameter("plan_in_subprocess").value:
+            self.planner_pool = PlannerPool()
+        self.stream = GoalStream(self.geometry, self.limits, self.rate, self.planner_pool)
         self.lock = self.stream.lock
         self.fk_pose: Pose | None = None
         self.fk_angles: list[float] | None = None
@@ -376,6 +385,8 @@ class IkServiceNode(Node):
     def shutdown(self) -> None:
         self._stop.set()
         self._thread.join(timeout=2.0)
+        if self.planner_pool is not None:
+            self.planner_pool.close()
 
 
 def markers(g: Geometry, pose: Pose, angles: list[float], stamp: Any) -> MarkerArray:
