@@ -64,8 +64,8 @@ def test_every_goal_does_what_it_should(demo_run) -> None:
 @pytest.mark.xfail(
     strict=False,
     reason="not met reliably in real time on 2 shared cores: the whole suite in one Python "
-    "process (GIL) sees feedback delays of 10-45 ms, the loop can go unstable in the fast yaw "
-    "turn and fault; in lockstep the circle and yaw are within them (issue 7 note)",
+    "process (GIL, CPU) sees feedback tens of ms old, and the controller faults on stale "
+    "feedback or in the fast yaw turn; in lockstep every phase is within them (issue 7 note)",
 )
 def test_drives_follow_within_the_bounds(demo_run) -> None:
     out, _ = demo_run
