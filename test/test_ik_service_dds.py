@@ -274,3 +274,49 @@ def test_invalid_parameters_stop_the_node_with_a_reason(tmp_path: Path, args, wo
     )
     assert r.returncode == 2, r.stdout + r.stderr
     assert "invalid configuration" in r.stderr and words in r.stderr, r.stderr
+
+
+def test_holds_the_first_measured_pose_then_hold_measured_while_idle(tmp_path: Path) -> None:
+    """Drives that start away from home (real hardware): ik_service holds the first measured
+    pose, not home, so the controller can enable; /hexa/ik_service/hold_measured takes the
+    newest measured pose while idle and is refused while a goal is followed."""
+    from std_srvs.srv import Trigger
+
+    cmd = [sys.executable, "-m", "hexa_kinematics.ik_service_node"]
+    with session(tmp_path, {"ik_service": cmd}, DOMAIN_ID + 1, "ik_hold_test") as base:
+        c = IkClient(base)
+        c.wait(lambda: len(c.setpoints) > 20, "setpoints streaming")
+        assert list(c.setpoints[-1].position) == pytest.approx(list(G.home_angles), abs=1e-12)
+
+        def measured(pose: hk.Pose) -> JointState:
+            js = JointState()
+            js.name = list(hk.JOINT_NAMES)
+            js.position = list(hk.inverse(G, pose))
+            return js
+
+        def held(q: list[float]) -> bool:
+            return bool(c.setpoints) and all(
+                abs(a - b) < 1e-9 for a, b in zip(c.setpoints[-1].position, q, strict=True)
+            )
+
+        first = measured(hk.Pose.from_rpy(0.01, 0.0, G.home_height, 0.0, 0.02, 0.1))
+        for _ in range(3):
+            c.pub_states.publish(first)
+            c.spin(0.05)
+        c.wait(lambda: held(list(first.position)), "the first measured pose held")
+        second = measured(hk.Pose.from_rpy(-0.01, 0.005, G.home_height, 0.0, 0.0, -0.1))
+        for _ in range(3):
+            c.pub_states.publish(second)
+            c.spin(0.05)
+        c.spin(0.3)
+        assert held(list(first.position)), "latched once: a later state does not move it"
+        res = c.call(Trigger, "/hexa/ik_service/hold_measured", Trigger.Request())
+        assert res.success and "holding the measured pose" in res.message, res.message
+        c.wait(lambda: held(list(second.position)), "the newest measured pose held")
+        # A goal from there; while it is followed hold_measured is refused.
+        goal = hk.Pose.from_rpy(0.0, 0.0, G.home_height + 0.01, 0.0, 0.0, 0.0)
+        c.pub_goal.publish(pose_stamped(goal))
+        c.wait(lambda: c.last_status("pose") is not None, "goal status")
+        res = c.call(Trigger, "/hexa/ik_service/hold_measured", Trigger.Request())
+        assert not res.success and "goal is being followed" in res.message, res.message
+        c.wait(lambda: held(list(hk.inverse(G, goal))), "the goal reached", timeout=30.0)

@@ -18,4 +18,5 @@ ik_service:
     angular_jerk: 100.0        # rad/s^3
     drive_velocity: 3.0        # rad/s: limit of every drive
     drive_acceleration: 40.0   # rad/s^2: limit of every drive
+    hold_first_feedback: true  # until the first goal, hold the first measured pose, not home
     plan_in_subprocess: false  # plan goals in a worker process (the all-in-one runner: true)

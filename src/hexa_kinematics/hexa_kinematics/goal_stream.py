@@ -161,6 +161,19 @@ class GoalStream:
                 self._received = None
             return Setpoint(self.angles, self.velocity, self.pose, (reached,) if reached else ())
 
+    def hold_at(self, angles: Sequence[float], pose: Pose) -> bool:
+        """Hold ``angles`` (with their ``pose``) from now on, if no motion is active: e.g. the
+        measured drives at start-up, so a controller can enable wherever they are. Returns
+        whether it took effect (False while a goal is being followed)."""
+        q = tuple(float(v) for v in angles)
+        if len(q) != 6 or not all(math.isfinite(v) for v in q):
+            raise ValueError(f"hold_at: need six finite drive angles, got {angles!r}")
+        with self.lock:
+            if self.traj is not None:
+                return False
+            self.angles, self.pose, self.velocity = q, pose, (0.0,) * 6
+            return True
+
     @property
     def moving(self) -> bool:
         return self.traj is not None

@@ -43,6 +43,7 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
+from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker, MarkerArray
 
 from hexa_msgs_py.srv import SolveFK, SolveIK
@@ -73,6 +74,12 @@ PARAMETERS: dict[str, tuple[Any, str]] = {
     "angular_jerk": (100.0, "rad/s^3"),
     "drive_velocity": (3.0, "rad/s: limit of every drive"),
     "drive_acceleration": (40.0, "rad/s^2: limit of every drive"),
+    "hold_first_feedback": (
+        True,
+        "until the first goal, hold the pose of the first drive state (its FK), not home, so "
+        "the controller can enable wherever the drives are (/hexa/ik_service/hold_measured "
+        "does it again while idle)",
+    ),
     "plan_in_subprocess": (
         False,
         "plan goals in a worker process (planner_pool): planning then does not share this "
@@ -132,6 +139,9 @@ class IkServiceNode(Node):
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self.create_service(SolveIK, "/hexa/solve_ik", self._srv_ik)
         self.create_service(SolveFK, "/hexa/solve_fk", self._srv_fk)
+        self.create_service(Trigger, "/hexa/ik_service/hold_measured", self._srv_hold_measured)
+        self._hold_first = bool(self.get_parameter("hold_first_feedback").value)
+        self.held_measured = 0  #: times the held pose was set from the measured drives
         # Deep queues: a burst of goals must not be dropped before it is answered.
         self.create_subscription(PoseStamped, "/hexa/goal_pose", self._on_goal_pose, 200)
         self.create_subscription(Path, "/hexa/goal_path", self._on_goal_path, 20)
@@ -336,11 +346,30 @@ class IkServiceNode(Node):
                 return
         self.fk_pose = pose
         self.fk_angles = q
+        if self._hold_first and self.held_measured == 0 and self.stream.counts["accepted"] == 0:
+            self._hold_measured()
         out = PoseStamped()
         out.header.stamp = msg.header.stamp
         out.header.frame_id = FRAME
         out.pose = pose_to_msg(pose)
         self.pub_pose.publish(out)
+
+    def _hold_measured(self) -> tuple[bool, str]:
+        with self.lock:
+            angles, pose = self.fk_angles, self.fk_pose
+        if angles is None or pose is None:
+            return False, "no drive state (with a valid FK) received yet"
+        if not self.stream.hold_at(angles, pose):
+            return False, "a goal is being followed: hold_measured works only while idle"
+        self.held_measured += 1
+        p = pose.position
+        text = f"holding the measured pose ({p[0]:.4f}, {p[1]:.4f}, {p[2]:.4f}) m"
+        self.get_logger().info(text)
+        return True, text
+
+    def _srv_hold_measured(self, req: Trigger.Request, res: Trigger.Response) -> Trigger.Response:
+        res.success, res.message = self._hold_measured()
+        return res
 
     # ------------------------------------------------------------------ markers, diagnostics
     def _markers(self) -> None:
@@ -371,6 +400,7 @@ class IkServiceNode(Node):
             "goals_rejected": self.counts["rejected"],
             "goals_reached": self.counts["reached"],
             "goals_preempted": self.counts["preempted"],
+            "held_measured": self.held_measured,
             "last_rejection": self.stream.last_reject,
             "fk_failures": self.fk_failures,
             "fk_last_error": self.fk_last_error,
