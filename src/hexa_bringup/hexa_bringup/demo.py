@@ -11,8 +11,9 @@ figures come from the recorded bag afterwards (setpoints and drive states with t
 
 Options (also as environment variables, which ``make demo`` passes on):
 ``--interface``/``CAN_INTERFACE`` (``virtual``; ``socketcan`` runs target_sim as a separate
-process on ``--channel``/``CAN_CHANNEL``, default ``vcan0``) and ``--target``/``TARGET``
-(``sim``; ``none`` = a real board on the bus, no target_sim).
+process on ``--channel``/``CAN_CHANNEL``, default ``vcan0``; ``hexa_ipc`` does the same over
+:mod:`hexa_hil_bridge.ipc_bus`, between processes without vcan or root, channel ``hexa_demo``)
+and ``--target``/``TARGET`` (``sim``; ``none`` = a real board on the bus, no target_sim).
 
 Output in ``--out`` (``out/``): ``demo_summary.json`` (every number of the printed summary),
 ``demo_drives.png`` (commanded vs measured per drive, tracking error), ``demo_pose_error.png``
@@ -634,7 +635,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--channel", default=os.environ.get("CAN_CHANNEL") or "")
     ap.add_argument("--target", default=os.environ.get("TARGET") or "sim", choices=("sim", "none"))
     a = ap.parse_args(argv)
-    channel = a.channel or ("hexa_demo" if a.interface == "virtual" else "vcan0")
+    channel = a.channel or ("hexa_demo" if a.interface in ("virtual", "hexa_ipc") else "vcan0")
     if a.interface == "virtual" and a.target == "none":
         print("demo: TARGET=none needs a real bus (CAN_INTERFACE=socketcan)", file=sys.stderr)
         return 2

@@ -31,7 +31,7 @@ class BridgeRunner:
         on_frame: FrameCallback | None = None,
         send_timeout: float = 0.002,
         lock: threading.Lock | None = None,
-        late_state_cycles: float = 2.0,
+        late_state_cycles: float = 5.0,
     ) -> None:
         self.bus = bus
         self.core = core
@@ -43,7 +43,10 @@ class BridgeRunner:
         self.tx_errors = 0
         self.handler_errors = 0
         #: complete feedback sets not handed to ``on_state`` because their frame was already more
-        #: than ``late_state_cycles`` cycles old when its turn came (newer ones are queued behind)
+        #: than ``late_state_cycles`` cycles old when its turn came (newer ones are queued behind).
+        #: 5 cycles = the controller's default feedback_max_age: such a set is stale on arrival.
+        #: (2 cycles, tried first, dropped 15 % of the sets in a loaded demo and so made the
+        #: controller's feedback stale by itself.)
         self.late_states_skipped = 0
         self.late_state_age = late_state_cycles / core.config.cycle_hz if late_state_cycles else 0.0
         self.last_handler_error: BaseException | None = None

@@ -38,6 +38,8 @@ from . import protocol as p
 from .bridge_core import JOINT_NAMES, BridgeConfig, BridgeCore, BridgeError, DriveState
 from .bridge_runner import BridgeRunner
 from .can_record import CanRecorder, dbc_sha256
+from .ipc_bus import INTERFACE as IPC_INTERFACE
+from .ipc_bus import register as register_ipc
 from .mcap_writer import RecorderError
 from .run_metadata import mechanism_metadata
 
@@ -115,6 +117,8 @@ class HilBridgeNode(LifecycleNode):
                 kwargs["bitrate"] = int(param["bitrate"])
             if param["fd"]:
                 kwargs["fd"] = True
+            if kwargs.get("interface") == IPC_INTERFACE:
+                register_ipc()
             self.bus = can.Bus(**kwargs)
         except Exception as exc:  # noqa: BLE001 - any interface error ends configure cleanly
             self.get_logger().error(

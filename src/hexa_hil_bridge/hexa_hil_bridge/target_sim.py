@@ -37,6 +37,8 @@ from hexa_kinematics.yaml_config import check_mapping, read_yaml
 
 from . import protocol as p
 from .firmware import REJECT_REASONS, FaultInjection, Firmware, FirmwareConfig
+from .ipc_bus import INTERFACE as IPC_INTERFACE
+from .ipc_bus import register as register_ipc
 from .plant import Plant, PlantParams
 
 # Linux <linux/can/error.h>: error-class bits in the id of an error frame, data[1] and counters.
@@ -370,6 +372,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     kwargs: dict[str, Any] = {"interface": args.interface, "channel": args.channel}
     if args.bitrate is not None:
         kwargs["bitrate"] = args.bitrate
+    if args.interface == IPC_INTERFACE:
+        register_ipc()
     try:
         bus = can.Bus(**kwargs)
     except (can.CanError, OSError, ValueError, ImportError) as exc:

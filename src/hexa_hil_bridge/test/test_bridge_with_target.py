@@ -235,7 +235,7 @@ def test_estop_latches(rig: Rig) -> None:
 
 @pytest.mark.parametrize("old_frames", [False, True])
 def test_feedback_sets_that_arrive_late_are_decoded_but_not_published(old_frames: bool) -> None:
-    """A set whose frame is more than two cycles old when the receive thread gets to it is not
+    """A set whose frame is more than five cycles old when the receive thread gets to it is not
     handed on (newer ones are queued behind it); fresh ones are. ``preserve_timestamps`` on the
     target's bus keeps the frames' own timestamp: 0, i.e. very old."""
     ch = f"hexa_bridge_late_{os.getpid()}_{next(_channels)}"

@@ -1,0 +1,111 @@
+"""hexa_ipc: a python-can bus across processes over Unix datagram sockets (no root, no vcan)."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import can
+import pytest
+
+from hexa_hil_bridge.ipc_bus import INTERFACE, IpcBus, channel_dir, register
+
+
+@pytest.fixture(autouse=True)
+def _runtime_dir(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("XDG_RUNTIME_DIR", str(tmp_path))  # the channel directories live here
+
+
+def _msg(i: int, **kw: object) -> can.Message:
+    return can.Message(
+        arbitration_id=0x100 + i, data=bytes([i, 1, 2, 3]), is_extended_id=False, **kw
+    )
+
+
+def test_every_other_bus_on_the_channel_gets_every_frame_with_its_fields() -> None:
+    register()
+    a = can.Bus(interface=INTERFACE, channel="t1")
+    b = can.Bus(interface=INTERFACE, channel="t1")
+    c = can.Bus(interface=INTERFACE, channel="t1")
+    other = can.Bus(interface=INTERFACE, channel="t2")
+    try:
+        time.sleep(0.25)  # the peer lists refresh every 0.2 s
+        before = time.time()
+        a.send(_msg(1))
+        ext = can.Message(arbitration_id=0x1ABCDE, data=b"\x09" * 8, is_extended_id=True)
+        a.send(ext)
+        for bus in (b, c):
+            m1, m2 = bus.recv(1.0), bus.recv(1.0)
+            assert m1 is not None and m2 is not None
+            assert (m1.arbitration_id, bytes(m1.data), m1.is_extended_id) == (
+                0x101,
+                b"\x01\x01\x02\x03",
+                False,
+            )
+            assert (m2.arbitration_id, bytes(m2.data), m2.is_extended_id) == (
+                0x1ABCDE,
+                b"\x09" * 8,
+                True,
+            )
+            assert m1.is_rx and before <= m1.timestamp <= time.time()
+        assert a.recv(0.05) is None  # not its own frames
+        assert other.recv(0.05) is None  # another channel hears nothing
+        assert b.recv(0.0) is None  # timeout 0: non-blocking
+    finally:
+        for bus in (a, b, c, other):
+            bus.shutdown()
+    assert not list(channel_dir("t1").glob("*.sock"))  # shutdown removes the socket files
+
+
+def test_a_peer_that_went_away_is_dropped_and_bad_channels_are_refused() -> None:
+    a, b = IpcBus("t3"), IpcBus("t3")
+    time.sleep(0.25)
+    b.shutdown()
+    a.send(_msg(2))  # b's socket is gone: no error, and it leaves the list
+    assert a._peers == []
+    a.shutdown()
+    for bad in ("", "a/b", ".."):
+        with pytest.raises(ValueError, match="plain name"):
+            IpcBus(bad)
+
+
+def test_across_processes_round_trip(tmp_path: Path) -> None:
+    echo = textwrap.dedent(
+        """
+        import sys, time, can
+        from hexa_hil_bridge.ipc_bus import INTERFACE, register
+        register()
+        b = can.Bus(interface=INTERFACE, channel="t4")
+        print("ready", flush=True)
+        end = time.time() + 20
+        n = 0
+        while time.time() < end and n < 500:
+            m = b.recv(0.1)
+            if m is not None:
+                b.send(can.Message(arbitration_id=m.arbitration_id + 1, data=m.data,
+                                   is_extended_id=False))
+                n += 1
+        b.shutdown()
+        """
+    )
+    env = dict(os.environ, XDG_RUNTIME_DIR=str(tmp_path))
+    p = subprocess.Popen([sys.executable, "-c", echo], stdout=subprocess.PIPE, text=True, env=env)
+    try:
+        assert p.stdout is not None and p.stdout.readline().strip() == "ready"
+        register()
+        a = can.Bus(interface=INTERFACE, channel="t4")
+        time.sleep(0.3)
+        for i in range(500):
+            a.send(
+                can.Message(arbitration_id=0x200, data=bytes([i % 256] * 8), is_extended_id=False)
+            )
+            m = a.recv(2.0)
+            assert m is not None and m.arbitration_id == 0x201 and m.data[0] == i % 256, i
+        a.shutdown()
+    finally:
+        p.wait(timeout=20)
+    assert p.returncode == 0
