@@ -18,6 +18,8 @@ import time
 import can
 from can.interfaces.virtual import VirtualBus
 
+from .backends import register_backend
+
 INTERFACE = "hexa_virtual"
 
 
@@ -54,11 +56,4 @@ class FastVirtualBus(VirtualBus):
 
 def register() -> None:
     """Make ``interface="hexa_virtual"`` known to :func:`can.Bus` in this process."""
-    from can import interfaces, util
-
-    interfaces.BACKENDS[INTERFACE] = (__name__, "FastVirtualBus")
-    # python-can checks the name against VALID_INTERFACES, imported by value into can.util.
-    for module in (interfaces, util):
-        valid: frozenset[str] = getattr(module, "VALID_INTERFACES", frozenset())
-        if INTERFACE not in valid:
-            setattr(module, "VALID_INTERFACES", frozenset(valid | {INTERFACE}))  # noqa: B010
+    register_backend(INTERFACE, __name__, "FastVirtualBus")

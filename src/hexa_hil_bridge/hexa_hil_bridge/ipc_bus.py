@@ -29,6 +29,8 @@ from typing import Any
 
 import can
 
+from .backends import register_backend
+
 INTERFACE = "hexa_ipc"
 
 #: timestamp, arbitration id, flags (extended, remote, error, fd, brs, esi), dlc, length
@@ -140,11 +142,4 @@ class IpcBus(can.BusABC):
 
 def register() -> None:
     """Make ``interface="hexa_ipc"`` known to :func:`can.Bus` in this process."""
-    from can import interfaces, util
-
-    interfaces.BACKENDS[INTERFACE] = (__name__, "IpcBus")
-    # python-can checks the name against VALID_INTERFACES, imported by value into can.util.
-    for module in (interfaces, util):
-        valid: frozenset[str] = getattr(module, "VALID_INTERFACES", frozenset())
-        if INTERFACE not in valid:
-            setattr(module, "VALID_INTERFACES", frozenset(valid | {INTERFACE}))  # noqa: B010
+    register_backend(INTERFACE, __name__, "IpcBus")
