@@ -2,8 +2,8 @@
 
 Each topic's type is taken from the graph (retried until a publisher appears); the subscription
 is raw (``raw=True``: the CDR bytes go straight into the file), with the publishers' reliability
-(best effort if any publisher is). ``log_time`` is the receive time (when the recorder takes
-the message); ``publish_time`` is the send time, the DDS source timestamp of the message info.
+(best effort if any publisher is). ``log_time`` is the receive time (the DDS receive timestamp
+of the message info); ``publish_time`` is the send time (its source timestamp).
 
 The messages are not taken by an executor: rclpy's EventsExecutor cannot pass the message info
 to a callback, and the SingleThreadedExecutor takes one message per wait. :meth:`RecorderNode.spin`
@@ -15,8 +15,10 @@ writer is only ever used from that one thread.
 Parameters: ``topics``, ``path`` (output directory), ``max_bytes``, ``max_seconds``,
 ``compression``, ``stem``, ``geometry_file`` and ``controller_config`` (the run metadata:
 geometry and gains, see :mod:`hexa_hil_bridge.run_metadata`; empty: the installed package
-files) and ``parameters_of`` (nodes whose parameters are read over their parameter services
-once each appears, and written as ``parameters:<node>`` metadata records). A recording
+files), ``parameters_of`` (nodes whose parameters are read over their parameter services
+once each appears, and written as ``parameters:<node>`` metadata records) and
+``take_period`` (s between two takes: messages gather meanwhile and are stamped with their DDS
+receive time, so batching costs no accuracy; 0: take each as it comes). A recording
 failure is logged and reported on ``/diagnostics`` (ERROR) and the node keeps running; the
 diagnostics also count the messages received per topic (``received <topic>``). SIGINT/SIGTERM
 finish the file. The file format is in :mod:`hexa_hil_bridge.mcap_writer`.
@@ -71,7 +73,12 @@ PARAMETERS: dict[str, Any] = {
     "geometry_file": "",
     "controller_config": "",
     "parameters_of": ["/ik_service", "/controller", "/hil_bridge"],
+    "take_period": 0.005,
 }
+
+
+#: a take with at least this many messages is followed by the next one at once (no take_period)
+BATCH = 64
 
 
 def get_message(type_name: str) -> Any:
@@ -120,6 +127,9 @@ class RecorderNode(Node):
         self._guard(self.writer.start)
         # The live nodes' parameters, read once each appears: parameters:<node> records.
         self.parameter_nodes = [str(n) for n in gp("parameters_of").value if str(n)]
+        self.take_period = float(gp("take_period").value)
+        if not 0.0 <= self.take_period <= 0.1:
+            raise ValueError(f"take_period must be in [0, 0.1] s, got {self.take_period!r}")
         self.parameters_recorded: list[str] = []
         self._param_clients: dict[str, AsyncParameterClient] = {}
         self._param_pending: set[str] = set()
@@ -257,8 +267,10 @@ class RecorderNode(Node):
                 if taken is None:
                     break
                 data, info = taken
-                now = time.time_ns()
-                # An rmw that gives no source timestamp (0) leaves publish_time = receive time.
+                # log_time: when DDS received it (the message info), so that taking messages in
+                # batches (take_period) does not shift it; publish_time: the source timestamp.
+                # An rmw that gives either as 0 gets the time of the take instead.
+                now = int(info.get("received_timestamp") or 0) or time.time_ns()
                 sent = int(info.get("source_timestamp") or 0) or now
                 received[sub.topic] += 1
                 n += 1
@@ -270,21 +282,27 @@ class RecorderNode(Node):
         return n
 
     def spin(self, should_stop: Any, executor: Any = None) -> None:
-        """Record until ``should_stop()``: take messages as they come, and run the node's timers
-        and parameter services (on ``executor``, default a new SingleThreadedExecutor) between
-        two waits, at least every 20 ms."""
+        """Record until ``should_stop()``: take the messages that have arrived, then sleep
+        ``take_period``; run the node's timers and parameter services (on ``executor``, default
+        a new SingleThreadedExecutor) between two takes, every 50 ms or so."""
         own = executor is None
         if own:
             executor = SingleThreadedExecutor(context=self.context)
             executor.add_node(self)
+        period = self.take_period
         try:
             next_spin = 0.0
             while not should_stop() and self.context.ok():
-                self.take(0.02)
+                taken = self.take(0.02)
                 now = time.monotonic()
                 if now >= next_spin:
                     executor.spin_once(timeout_sec=0.0)
-                    next_spin = now + 0.01
+                    next_spin = now + 0.05
+                if period > 0.0 and taken < BATCH:
+                    # Let messages gather: one wake-up then takes many (the wake-up, not the
+                    # message, is most of the cost at the suite's rates). A big batch means a
+                    # high rate: then no sleep, the subscriptions' queues must not fill up.
+                    time.sleep(period)
         finally:
             if own:
                 executor.remove_node(self)
