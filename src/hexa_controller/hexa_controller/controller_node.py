@@ -40,6 +40,7 @@ from std_msgs.msg import String
 from std_srvs.srv import SetBool, Trigger
 
 from hexa_kinematics.gc_policy import quiet_gc
+from hexa_kinematics.joint_state_cdr import JointStateEncoder
 from hexa_kinematics.ros_main import run_node
 
 from .config import ControllerConfig, ControllerConfigError
@@ -172,8 +173,9 @@ class ControllerNode(Node):
         # History 100: a recorder or other reader stalled for up to 0.2 s loses nothing (the
         # controller-side subscribers keep their own depth).
         self.pub = self.create_publisher(JointState, "/hexa/drive_commands", 100)
-        self._msg = JointState()
-        self._msg.name = list(JOINT_NAMES)
+        # CDR bytes built directly (joint_state_cdr): rclpy's message conversion in publish()
+        # would hold the GIL for ~25 µs more every cycle.
+        self._encoder = JointStateEncoder(JOINT_NAMES)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         # Every service request, as it is applied to the core (so a bag can be regressed:
         # regress replays them into the controller core at their log times).
@@ -294,13 +296,9 @@ class ControllerNode(Node):
             efforts = [0.0] * 6
         else:
             efforts = list(cmd.efforts)
-        # One message object, reused: building a JointState and reading the ROS clock each cycle
-        # costs more than the control law. Stamp: system time (this node uses no sim time).
-        msg = self._msg
-        ns = time.time_ns()
-        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(ns, 1_000_000_000)
-        msg.effort = efforts
-        self.pub.publish(msg)
+        # Serialized directly: building a JointState and reading the ROS clock each cycle costs
+        # more than the control law. Stamp: system time (this node uses no sim time).
+        self.pub.publish(self._encoder.encode(time.time_ns(), (), (), efforts))
 
     # ------------------------------------------------------------------ services
     def _call_bridge(self, client: Any, request: Any, then: Any = None) -> None:

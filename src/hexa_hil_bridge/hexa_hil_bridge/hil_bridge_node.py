@@ -30,6 +30,7 @@ from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackRet
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool, Trigger
 
+from hexa_kinematics.joint_state_cdr import JointStateEncoder
 from hexa_kinematics.ros_main import run_node
 from hexa_msgs_py.msg import CanFrame
 
@@ -89,8 +90,7 @@ class HilBridgeNode(LifecycleNode):
         self._bitrate = 1_000_000
         self._channel = ""  #: header.frame_id of the CanFrame messages (the CAN channel)
         self._pub_state: Any = None
-        self._state_msg = JointState()
-        self._state_msg.name = list(JOINT_NAMES)
+        self._state_encoder = JointStateEncoder(JOINT_NAMES)
         self._pub_diag: Any = None
         self._pub_rx: Any = None
         self._pub_tx: Any = None
@@ -219,14 +219,13 @@ class HilBridgeNode(LifecycleNode):
     # ------------------------------------------------------------------ ROS I/O
     def _publish_state(self, state: DriveState, can_time: float) -> None:
         """Runner's receive thread: one complete feedback set -> /hexa/drive_states."""
-        js = self._state_msg  # one message, reused: only this thread publishes drive states
-        sec = math.floor(can_time)
-        js.header.stamp.sec, js.header.stamp.nanosec = int(sec), int((can_time - sec) * 1e9)
-        js.position = list(state.positions)
-        js.velocity = list(state.velocities)
-        js.effort = list(state.efforts)
+        # CDR bytes built directly (joint_state_cdr): rclpy's message conversion in publish()
+        # would hold the GIL ~25 µs more for each of the 500 sets a second.
         if self._pub_state is not None:
-            self._pub_state.publish(js)
+            data = self._state_encoder.encode(
+                int(can_time * 1e9), state.positions, state.velocities, state.efforts
+            )
+            self._pub_state.publish(data)
 
     def _on_frame(self, msg: can.Message, rx: bool) -> None:
         """Runner's CAN threads: every frame to /hexa/can/rx|tx and/or into the recording."""

@@ -54,6 +54,7 @@ from .geometry import JOINT_NAMES, Geometry, default_geometry_path
 from .goal_stream import FRAME, GoalStatusCode, GoalStream, Waypoint
 from .inverse import inverse
 from .jacobian import condition_number
+from .joint_state_cdr import JointStateEncoder
 from .motion import MotionLimits
 from .planner_pool import PlannerPool
 from .pose import Pose
@@ -131,8 +132,7 @@ class IkServiceNode(Node):
 
         # History 100: a reader stalled for up to 0.2 s (e.g. the recorder) loses nothing.
         self.pub_sp = self.create_publisher(JointState, "/hexa/drive_setpoints", 100)
-        self._setpoint_msg = JointState()
-        self._setpoint_msg.name = list(JOINT_NAMES)
+        self._setpoint_encoder = JointStateEncoder(JOINT_NAMES)  # CDR bytes: the hot path
         self.pub_status = self.create_publisher(GoalStatus, "/hexa/goal_status", 200)
         self.pub_pose = self.create_publisher(PoseStamped, "/hexa/platform_pose", 100)
         self.pub_markers = self.create_publisher(MarkerArray, "/hexa/markers", 2)
@@ -213,14 +213,11 @@ class IkServiceNode(Node):
 
     def _tick(self, now: float, wall_ns: int | None = None) -> None:
         sp = self.stream.tick(now)
-        msg = self._setpoint_msg  # one message, reused every tick (this is the hot path)
         # Stamp: the system time (this node uses no sim time) of `now`, the instant the setpoint
-        # is sampled for; the controller aligns it with the feedback's stamp.
+        # is sampled for; the controller aligns it with the feedback's stamp. Published as CDR
+        # bytes (joint_state_cdr): rclpy's message conversion would hold the GIL ~25 µs more.
         ns = time.time_ns() if wall_ns is None else wall_ns
-        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(ns, 1_000_000_000)
-        msg.position = list(sp.angles)
-        msg.velocity = list(sp.velocity)
-        self.pub_sp.publish(msg)
+        self.pub_sp.publish(self._setpoint_encoder.encode(ns, sp.angles, sp.velocity))
         self._publish_events(sp.events)
 
     # ------------------------------------------------------------------ goals
