@@ -89,6 +89,7 @@ class Suite:
         self._target_bus: Any = None
         self.executor: Any = None  # the caller's nodes (add_node), spun by spin()/spin_once()
         self._executors: dict[str, Any] = {}
+        self._shared: set[str] = set()  #: nodes on the shared executor (spin/spin_once)
         self._threads: list[threading.Thread] = []
         self._stop = threading.Event()
         self._stop_spinners = threading.Event()
@@ -164,14 +165,7 @@ class Suite:
             recorder = RecorderNode(parameter_overrides=overrides("recorder"))
             self.nodes["recorder"] = recorder
             # The recorder takes its messages itself (with their send times), on its own thread.
-            thread = threading.Thread(
-                target=recorder.spin,
-                args=(self._spinners_stopped,),
-                name="spin_recorder",
-                daemon=True,
-            )
-            self._threads.append(thread)
-            thread.start()
+            self._start_spinner("recorder", recorder.spin, self._spinners_stopped)
         self._settle_process()
 
     @staticmethod
@@ -188,15 +182,17 @@ class Suite:
         self.nodes[name] = node
         if not self.executor_per_node:
             self.executor.add_node(node)
+            self._shared.add(name)
             return
         from rclpy.experimental import EventsExecutor
 
         executor = EventsExecutor()
         executor.add_node(node)
         self._executors[name] = executor
-        thread = threading.Thread(
-            target=self._spin_thread, args=(executor,), name=f"spin_{name}", daemon=True
-        )
+        self._start_spinner(name, self._spin_thread, executor)
+
+    def _start_spinner(self, name: str, target: Any, *args: Any) -> None:
+        thread = threading.Thread(target=target, args=args, name=f"spin_{name}", daemon=True)
         self._threads.append(thread)
         thread.start()
 
@@ -213,6 +209,7 @@ class Suite:
         """An extra node of the caller's (e.g. the demo's driver), spun by spin()/spin_once()."""
         self.nodes[node.get_name()] = node
         self.executor.add_node(node)
+        self._shared.add(node.get_name())
 
     def spin_once(self, timeout: float = 0.1) -> None:
         self.executor.spin_once(timeout_sec=timeout)
@@ -248,7 +245,7 @@ class Suite:
                 elif hasattr(node, "shutdown"):
                     node.shutdown()
             finally:
-                if name not in self._executors and name != "recorder":
+                if name in self._shared:
                     self.executor.remove_node(node)
                 node.destroy_node()
         self.nodes.clear()
