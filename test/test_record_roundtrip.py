@@ -377,18 +377,22 @@ def test_record_a_live_run_and_read_it_back(tmp_path: Path) -> None:
         # time (seconds on a loaded machine). Wait until the recorder hears every stream (each
         # publisher process: bridge, controller, ik_service) and the goal publisher sees it.
         live.wait(
-            lambda: live.value("hexa/recorder", "waiting_for") == ""
-            and len(live.value("hexa/recorder", "topics").split(",")) == len(TOPICS)
-            and all(int(live.value("hexa/recorder", f"received {t}") or 0) > 0 for t in STREAMS)
-            and live.goal_pub.get_subscription_count() >= 3,  # ik_service, listener, recorder
+            lambda: (
+                live.value("hexa/recorder", "waiting_for") == ""
+                and len(live.value("hexa/recorder", "topics").split(",")) == len(TOPICS)
+                and all(int(live.value("hexa/recorder", f"received {t}") or 0) > 0 for t in STREAMS)
+                and live.goal_pub.get_subscription_count() >= 3
+            ),  # ik_service, listener, recorder
             "the recorder to hear every stream",
             detail=lambda: live.diag.get("hexa/recorder"),
         )
         live.spin(1.0)  # margin for the publishers that have not sent yet (goal statuses)
         live.wait(
-            lambda: live.value("hexa/hil_bridge", "target_state") == "IDLE"
-            and live.value("hexa/controller", "state") == "DISABLED"
-            and live.value("hexa/ik_service", "goals_accepted") == "0",
+            lambda: (
+                live.value("hexa/hil_bridge", "target_state") == "IDLE"
+                and live.value("hexa/controller", "state") == "DISABLED"
+                and live.value("hexa/ik_service", "goals_accepted") == "0"
+            ),
             "bridge, target, controller and ik_service up",
             detail=lambda: live.diag,
         )
@@ -398,8 +402,10 @@ def test_record_a_live_run_and_read_it_back(tmp_path: Path) -> None:
         res = live.call(SetBool, "/hexa/controller/enable", SetBool.Request(data=True))
         assert res.success, res.message
         live.wait(
-            lambda: live.value("hexa/controller", "state") == "ENABLED"
-            and live.value("hexa/hil_bridge", "target_state") == "ENABLED",
+            lambda: (
+                live.value("hexa/controller", "state") == "ENABLED"
+                and live.value("hexa/hil_bridge", "target_state") == "ENABLED"
+            ),
             "controller and target ENABLED",
             detail=lambda: live.diag,
         )
@@ -465,6 +471,7 @@ def test_record_a_live_run_and_read_it_back(tmp_path: Path) -> None:
     live_frozen = freezes([t for t in live_times if start_ns <= t <= end_ns])
     print(f"freezes (ms): recorder {[(b - a) // 1_000_000 for a, b in bag_frozen]}, "
           f"listener {[(b - a) // 1_000_000 for a, b in live_frozen]}")  # fmt: skip
+
     # goals: exactly what this test published, in order (unless the recorder was frozen)
     def xyz(m: PoseStamped) -> tuple[float, float, float]:
         return m.pose.position.x, m.pose.position.y, m.pose.position.z

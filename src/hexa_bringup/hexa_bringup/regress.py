@@ -390,9 +390,7 @@ def _controller_stage(
                 if setpoint is None
                 else Setpoints(setpoint[0], setpoint[1], None, t - setpoint[2], setpoint[3])
             )
-            ds = (
-                None if state is None else DriveStates(state[0], state[1], t - state[2], state[3])
-            )
+            ds = None if state is None else DriveStates(state[0], state[1], t - state[2], state[3])
             cmd = ctrl.update(sp, ds, dt)
             st.add(t - t0, _ordered(m, "effort") or [], cmd.efforts)
     if st.n == 0:

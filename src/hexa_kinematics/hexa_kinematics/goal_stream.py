@@ -355,7 +355,5 @@ def _hermite(
         float(h00 * a + h10 * b + h01 * c + h11 * d)
         for a, b, c, d in zip(q0.tolist(), v0.tolist(), q1.tolist(), v1.tolist(), strict=True)
     )
-    rates = tuple(
-        float(b + s * (d - b)) for b, d in zip(v0.tolist(), v1.tolist(), strict=True)
-    )
+    rates = tuple(float(b + s * (d - b)) for b, d in zip(v0.tolist(), v1.tolist(), strict=True))
     return angles, rates
