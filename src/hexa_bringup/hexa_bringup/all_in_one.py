@@ -3,7 +3,8 @@
 ::
 
     all_in_one [--nodes ik_service,controller,hil_bridge,target_sim,recorder]
-               [--interface virtual] [--channel hexa] [--record-path DIR] [--ros-args ...]
+               [--interface virtual] [--channel hexa] [--record-path DIR] [--separate-loops]
+               [--ros-args ...]
 
 The nodes are the same classes their own executables run (``ik_service``, ``controller``,
 ``hil_bridge``, ``recorder``); ``target_sim`` is the simulated target (not a ROS node) on a thread
@@ -13,7 +14,11 @@ target must run here when the bus is virtual (the runner then uses
 frame). Over SocketCAN (``--interface socketcan --channel vcan0``) the target may run anywhere
 (``target_sim`` executable) or be a real board.
 
-How it runs (DESIGN.md section 4): each node has its own ``EventsExecutor``, driven with
+How it runs (DESIGN.md section 4): when hil_bridge and controller both run here, one thread
+drives the bridge, the controller and ik_service's setpoint stream in a fixed order every cycle
+(:class:`~hexa_bringup.host_cycle.HostCycle`: read → setpoint → update → write, as
+ros2_control does) instead of their own deadline threads; ``--separate-loops`` keeps each node's
+own threads and DDS between them. Each node has its own ``EventsExecutor``, driven with
 ``spin_once`` in a loop on a thread of its own (``spin_<node>``), so one node's callbacks never
 queue behind another's; ``EventsExecutor.spin()`` runs no callbacks here and
 ``MultiThreadedExecutor`` stalls with timers plus subscriptions, so neither is used. The
@@ -69,8 +74,12 @@ class Suite:
         target_command_timeout: float | None = None,
         ros_args: Sequence[str] | None = None,
         executor_per_node: bool = True,
+        host_cycle: bool = True,
     ) -> None:
         self.names = tuple(nodes)
+        #: one HostCycle thread for bridge + controller (+ ik_service), when both are here
+        self.use_host_cycle = host_cycle and {"hil_bridge", "controller"} <= set(self.names)
+        self.host_cycle: Any = None
         self.executor_per_node = executor_per_node
         for n in self.names:
             if n not in NODE_NAMES:
@@ -141,9 +150,10 @@ class Suite:
             from hexa_hil_bridge.hil_bridge_node import HilBridgeNode, _autostart
 
             node = HilBridgeNode(
+                external_cycle=self.use_host_cycle,
                 parameter_overrides=overrides(
                     "hil_bridge", {"interface": bus_interface, "channel": self.channel}
-                )
+                ),
             )
             self._add("hil_bridge", node)
             if not _autostart(node):
@@ -151,14 +161,20 @@ class Suite:
         if "controller" in self.names:
             from hexa_controller.controller_node import ControllerNode
 
-            self._add("controller", ControllerNode(parameter_overrides=overrides("controller")))
+            controller = ControllerNode(
+                external_loop=self.use_host_cycle, parameter_overrides=overrides("controller")
+            )
+            self._add("controller", controller)
         if "ik_service" in self.names:
             from hexa_kinematics.ik_service_node import IkServiceNode
 
             # Planning in a worker process: here it would share the GIL with every deadline
             # thread of the suite (planner_pool.py).
             ik_params = overrides("ik_service", {"plan_in_subprocess": True})
-            self._add("ik_service", IkServiceNode(parameter_overrides=ik_params))
+            self._add(
+                "ik_service",
+                IkServiceNode(external_loop=self.use_host_cycle, parameter_overrides=ik_params),
+            )
         if "recorder" in self.names:
             from hexa_hil_bridge.recorder_node import RecorderNode
 
@@ -166,6 +182,16 @@ class Suite:
             self.nodes["recorder"] = recorder
             # The recorder takes its messages itself (with their send times), on its own thread.
             self._start_spinner("recorder", recorder.spin, self._spinners_stopped)
+        if self.use_host_cycle:
+            from hexa_bringup.host_cycle import HostCycle, HostCycleError
+
+            try:
+                self.host_cycle = HostCycle(
+                    self.nodes["hil_bridge"], self.nodes["controller"], self.nodes.get("ik_service")
+                )
+            except HostCycleError as exc:
+                raise SuiteError(str(exc)) from exc
+            self.host_cycle.start()
         self._settle_process()
 
     @staticmethod
@@ -230,6 +256,9 @@ class Suite:
     def stop(self) -> None:
         import rclpy
 
+        if self.host_cycle is not None:
+            self.host_cycle.stop()  # first: no cycle may run into nodes being torn down
+            self.host_cycle = None
         self._stop_spinners.set()
         for thread in self._threads:
             thread.join(timeout=2.0)
@@ -273,6 +302,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     ap.add_argument("--channel", default="hexa", help="CAN channel (socketcan: vcan0, can0)")
     ap.add_argument("--record-path", help="also run the recorder, writing into this directory")
+    ap.add_argument(
+        "--separate-loops",
+        action="store_true",
+        help="each node runs its own deadline threads and they talk over DDS only (default: one "
+        "host cycle drives hil_bridge, controller and ik_service when they run here)",
+    )
     a = ap.parse_args(argv)
     try:
         nodes = parse_nodes(a.nodes)
@@ -281,7 +316,12 @@ def main(argv: Sequence[str] | None = None) -> int:
             nodes = tuple(dict.fromkeys((*nodes, "recorder")))
             params["recorder"] = {"path": a.record_path}
         suite = Suite(
-            nodes, interface=a.interface, channel=a.channel, params=params, ros_args=ros_args
+            nodes,
+            interface=a.interface,
+            channel=a.channel,
+            params=params,
+            ros_args=ros_args,
+            host_cycle=not a.separate_loops,
         )
     except SuiteError as exc:
         print(f"all_in_one: {exc}", file=sys.stderr)

@@ -147,8 +147,11 @@ def make_driver(steps: Sequence[Step]) -> Any:
 
 
 class Demo:
-    def __init__(self, out: Path, interface: str, channel: str, target: str) -> None:
+    def __init__(
+        self, out: Path, interface: str, channel: str, target: str, host_cycle: bool = True
+    ) -> None:
         self.out = out
+        self.host_cycle = host_cycle
         self.interface, self.channel, self.target = interface, channel, target
         self.steps = demo_scenario()
         self.bag_dir = out / "demo_bag"
@@ -200,6 +203,7 @@ class Demo:
             channel=self.channel,
             params=params,
             target_command_timeout=0.1,
+            host_cycle=self.host_cycle,
         )
         t_start = time.monotonic()
         driver = None
@@ -634,6 +638,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--interface", default=os.environ.get("CAN_INTERFACE") or "virtual")
     ap.add_argument("--channel", default=os.environ.get("CAN_CHANNEL") or "")
     ap.add_argument("--target", default=os.environ.get("TARGET") or "sim", choices=("sim", "none"))
+    ap.add_argument(
+        "--separate-loops",
+        action="store_true",
+        help="the nodes' own deadline threads, DDS between them (default: one host cycle)",
+    )
     a = ap.parse_args(argv)
     channel = a.channel or ("hexa_demo" if a.interface in ("virtual", "hexa_ipc") else "vcan0")
     if a.interface == "virtual" and a.target == "none":
@@ -641,7 +650,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     a.out.mkdir(parents=True, exist_ok=True)
-    demo = Demo(a.out, a.interface, channel, a.target)
+    demo = Demo(a.out, a.interface, channel, a.target, host_cycle=not a.separate_loops)
     print(
         f"demo: ik_service, controller, hil_bridge, recorder"
         f"{', target_sim' if a.target == 'sim' else ''} on {a.interface} {channel}; "

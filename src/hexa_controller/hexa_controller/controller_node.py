@@ -39,6 +39,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from std_srvs.srv import SetBool, Trigger
 
+from hexa_kinematics.deadline import run_at_rate
 from hexa_kinematics.gc_policy import quiet_gc
 from hexa_kinematics.joint_state_cdr import JointStateEncoder
 from hexa_kinematics.ros_main import run_node
@@ -132,8 +133,15 @@ def _ordered(msg: JointState, field: str) -> list[float] | None:
 
 
 class ControllerNode(Node):
-    def __init__(self, **kwargs: Any) -> None:
+    """The controller node. ``external_loop=True`` (the all-in-one runner's fused cycle,
+    :class:`~hexa_bringup.host_cycle.HostCycle`): no cycle thread and no subscriptions to the
+    setpoints and drive states; the outside cycle hands them over (:meth:`feed_setpoint`,
+    :meth:`feed_state`) and calls :meth:`step` at the controller's rate. The commands are
+    published either way."""
+
+    def __init__(self, *, external_loop: bool = False, **kwargs: Any) -> None:
         super().__init__("controller", **kwargs)
+        self.external_loop = external_loop
         defaults = ControllerConfig().as_ros_params()
         for name, value in defaults.items():
             self.declare_parameter(name, value, ParameterDescriptor(dynamic_typing=True))
@@ -181,10 +189,13 @@ class ControllerNode(Node):
         # regress replays them into the controller core at their log times).
         self.pub_requests = self.create_publisher(String, "/hexa/controller/requests", 20)
         self._decoder = JointStateDecoder(JOINT_NAMES)
-        self.create_subscription(
-            JointState, "/hexa/drive_setpoints", self._on_setpoint_raw, 10, raw=True
-        )
-        self.create_subscription(JointState, "/hexa/drive_states", self._on_state_raw, 10, raw=True)
+        if not external_loop:
+            self.create_subscription(
+                JointState, "/hexa/drive_setpoints", self._on_setpoint_raw, 10, raw=True
+            )
+            self.create_subscription(
+                JointState, "/hexa/drive_states", self._on_state_raw, 10, raw=True
+            )
         self.create_service(SetBool, "/hexa/controller/enable", self._srv_enable)
         self.create_service(Trigger, "/hexa/controller/estop", self._srv_estop)
         self.create_service(Trigger, "/hexa/controller/reset", self._srv_reset)
@@ -194,8 +205,11 @@ class ControllerNode(Node):
         self._cli_reset = self.create_client(Trigger, "/hexa/hil_bridge/reset")
         self.create_timer(float(self.get_parameter("diagnostics_period").value), self._diagnostics)
         self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._loop, name="controller_loop", daemon=True)
-        self._thread.start()
+        self._last_step: float | None = None  #: monotonic start of the previous cycle
+        self._thread: threading.Thread | None = None
+        if not external_loop:
+            self._thread = threading.Thread(target=self._loop, name="controller_loop", daemon=True)
+            self._thread.start()
 
     # ------------------------------------------------------------------ inputs (executor thread)
     def _deserialize(self, buf: bytes) -> JointState | None:
@@ -212,9 +226,15 @@ class ControllerNode(Node):
             if msg is not None:
                 self._on_setpoint(msg)
             return
-        stamp = _stamp_of(buf)  # little-endian CDR: decode() checked it
+        self.feed_setpoint(fast[0], fast[1], _stamp_of(buf))  # little-endian: decode() checked
+
+    def feed_setpoint(
+        self, positions: list[float], velocities: list[float] | None, stamp: float | None
+    ) -> None:
+        """The newest setpoint (rad, rad/s, JOINT_NAMES order; stamp s since the epoch or None),
+        received now."""
         with self.lock:
-            self._setpoint = (fast[0], fast[1], time.monotonic(), stamp)
+            self._setpoint = (positions, velocities, time.monotonic(), stamp)
 
     def _on_state_raw(self, buf: bytes) -> None:
         fast = self._decoder.decode(buf)
@@ -223,9 +243,15 @@ class ControllerNode(Node):
             if msg is not None:
                 self._on_state(msg)
             return
-        stamp = _stamp_of(buf)
+        self.feed_state(fast[0], fast[1], _stamp_of(buf))
+
+    def feed_state(
+        self, positions: list[float], velocities: list[float], stamp: float | None
+    ) -> None:
+        """The newest drive state (rad, rad/s, JOINT_NAMES order; stamp = its CAN receive time,
+        s since the epoch, or None), received now."""
         with self.lock:
-            self._state = (fast[0], fast[1], time.monotonic(), stamp)
+            self._state = (positions, velocities, time.monotonic(), stamp)
 
     def _on_setpoint(self, msg: JointState) -> None:
         """Reference path of a setpoint (any name order); the fast path must agree with it."""
@@ -254,29 +280,30 @@ class ControllerNode(Node):
     # ------------------------------------------------------------------ the loop
     def _loop(self) -> None:
         self.loop_scheduling = make_current_thread_realtime(LOOP_PRIORITY)
-        dt = 1.0 / self.config.rate_hz
-        deadline = time.monotonic()
-        last = None
-        while not self._stop.is_set():
-            deadline += dt
-            delay = deadline - time.monotonic()
-            if delay > 0:
-                time.sleep(delay)
-            elif delay < -dt:
-                self.overruns += 1
-                deadline = time.monotonic()
-            t0 = time.monotonic()
-            step = dt if last is None else t0 - last
-            if last is not None:
-                self.periods.append(t0 - last)
-            last = t0
-            try:
-                self._cycle(t0, step)
-            except Exception as exc:  # noqa: BLE001 - the loop must never die
-                self.get_logger().error(f"control cycle failed: {exc!r}", throttle_duration_sec=1.0)
-            self.exec_times.append(time.monotonic() - t0)
+        run_at_rate(self.config.rate_hz, self._stop, self.step, self._count_overrun)
 
-    def _cycle(self, now: float, dt: float) -> None:
+    def _count_overrun(self, missed: int) -> None:
+        self.overruns += 1  # one per skip ahead, however many periods it skipped
+
+    def step(self, t0: float) -> list[float] | None:
+        """One control cycle starting at ``t0`` (monotonic s): publish and return the efforts
+        (N·m, JOINT_NAMES order; zeros unless ENABLED). The period and execution time count
+        into the diagnostics. Never raises: a failed cycle is logged, publishes nothing and
+        returns None (the bridge's last command then ages out)."""
+        last = self._last_step
+        step = 1.0 / self.config.rate_hz if last is None else t0 - last
+        if last is not None:
+            self.periods.append(t0 - last)
+        self._last_step = t0
+        efforts = None
+        try:
+            efforts = self._cycle(t0, step)
+        except Exception as exc:  # noqa: BLE001 - the loop must never die
+            self.get_logger().error(f"control cycle failed: {exc!r}", throttle_duration_sec=1.0)
+        self.exec_times.append(time.monotonic() - t0)
+        return efforts
+
+    def _cycle(self, now: float, dt: float) -> list[float]:
         with self.lock:
             sp, st = self._setpoint, self._state
             setpoints = None if sp is None else Setpoints(sp[0], sp[1], None, now - sp[2], sp[3])
@@ -299,6 +326,7 @@ class ControllerNode(Node):
         # Serialized directly: building a JointState and reading the ROS clock each cycle costs
         # more than the control law. Stamp: system time (this node uses no sim time).
         self.pub.publish(self._encoder.encode(time.time_ns(), (), (), efforts))
+        return efforts
 
     # ------------------------------------------------------------------ services
     def _call_bridge(self, client: Any, request: Any, then: Any = None) -> None:
@@ -386,6 +414,8 @@ class ControllerNode(Node):
             "rejected_inputs": self.rejected_inputs,
             "nonzero_while_disabled": self.nonzero_while_disabled,
             "loop_scheduling": self.loop_scheduling,
+            # who runs the cycle: this node's own thread, or the all-in-one runner's host cycle
+            "loop": "host_cycle" if self.external_loop else "controller_loop",
         }
         if cmd is not None:
             for name, fe in zip(JOINT_NAMES, cmd.following_error, strict=True):
@@ -401,7 +431,8 @@ class ControllerNode(Node):
 
     def shutdown(self) -> None:
         self._stop.set()
-        self._thread.join(timeout=2.0)
+        if self._thread is not None:
+            self._thread.join(timeout=2.0)
 
 
 def _make_node() -> ControllerNode:

@@ -4,6 +4,10 @@ Two threads: python-can's Notifier receives frames and hands them to the core (a
 set goes straight to ``on_state``, for the lowest latency), and a cycle thread sleeping to absolute
 deadlines sends the core's frames every cycle (DESIGN.md §4: rclpy timers drop ticks). One lock
 serialises every call into the core. The ``hil_bridge`` node is this plus ROS topics.
+
+``start(threads=False)`` starts neither thread: an outside cycle (the all-in-one runner's
+:class:`~hexa_bringup.host_cycle.HostCycle`, ros2_control style) then calls :meth:`read` (take
+every frame waiting on the bus) and :meth:`write` (one cycle of the core) itself, in its order.
 """
 
 from __future__ import annotations
@@ -13,6 +17,8 @@ import time
 from collections.abc import Callable
 
 import can
+
+from hexa_kinematics.deadline import run_at_rate
 
 from .bridge_core import BridgeCore, DriveState
 
@@ -54,12 +60,18 @@ class BridgeRunner:
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self._notifier: can.Notifier | None = None
+        self._last_cycle: float | None = None
 
-    def start(self) -> None:
+    def start(self, threads: bool = True) -> None:
+        """Activate the core; with ``threads``, start receiving and cycling on threads of its own
+        (else the caller calls :meth:`read` and :meth:`write` every cycle)."""
         with self.lock:
             self.core.activate()
-        self._notifier = can.Notifier(self.bus, [self._on_message], timeout=0.05)
         self._stop.clear()
+        self._last_cycle = None
+        if not threads:
+            return
+        self._notifier = can.Notifier(self.bus, [self._on_message], timeout=0.05)
         self._thread = threading.Thread(target=self._loop, name="hil_bridge_cycle", daemon=True)
         self._thread.start()
 
@@ -81,29 +93,41 @@ class BridgeRunner:
         return self._thread is not None and self._thread.is_alive()
 
     def _loop(self) -> None:
-        period = 1.0 / self.core.config.cycle_hz
-        deadline = time.monotonic()
-        last = None
-        while not self._stop.is_set():
-            deadline += period
-            delay = deadline - time.monotonic()
-            if delay > 0:
-                time.sleep(delay)
-            elif delay < -period:
-                self.loop_overruns += 1
-                deadline = time.monotonic()  # too late: skip ahead rather than burst
-            now = time.monotonic()
-            if last is not None and len(self.periods) < 200_000:
-                self.periods.append(now - last)
-            last = now
+        run_at_rate(self.core.config.cycle_hz, self._stop, self._cycle, self._count_overrun)
+
+    def _count_overrun(self, missed: int) -> None:
+        self.loop_overruns += 1  # too late: skipped ahead rather than burst
+
+    def _cycle(self, now: float) -> None:
+        last = self._last_cycle
+        if last is not None and len(self.periods) < 200_000:
+            self.periods.append(now - last)
+        self._last_cycle = now
+        self.write(now)
+
+    def read(self, max_frames: int = 1000) -> int:
+        """Take every frame already waiting on the bus (no wait), as the Notifier would; returns
+        how many. ``max_frames`` bounds one call (a flooded bus cannot hold the cycle)."""
+        n = 0
+        recv = self.bus.recv
+        while n < max_frames:
+            msg = recv(0.0)
+            if msg is None:
+                break
+            self._on_message(msg)
+            n += 1
+        return n
+
+    def write(self, now: float) -> None:
+        """One cycle of the core at ``now``: send its frames, pass on the bus state."""
+        with self.lock:
+            frames = self.core.cycle(now)
+        self._send(frames)
+        state = getattr(self.bus, "state", None)
+        name = getattr(state, "name", "ACTIVE")
+        if name != "ACTIVE":
             with self.lock:
-                frames = self.core.cycle(now)
-            self._send(frames)
-            state = getattr(self.bus, "state", None)
-            name = getattr(state, "name", "ACTIVE")
-            if name != "ACTIVE":
-                with self.lock:
-                    self.core.on_bus_state(name)
+                self.core.on_bus_state(name)
 
     def _send(self, frames: list[tuple[int, bytes]]) -> None:
         for arb, data in frames:

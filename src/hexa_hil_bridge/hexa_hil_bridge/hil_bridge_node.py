@@ -20,6 +20,7 @@ import math
 import sys
 import threading
 import time
+from collections.abc import Callable
 from typing import Any
 
 import can
@@ -73,10 +74,20 @@ def _stamp(t: float) -> Time:
 
 
 class HilBridgeNode(LifecycleNode):
-    """Lifecycle node around :class:`BridgeCore`."""
+    """Lifecycle node around :class:`BridgeCore`.
 
-    def __init__(self, **kwargs: Any) -> None:
+    ``external_cycle=True`` (the all-in-one runner's fused cycle,
+    :class:`~hexa_bringup.host_cycle.HostCycle`): the node starts no receive or cycle thread and
+    does not subscribe ``/hexa/drive_commands``; the outside cycle calls ``runner.read()``,
+    :meth:`apply_command` and ``runner.write()``, and gets each drive state through
+    :attr:`state_hook` (it is still published).
+    """
+
+    def __init__(self, *, external_cycle: bool = False, **kwargs: Any) -> None:
         super().__init__("hil_bridge", **kwargs)
+        self.external_cycle = external_cycle
+        #: called with (state, CAN time, its CDR bytes) after each /hexa/drive_states publish
+        self.state_hook: Callable[[DriveState, float, bytes], None] | None = None
         for name, (default, description) in PARAMETERS.items():
             self.declare_parameter(name, default, ParameterDescriptor(description=description))
         self._lock = threading.Lock()  # every call into the core, here and in the runner
@@ -143,10 +154,6 @@ class HilBridgeNode(LifecycleNode):
         # (entity, its destroy_* method): destroyed on cleanup, so configure can run again.
         self._entities = [
             (
-                self.create_subscription(JointState, "/hexa/drive_commands", self._on_command, 10),
-                self.destroy_subscription,
-            ),
-            (
                 self.create_service(SetBool, "/hexa/hil_bridge/enable", self._srv_enable),
                 self.destroy_service,
             ),
@@ -163,8 +170,12 @@ class HilBridgeNode(LifecycleNode):
                 self.destroy_timer,
             ),
         ]
+        if not self.external_cycle:  # else the outside cycle hands the commands over
+            sub = self.create_subscription(JointState, "/hexa/drive_commands", self._on_command, 10)
+            self._entities.append((sub, self.destroy_subscription))
         self.get_logger().info(
             f"configured: {param['interface']}:{param['channel']} at {config.cycle_hz:g} Hz"
+            + (" (cycled by the host cycle)" if self.external_cycle else "")
         )
         return TransitionCallbackReturn.SUCCESS
 
@@ -177,7 +188,7 @@ class HilBridgeNode(LifecycleNode):
             on_frame=self._on_frame if (self._publish_frames or self.recorder) else None,
             lock=self._lock,
         )
-        self.runner.start()
+        self.runner.start(threads=not self.external_cycle)
         return super().on_activate(state)
 
     def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
@@ -226,6 +237,9 @@ class HilBridgeNode(LifecycleNode):
                 int(can_time * 1e9), state.positions, state.velocities, state.efforts
             )
             self._pub_state.publish(data)
+            hook = self.state_hook
+            if hook is not None:
+                hook(state, can_time, data)
 
     def _on_frame(self, msg: can.Message, rx: bool) -> None:
         """Runner's CAN threads: every frame to /hexa/can/rx|tx and/or into the recording."""
@@ -299,6 +313,14 @@ class HilBridgeNode(LifecycleNode):
             self.get_logger().warning(
                 f"/hexa/drive_commands rejected: {exc}", throttle_duration_sec=1.0
             )
+            return
+        self.apply_command(efforts)
+
+    def apply_command(self, efforts: list[float]) -> None:
+        """Efforts (N·m, JOINT_NAMES order) to send from now on; a bad one is logged and
+        counted (the core keeps the previous command, which then ages out)."""
+        core = self.core
+        if core is None:
             return
         try:
             with self._lock:

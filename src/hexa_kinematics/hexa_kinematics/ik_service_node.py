@@ -48,10 +48,11 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from hexa_msgs_py.srv import SolveFK, SolveIK
 
+from .deadline import run_at_rate
 from .errors import KinematicsError
 from .forward import forward, forward_all
 from .geometry import JOINT_NAMES, Geometry, default_geometry_path
-from .goal_stream import FRAME, GoalStatusCode, GoalStream, Waypoint
+from .goal_stream import FRAME, GoalStatusCode, GoalStream, Setpoint, Waypoint
 from .inverse import inverse
 from .jacobian import condition_number
 from .joint_state_cdr import JointStateEncoder
@@ -112,8 +113,14 @@ def _stamp_s(stamp: Any) -> float:
 
 
 class IkServiceNode(Node):
-    def __init__(self, **kwargs: Any) -> None:
+    """The ik_service node. ``external_loop=True`` (the all-in-one runner's fused cycle,
+    :class:`~hexa_bringup.host_cycle.HostCycle`): no streaming thread and no drive-state
+    subscription; the outside cycle calls :meth:`step` at ``control_rate`` and hands the drive
+    states over (:meth:`feed_drive_states`). The setpoints are published either way."""
+
+    def __init__(self, *, external_loop: bool = False, **kwargs: Any) -> None:
         super().__init__("ik_service", **kwargs)
+        self.external_loop = external_loop
         for name, (default, description) in PARAMETERS.items():
             self.declare_parameter(name, default, ParameterDescriptor(description=description))
         self.geometry, self.limits, self.rate = self._read_config()
@@ -147,9 +154,10 @@ class IkServiceNode(Node):
         self.create_subscription(Path, "/hexa/goal_path", self._on_goal_path, 20)
         self.create_subscription(Path, "/hexa/goal_trajectory", self._on_goal_trajectory, 20)
         # Raw: deserialized only for the states that are used (platform_pose_rate).
-        self.create_subscription(
-            JointState, "/hexa/drive_states", self._on_drive_states_raw, 10, raw=True
-        )
+        if not external_loop:
+            self.create_subscription(
+                JointState, "/hexa/drive_states", self.feed_drive_states, 10, raw=True
+            )
         self.create_timer(float(self.get_parameter("diagnostics_period").value), self._diagnostics)
         pose_rate = float(self.get_parameter("platform_pose_rate").value)
         if not pose_rate >= 0.0:
@@ -160,8 +168,11 @@ class IkServiceNode(Node):
         if marker_rate > 0:
             self.create_timer(1.0 / marker_rate, self._markers)
         self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._stream_loop, name="ik_stream", daemon=True)
-        self._thread.start()
+        self._last_step: float | None = None
+        self._thread: threading.Thread | None = None
+        if not external_loop:
+            self._thread = threading.Thread(target=self._stream_loop, name="ik_stream", daemon=True)
+            self._thread.start()
 
     @property
     def counts(self) -> dict[str, int]:
@@ -189,29 +200,28 @@ class IkServiceNode(Node):
 
     # ------------------------------------------------------------------ streaming thread
     def _stream_loop(self) -> None:
-        dt = 1.0 / self.rate
-        deadline = time.monotonic()
-        last = None
-        while not self._stop.is_set():
-            deadline += dt
-            delay = deadline - time.monotonic()
-            if delay > 0:
-                time.sleep(delay)
-            elif delay < -dt:
-                missed = int(-delay / dt)
-                self.missed_ticks += missed
-                deadline += missed * dt
-            now = time.monotonic()
-            wall_ns = time.time_ns()  # read with `now`: the stamp is the time the setpoint is for
-            if last is not None and len(self.periods) < 100_000:
-                self.periods.append(now - last)
-            last = now
-            try:
-                self._tick(now, wall_ns)
-            except Exception as exc:  # noqa: BLE001 - the stream must never die
-                self.get_logger().error(f"setpoint tick failed: {exc!r}", throttle_duration_sec=1.0)
+        # wall time read with `now`: the stamp is the time the setpoint is for
+        run_at_rate(self.rate, self._stop, lambda now: self.step(now, time.time_ns()),
+                    self._count_missed)  # fmt: skip
 
-    def _tick(self, now: float, wall_ns: int | None = None) -> None:
+    def _count_missed(self, missed: int) -> None:
+        self.missed_ticks += missed
+
+    def step(self, now: float, wall_ns: int) -> Setpoint | None:
+        """One streaming tick at ``now`` (monotonic s; ``wall_ns`` the system time of the same
+        instant): publish the setpoint and the goal events, and return the setpoint. The period
+        counts into the diagnostics. Never raises: a failed tick is logged and returns None."""
+        last = self._last_step
+        if last is not None and len(self.periods) < 100_000:
+            self.periods.append(now - last)
+        self._last_step = now
+        try:
+            return self._tick(now, wall_ns)
+        except Exception as exc:  # noqa: BLE001 - the stream must never die
+            self.get_logger().error(f"setpoint tick failed: {exc!r}", throttle_duration_sec=1.0)
+            return None
+
+    def _tick(self, now: float, wall_ns: int | None = None) -> Setpoint:
         sp = self.stream.tick(now)
         # Stamp: the system time (this node uses no sim time) of `now`, the instant the setpoint
         # is sampled for; the controller aligns it with the feedback's stamp. Published as CDR
@@ -219,6 +229,7 @@ class IkServiceNode(Node):
         ns = time.time_ns() if wall_ns is None else wall_ns
         self.pub_sp.publish(self._setpoint_encoder.encode(ns, sp.angles, sp.velocity))
         self._publish_events(sp.events)
+        return sp
 
     # ------------------------------------------------------------------ goals
     def _publish_events(self, events: Any) -> None:
@@ -307,7 +318,8 @@ class IkServiceNode(Node):
         return res
 
     # ------------------------------------------------------------------ state estimation
-    def _on_drive_states_raw(self, data: bytes) -> None:
+    def feed_drive_states(self, data: bytes) -> None:
+        """A /hexa/drive_states message (CDR bytes); FK at ``platform_pose_rate``."""
         if self._pose_period > 0.0:
             now = time.monotonic()
             if now < self._next_pose:
@@ -411,7 +423,8 @@ class IkServiceNode(Node):
 
     def shutdown(self) -> None:
         self._stop.set()
-        self._thread.join(timeout=2.0)
+        if self._thread is not None:
+            self._thread.join(timeout=2.0)
         if self.planner_pool is not None:
             self.planner_pool.close()
 

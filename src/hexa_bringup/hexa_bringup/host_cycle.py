@@ -1,0 +1,126 @@
+"""``HostCycle``: one real-time thread for the bridge, the controller and the setpoint stream.
+
+Run on their own (separate processes, or ``all_in_one --separate-loops``), the three nodes each
+keep deadline threads of their own: the bridge's CAN receive (python-can Notifier) and cycle
+threads, the controller's loop, ik_service's setpoint stream; and the setpoints, drive states and
+commands pass between them over DDS, each through an executor callback. In one interpreter that
+is about eight wake-ups and GIL hand-overs per 2 ms cycle, and on this project's 2-core machines
+the feedback reached the controller tens of ms late (docs/performance.md, "Session 3" and "The
+host cycle").
+
+When all three are in one process, the all-in-one runner drives them from this one thread
+instead, the way ros2_control's controller manager runs read → update → write. Every cycle, in
+this order:
+
+1. **read**: every CAN frame already waiting (``BridgeRunner.read``). Each complete drive state
+   is published on ``/hexa/drive_states`` as before, and handed to the controller
+   (:meth:`ControllerNode.feed_state`) and to ik_service's FK (``feed_drive_states``);
+2. **setpoint**: ik_service's streaming tick (``IkServiceNode.step``), published on
+   ``/hexa/drive_setpoints`` and handed to the controller;
+3. **update**: the controller's cycle (:meth:`ControllerNode.step`), published on
+   ``/hexa/drive_commands`` and handed to the bridge (``HilBridgeNode.apply_command``);
+4. **write**: the bridge's cycle (``BridgeRunner.write``): heartbeat and command frames.
+
+The topics, services and diagnostics are the same as with separate loops, so recorders and users'
+nodes see no difference; what differs is that the three nodes do not subscribe those three
+topics from each other (a command published on ``/hexa/drive_commands`` by another node is not
+heard by this bridge). The thread asks for SCHED_FIFO (:mod:`hexa_controller.realtime`).
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from typing import Any
+
+from hexa_controller.realtime import make_current_thread_realtime
+from hexa_kinematics.deadline import run_at_rate
+
+LOOP_PRIORITY = 50  #: SCHED_FIFO priority of the cycle thread (as the controller's own loop)
+
+
+class HostCycleError(ValueError):
+    """The nodes cannot share one cycle (the message says why)."""
+
+
+class HostCycle:
+    """Drives ``bridge`` (HilBridgeNode), ``controller`` (ControllerNode) and ``ik``
+    (IkServiceNode) built with ``external_cycle`` / ``external_loop``; ``ik`` may be None
+    (setpoints then come from nowhere: the controller holds)."""
+
+    def __init__(self, bridge: Any, controller: Any, ik: Any = None) -> None:
+        rates = {"hil_bridge cycle_rate": bridge.get_parameter("cycle_rate").value}
+        rates["controller rate_hz"] = controller.config.rate_hz
+        if ik is not None:
+            rates["ik_service control_rate"] = ik.rate
+        if len({float(r) for r in rates.values()}) != 1:
+            listed = ", ".join(f"{k} = {v:g} Hz" for k, v in rates.items())
+            raise HostCycleError(
+                f"one host cycle needs equal rates, got {listed}; set them equal or run the "
+                "nodes' own loops (all_in_one --separate-loops)"
+            )
+        self.rate_hz = float(controller.config.rate_hz)
+        self.bridge, self.controller, self.ik = bridge, controller, ik
+        self.scheduling = "not started"  #: how the thread is scheduled (realtime.py's note)
+        self.overruns = 0  #: times the cycle fell more than one period behind and skipped ahead
+        self.frames_read = 0
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        bridge.state_hook = self._on_state
+
+    def start(self) -> None:
+        self._stop.clear()
+        self._thread = threading.Thread(target=self._loop, name="host_cycle", daemon=True)
+        self._thread.start()
+
+    def stop(self) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=2.0)
+            self._thread = None
+        self.bridge.state_hook = None
+
+    @property
+    def running(self) -> bool:
+        return self._thread is not None and self._thread.is_alive()
+
+    def _on_state(self, state: Any, can_time: float, data: bytes) -> None:
+        """A complete drive state, just published by the bridge (inside :meth:`step`'s read)."""
+        self.controller.feed_state(list(state.positions), list(state.velocities), can_time)
+        if self.ik is not None:
+            self.ik.feed_drive_states(data)
+
+    def step(self, now: float, wall_ns: int) -> None:
+        """One cycle at ``now`` (monotonic s; ``wall_ns`` the system time of the same instant)."""
+        runner = self.bridge.runner
+        if runner is not None:
+            self.frames_read += runner.read()
+        if self.ik is not None:
+            sp = self.ik.step(now, wall_ns)
+            if sp is not None:
+                self.controller.feed_setpoint(list(sp.angles), list(sp.velocity), wall_ns * 1e-9)
+        efforts = self.controller.step(now)
+        if efforts is not None:
+            self.bridge.apply_command(efforts)
+        if runner is not None:
+            runner.write(now)
+
+    def _loop(self) -> None:
+        self.scheduling = make_current_thread_realtime(LOOP_PRIORITY)
+        self.controller.loop_scheduling = self.scheduling
+        run_at_rate(self.rate_hz, self._stop, self._cycle, self._count_late)
+
+    def _count_late(self, missed: int) -> None:
+        """Skipped ahead ``missed`` periods: counted as each node counts its own."""
+        self.overruns += 1
+        self.controller.overruns += 1
+        if self.ik is not None:
+            self.ik.missed_ticks += missed
+
+    def _cycle(self, now: float) -> None:
+        try:
+            self.step(now, time.time_ns())
+        except Exception as exc:  # noqa: BLE001 - the cycle must never die
+            self.controller.get_logger().error(
+                f"host cycle failed: {exc!r}", throttle_duration_sec=1.0
+            )

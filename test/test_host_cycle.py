@@ -1,0 +1,194 @@
+"""The all-in-one runner's host cycle: one thread for bridge, controller and setpoint stream.
+
+Part 1 checks the cycle's order and hand-overs with stand-in nodes (pure logic). Part 2 runs the
+real ``all_in_one`` (hil_bridge, controller, ik_service, target_sim in one process) as a user
+would, and drives it from this process over DDS: the topics are still published at the rate,
+the controller says the host cycle runs it, and a goal is followed and reached.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+import time
+from pathlib import Path
+from types import SimpleNamespace
+from typing import Any
+
+import pytest
+
+from hexa_bringup.host_cycle import HostCycle, HostCycleError
+from hexa_kinematics import JOINT_NAMES
+
+DOMAIN_ID = 20 + (os.getpid() + 43) % 80
+
+# ------------------------------------------------------------------ part 1: order, hand-overs
+
+
+class _Param:
+    def __init__(self, value: float) -> None:
+        self.value = value
+
+
+class FakeBridge:
+    def __init__(self, log: list[str], rate: float = 500.0) -> None:
+        self.log, self.rate = log, rate
+        self.state_hook: Any = None
+        self.commands: list[list[float]] = []
+        bridge = self
+
+        class Runner:
+            def read(self) -> int:
+                bridge.log.append("read")
+                state = SimpleNamespace(positions=(1.0,) * 6, velocities=(0.5,) * 6)
+                bridge.state_hook(state, 123.25, b"cdr")
+                return 7
+
+            def write(self, now: float) -> None:
+                bridge.log.append("write")
+
+        self.runner = Runner()
+
+    def get_parameter(self, name: str) -> _Param:
+        assert name == "cycle_rate"
+        return _Param(self.rate)
+
+    def apply_command(self, efforts: list[float]) -> None:
+        self.log.append("apply_command")
+        self.commands.append(efforts)
+
+
+class FakeController:
+    def __init__(self, log: list[str], rate: float = 500.0, fail: bool = False) -> None:
+        self.log, self.fail = log, fail
+        self.config = SimpleNamespace(rate_hz=rate)
+        self.states: list[tuple[Any, ...]] = []
+        self.setpoints: list[tuple[Any, ...]] = []
+
+    def feed_state(self, q: list[float], v: list[float], stamp: float) -> None:
+        self.log.append("feed_state")
+        self.states.append((q, v, stamp))
+
+    def feed_setpoint(self, q: list[float], v: list[float], stamp: float) -> None:
+        self.log.append("feed_setpoint")
+        self.setpoints.append((q, v, stamp))
+
+    def step(self, now: float) -> list[float] | None:
+        self.log.append("step")
+        return None if self.fail else [0.25] * 6
+
+
+class FakeIk:
+    def __init__(self, log: list[str], rate: float = 500.0) -> None:
+        self.log, self.rate = log, rate
+        self.fed: list[bytes] = []
+
+    def feed_drive_states(self, data: bytes) -> None:
+        self.log.append("ik_feed")
+        self.fed.append(data)
+
+    def step(self, now: float, wall_ns: int) -> Any:
+        self.log.append("ik_step")
+        return SimpleNamespace(angles=(0.1,) * 6, velocity=(0.0,) * 6)
+
+
+def test_one_cycle_reads_then_setpoint_then_update_then_writes() -> None:
+    log: list[str] = []
+    bridge, ctrl, ik = FakeBridge(log), FakeController(log), FakeIk(log)
+    cycle = HostCycle(bridge, ctrl, ik)
+    cycle.step(10.0, 1_700_000_000_500_000_000)
+    assert log == [
+        "read", "feed_state", "ik_feed", "ik_step", "feed_setpoint", "step", "apply_command",
+        "write",
+    ]  # fmt: skip
+    assert ctrl.states == [([1.0] * 6, [0.5] * 6, 123.25)]  # the CAN time is the stamp
+    assert ik.fed == [b"cdr"]  # ik's FK gets the very bytes the bridge published
+    q, v, stamp = ctrl.setpoints[0]
+    assert q == [0.1] * 6 and v == [0.0] * 6 and stamp == pytest.approx(1_700_000_000.5)
+    assert bridge.commands == [[0.25] * 6]
+    assert cycle.frames_read == 7
+    cycle.stop()
+    assert bridge.state_hook is None  # no hand-over once stopped
+
+
+def test_a_failed_controller_cycle_hands_no_command_to_the_bridge() -> None:
+    log: list[str] = []
+    bridge = FakeBridge(log)
+    cycle = HostCycle(bridge, FakeController(log, fail=True), None)
+    cycle.step(1.0, 1_000_000_000)
+    assert "apply_command" not in log and bridge.commands == []
+    assert log[-1] == "write"  # the bridge still cycles (heartbeat; the old command ages out)
+
+
+def test_unequal_rates_are_refused_with_the_rates_named() -> None:
+    log: list[str] = []
+    with pytest.raises(HostCycleError, match=r"controller rate_hz = 250 Hz.*--separate-loops"):
+        HostCycle(FakeBridge(log), FakeController(log, rate=250.0), FakeIk(log))
+
+
+# ------------------------------------------------------------------ part 2: the real suite
+
+
+def test_all_in_one_runs_the_suite_on_the_host_cycle(tmp_path: Path) -> None:
+    from actionlib_msgs.msg import GoalStatus
+    from diagnostic_msgs.msg import DiagnosticArray
+    from geometry_msgs.msg import PoseStamped
+    from rosproc import session
+    from sensor_msgs.msg import JointState
+    from std_srvs.srv import SetBool
+
+    cmd = [sys.executable, "-m", "hexa_bringup.all_in_one", "--channel", f"hc_{os.getpid()}",
+           # relaxed supervision for 2 shared cores, as in the other system tests
+           "--ros-args", "-p", "diagnostics_period:=0.2", "-p", "feedback_max_age:=0.05",
+           "-p", "feedback_stale_cycles:=25"]  # fmt: skip
+    with session(tmp_path, {"all_in_one": cmd}, DOMAIN_ID, "host_cycle_test") as c:
+        node = c.node
+        counts = {"states": 0, "setpoints": 0, "commands": 0}
+        diag: dict[str, dict[str, str]] = {}
+        status: list[GoalStatus] = []
+
+        def counter(key: str) -> Any:
+            return lambda _m: counts.__setitem__(key, counts[key] + 1)
+
+        def on_diag(msg: DiagnosticArray) -> None:
+            for s in msg.status:
+                diag[s.name] = {kv.key: kv.value for kv in s.values}
+
+        node.create_subscription(JointState, "/hexa/drive_states", counter("states"), 100)
+        node.create_subscription(JointState, "/hexa/drive_setpoints", counter("setpoints"), 100)
+        node.create_subscription(JointState, "/hexa/drive_commands", counter("commands"), 100)
+        node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, 20)
+        node.create_subscription(GoalStatus, "/hexa/goal_status", status.append, 50)
+        pub = node.create_publisher(PoseStamped, "/hexa/goal_pose", 10)
+        c.wait(lambda: "loop" in diag.get("hexa/controller", {}), "controller diagnostics", 60)
+        assert diag["hexa/controller"]["loop"] == "host_cycle"
+
+        # All three streams are still published, at the cycle's rate (500 Hz; 1 s window).
+        c.wait(lambda: min(counts.values()) > 0, "the three streams")
+        for k in counts:
+            counts[k] = 0
+        t0 = time.monotonic()
+        c.spin(1.0)
+        rates = {k: v / (time.monotonic() - t0) for k, v in counts.items()}
+        assert all(r > 300 for r in rates.values()), rates
+
+        res = c.call(SetBool, "/hexa/controller/enable", SetBool.Request(data=True))
+        assert res.success, res.message
+        c.wait(lambda: diag.get("hexa/controller", {}).get("state") == "ENABLED", "ENABLED")
+        goal = PoseStamped()
+        goal.header.frame_id = "hexa_base"
+        goal.pose.position.z = 0.226  # 10 mm above the home height
+        goal.pose.orientation.w = 1.0
+        c.wait(lambda: pub.get_subscription_count() >= 1, "ik_service subscribed")
+        pub.publish(goal)
+        c.wait(
+            lambda: any(s.status == GoalStatus.SUCCEEDED for s in status),
+            "the goal reached",
+            detail=lambda: [(s.status, s.text) for s in status],
+        )
+        c.spin(0.5)  # a few diagnostics periods at the goal
+        d = diag["hexa/controller"]
+        assert d["state"] == "ENABLED", d
+        errs = [abs(float(d[f"following_error_{j}_mrad"])) for j in JOINT_NAMES]
+        assert all(math.isfinite(e) and e < 5.0 for e in errs), errs
