@@ -135,7 +135,7 @@ class Suite:
             register()
             bus_interface = INTERFACE
         if "target_sim" in self.names:
-            from hexa_hil_bridge.target_sim import TargetConfig, TargetSim
+            from hexa_hil_bridge.target_sim import REALTIME_PRIORITY, TargetConfig, TargetSim
 
             self._target_bus = can.Bus(interface=bus_interface, channel=self.channel)
             config = TargetConfig()
@@ -145,7 +145,7 @@ class Suite:
                 )
                 config = dataclasses.replace(config, firmware=fw)
             self.sim = TargetSim(self._target_bus, config)
-            self.sim.start()
+            self.sim.start(priority=REALTIME_PRIORITY)  # the simulated DSP keeps its cycle
         if "hil_bridge" in self.names:
             from hexa_hil_bridge.hil_bridge_node import HilBridgeNode, _autostart
 

@@ -24,7 +24,7 @@ this order:
 The topics, services and diagnostics are the same as with separate loops, so recorders and users'
 nodes see no difference; what differs is that the three nodes do not subscribe those three
 topics from each other (a command published on ``/hexa/drive_commands`` by another node is not
-heard by this bridge). The thread asks for SCHED_FIFO (:mod:`hexa_controller.realtime`).
+heard by this bridge). The thread asks for SCHED_FIFO (:mod:`hexa_kinematics.realtime`).
 """
 
 from __future__ import annotations
@@ -33,8 +33,8 @@ import threading
 import time
 from typing import Any
 
-from hexa_controller.realtime import make_current_thread_realtime
 from hexa_kinematics.deadline import run_at_rate
+from hexa_kinematics.realtime import make_current_thread_realtime
 
 LOOP_PRIORITY = 50  #: SCHED_FIFO priority of the cycle thread (as the controller's own loop)
 

@@ -177,8 +177,9 @@ def run_floor(rate: float, seconds: float) -> dict[str, Any]:
     wanting the GIL. What is left is the kernel's (and the hypervisor's) wake-up jitter."""
     import threading
 
+    from hexa_kinematics.realtime import make_current_thread_realtime
+
     from .controller_node import LOOP_PRIORITY
-    from .realtime import make_current_thread_realtime
 
     starts: list[float] = []
     note: list[str] = []

@@ -18,9 +18,9 @@ import pytest
 from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import JointState
 
-from hexa_controller import realtime
 from hexa_controller.controller_node import JOINT_NAMES, Samples, _ordered
 from hexa_controller.joint_state_cdr import JointStateDecoder
+from hexa_kinematics import realtime
 
 DECODER = JointStateDecoder(JOINT_NAMES)
 

@@ -33,6 +33,7 @@ from typing import Any
 
 import can
 
+from hexa_kinematics.realtime import make_current_thread_realtime
 from hexa_kinematics.yaml_config import check_mapping, read_yaml
 
 from . import protocol as p
@@ -48,6 +49,11 @@ _CAN_ERR_CNT = 0x200
 _CAN_ERR_CRTL_PASSIVE = 0x10 | 0x20  # RX_PASSIVE | TX_PASSIVE
 
 _TOP_KEYS = ("rate_hz", "initial_positions_deg", "plant", "firmware", "faults")
+
+
+#: SCHED_FIFO priority of the real-time thread (main(), the all-in-one runner): above the host's
+#: deadline threads (50), as the simulated DSP should keep its cycle better than the host
+REALTIME_PRIORITY = 60
 
 
 class TargetConfigError(ValueError):
@@ -162,6 +168,7 @@ class TargetSim:
         self._lock = threading.Lock()
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
+        self.scheduling = "not started"  #: how the real-time thread is scheduled (start())
         self._tec = self._rec = 0
         self._bus_off = False
 
@@ -236,12 +243,20 @@ class TargetSim:
 
     # ---------------------------------------------------------------- real time
 
-    def start(self) -> None:
-        """Run :meth:`step` at ``rate_hz`` on a thread of its own, from absolute deadlines."""
+    def start(self, priority: int = 0) -> None:
+        """Run :meth:`step` at ``rate_hz`` on a thread of its own, from absolute deadlines.
+
+        ``priority`` > 0: the thread asks for SCHED_FIFO at that priority
+        (:func:`hexa_kinematics.realtime.make_current_thread_realtime`; refused: normal
+        scheduling). A real DSP keeps its cycle to the microsecond; a simulated one that wakes
+        late reports the plant's state late, which the host sees as tracking error that is not
+        the controller's. How it came out: :attr:`scheduling`."""
         if self._thread is not None and self._thread.is_alive():
             raise RuntimeError("TargetSim is already running")
         self._stop.clear()
-        self._thread = threading.Thread(target=self._run, name="target_sim", daemon=True)
+        self._thread = threading.Thread(
+            target=self._run, args=(priority,), name="target_sim", daemon=True
+        )
         self._thread.start()
 
     def stop(self, timeout: float = 2.0) -> None:
@@ -255,7 +270,8 @@ class TargetSim:
     def running(self) -> bool:
         return self._thread is not None and self._thread.is_alive()
 
-    def _run(self) -> None:
+    def _run(self, priority: int = 0) -> None:
+        self.scheduling = make_current_thread_realtime(priority) if priority > 0 else "normal"
         try:
             self._loop()
         except Exception as exc:  # noqa: BLE001 - reported by main() and .error
@@ -321,6 +337,13 @@ def _parser() -> argparse.ArgumentParser:
     ap.add_argument("--rate", type=float, default=None, help="cycle rate in Hz (config: 500)")
     ap.add_argument("--config", type=Path, default=None, help="target_sim YAML (built-in defaults)")
     ap.add_argument("--duration", type=float, default=0.0, help="seconds; 0 = until SIGINT/TERM")
+    ap.add_argument(
+        "--realtime-priority",
+        type=int,
+        default=REALTIME_PRIORITY,
+        help=f"SCHED_FIFO priority of the cycle thread where permitted, 0 = normal scheduling "
+        f"(default {REALTIME_PRIORITY}: above the host's loops, as a DSP keeps its cycle)",
+    )
     fi = ap.add_argument_group("fault injection (override the config's faults: section)")
     fi.add_argument("--rx-drop", type=float, help="fraction of received frames dropped")
     fi.add_argument("--tx-drop", type=float, help="fraction of sent frames dropped")
@@ -387,7 +410,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     previous = {s: signal.signal(s, _on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     sim = TargetSim(bus, config)
     try:
-        sim.start()
+        sim.start(priority=args.realtime_priority)
         end = time.monotonic() + args.duration if args.duration > 0 else math.inf
         while sim.running and not done.is_set():
             remaining = end - time.monotonic()
@@ -399,7 +422,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         bus.shutdown()
         for s, handler in previous.items():
             signal.signal(s, handler)
-    print(f"{sim.summary()}; {sim.stats.summary()}", flush=True)
+    print(f"{sim.summary()}; {sim.stats.summary()}; {sim.scheduling}", flush=True)
     return 0 if sim.error is None else 1
 
 

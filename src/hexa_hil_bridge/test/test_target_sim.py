@@ -245,3 +245,28 @@ def test_console_script_stops_cleanly_on_sigterm():
             proc.communicate()
     assert proc.returncode == 0, err
     assert "target_sim:" in out and "frames sent" in out
+
+
+@pytest.mark.parametrize("priority", [0, 60])
+def test_real_time_thread_scheduling_is_asked_for_and_reported(buses, priority):
+    """start(priority) asks for SCHED_FIFO in the thread itself; where it is refused (no
+    CAP_SYS_NICE), the note says so and the target still runs."""
+    target_bus, _ = buses
+    sim = TargetSim(target_bus)
+    assert sim.scheduling == "not started"
+    sim.start(priority=priority)
+    try:
+        end = time.monotonic() + 2.0
+        while sim.stats.cycles < 5 and time.monotonic() < end:
+            time.sleep(0.01)
+        policy = os.sched_getscheduler(sim._thread.native_id)  # type: ignore[union-attr]
+    finally:
+        sim.stop()
+    assert sim.stats.cycles >= 5 and sim.error is None
+    if priority == 0:
+        assert sim.scheduling == "normal" and policy == os.SCHED_OTHER
+    elif sim.scheduling == f"SCHED_FIFO {priority}":
+        assert policy == os.SCHED_FIFO
+    else:  # refused here (or turned off by HEXA_CONTROLLER_REALTIME=0): said, normal scheduling
+        assert sim.scheduling.startswith("normal scheduling: SCHED_FIFO"), sim.scheduling
+        assert policy == os.SCHED_OTHER

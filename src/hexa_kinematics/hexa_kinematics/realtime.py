@@ -1,15 +1,17 @@
-"""Scheduling of the controller's threads (Linux): real-time priority where permitted.
+"""Scheduling of the suite's deadline threads (Linux): real-time priority where permitted.
 
-The cycle thread of the controller sleeps to absolute deadlines. Two things make it wake late
-that no Python code can fix: the kernel's scheduler (another process on the core runs first)
-and, for normal threads, the 50 µs timer slack the kernel may add to every sleep. A SCHED_FIFO
-thread preempts every normal thread on wake-up and sleeps without slack. (The third, waiting
-for the GIL, is the node's business: see controller_node.)
+Used by the controller's cycle thread, the all-in-one host cycle (hexa_bringup.host_cycle) and
+the simulated target's thread (hexa_hil_bridge.target_sim). Each sleeps to absolute deadlines.
+Two things make it wake late that no Python code can fix: the kernel's scheduler (another
+process on the core runs first) and, for normal threads, the 50 µs timer slack the kernel may
+add to every sleep. A SCHED_FIFO thread preempts every normal thread on wake-up and sleeps
+without slack. (The third, waiting for the GIL, is the caller's business: see controller_node
+and host_cycle.)
 
 :func:`make_current_thread_realtime` asks for SCHED_FIFO for the calling thread. Where that is
 not permitted (no CAP_SYS_NICE and RLIMIT_RTPRIO 0, or not Linux) it falls back silently to the
 normal scheduler with a timer slack of 1 ns, and says so in the returned note (the node puts it
-on /diagnostics). ``HEXA_CONTROLLER_REALTIME=0`` in the environment turns the request off.
+on /diagnostics). ``HEXA_CONTROLLER_REALTIME=0`` in the environment turns every such request off.
 
 Measured and not adopted (docs/performance.md): SCHED_FIFO for the executor thread too, and both
 threads pinned to one CPU — no gain over the cycle thread alone within the noise, and with
