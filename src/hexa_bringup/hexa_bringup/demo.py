@@ -192,6 +192,12 @@ class Demo:
                 "record": True,
                 "record_path": str(self.bag_dir),
                 "diagnostics_period": 0.5,
+                # Target silent: 25 cycles (50 ms; the node's default is 5 = 10 ms). The
+                # simulated target shares this interpreter and a 2-core virtual machine: once
+                # in 5-10 runs its frames paused for 20-25 ms (no GIL holder to blame was found:
+                # the whole VM, it seems), which at 5 or 10 cycles latched TARGET_SILENT and
+                # stopped the demo. A real board keeps the default.
+                "silent_cycles": 25,
             },
         }
         # The simulated target's command watchdog: 20 ms on the real firmware; here the whole
