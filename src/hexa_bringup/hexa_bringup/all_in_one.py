@@ -137,7 +137,12 @@ class Suite:
         if "target_sim" in self.names:
             from hexa_hil_bridge.target_sim import REALTIME_PRIORITY, TargetConfig, TargetSim
 
-            self._target_bus = can.Bus(interface=bus_interface, channel=self.channel)
+            # preserve_timestamps on a virtual bus: each target frame carries the time of the
+            # cycle it belongs to, as on the wire from a DSP that keeps its cycle (target_sim).
+            extra: dict[str, Any] = (
+                {"preserve_timestamps": True} if self.interface == "virtual" else {}
+            )
+            self._target_bus = can.Bus(interface=bus_interface, channel=self.channel, **extra)
             config = TargetConfig()
             if self.target_command_timeout is not None:
                 fw = dataclasses.replace(

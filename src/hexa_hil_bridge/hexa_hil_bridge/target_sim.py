@@ -7,9 +7,16 @@
   replays call it directly: deterministic for a given configuration and seed.
 * real time: :meth:`TargetSim.start` / :meth:`TargetSim.stop` run the same step on a thread of
   its own, from absolute deadlines ``t0 + k/rate`` (``time.monotonic()``, sleep to the deadline;
-  no rclpy here, DESIGN.md section 4). A step that starts more than one period late skips the
-  missed deadlines (counted in :attr:`PeriodStats.missed`) instead of running a burst; simulated
-  time advances one ``dt`` per step, so it lags wall time by the missed cycles.
+  no rclpy here, DESIGN.md section 4). Each cycle k has its time on the wall clock, and it
+  stands in for a DSP that keeps its cycle: it takes only the host frames stamped at or before
+  that time (later ones wait for their cycle), and it sends its frames stamped with that time
+  (on a bus that keeps the sender's stamps, e.g. python-can virtual with
+  ``preserve_timestamps=True``, as the all-in-one runner opens it). When the thread wakes late
+  (this interpreter's GIL, the machine), it catches up: the missed cycles run back to back, so
+  simulated time stays locked to wall time and the plant moves on with the commands it had,
+  as a real board's would. Only beyond ``catch_up_cycles`` (default 25 = 50 ms) does it skip
+  the missed deadlines instead (counted in :attr:`PeriodStats.missed`; simulated time then lags
+  wall time).
 
 Console script ``target_sim`` (``ros2 run hexa_hil_bridge target_sim``): see :func:`main`.
 Configuration: ``config/target_sim.yaml`` (plain YAML, not ROS parameters; this is not a node).
@@ -117,7 +124,8 @@ class PeriodStats:
     """Real-time loop statistics: lateness of each step's start behind its deadline [s]."""
 
     cycles: int = 0
-    missed: int = 0  # deadlines skipped because a step started more than a period late
+    missed: int = 0  # deadlines skipped: a step started more than catch_up_cycles periods late
+    caught_up: int = 0  # cycles run more than one period late, back to back (catching up)
     max_step_time: float = 0.0  # longest step() [s]
     lateness: deque[float] = field(default_factory=lambda: deque(maxlen=100_000))
 
@@ -133,7 +141,7 @@ class PeriodStats:
         worst = max(self.lateness) if self.lateness else 0.0
         return (
             f"lateness p50 {self.percentile(50) * 1e3:.3f} ms, p99 {self.percentile(99) * 1e3:.3f}"
-            f" ms, max {worst * 1e3:.3f} ms, missed {self.missed}, "
+            f" ms, max {worst * 1e3:.3f} ms, caught up {self.caught_up}, missed {self.missed}, "
             f"longest step {self.max_step_time * 1e6:.0f} us"
         )
 
@@ -147,7 +155,13 @@ class TargetSim:
         config: TargetConfig | None = None,
         *,
         send_timeout: float = 0.0005,
+        catch_up_cycles: int = 25,
     ) -> None:
+        if not (isinstance(catch_up_cycles, int) and 0 <= catch_up_cycles <= 10_000):
+            raise TargetConfigError(
+                f"catch_up_cycles must be an integer in 0..10000, got {catch_up_cycles!r}"
+            )
+        self.catch_up_cycles = catch_up_cycles
         self.bus = bus
         self.config = config if config is not None else TargetConfig()
         c = self.config
@@ -171,13 +185,19 @@ class TargetSim:
         self.scheduling = "not started"  #: how the real-time thread is scheduled (start())
         self._tec = self._rec = 0
         self._bus_off = False
+        self._pending: deque[can.Message] = deque()  #: received, stamped after this cycle
+        self._t0 = 0.0  #: monotonic start of the real-time loop (cycle 0)
 
     # ---------------------------------------------------------------- lockstep
 
-    def step(self) -> None:
-        """Drain received frames (non-blocking), run one cycle, send the cycle's frames."""
+    def step(self, cycle_time: float | None = None) -> None:
+        """Drain received frames (non-blocking), run one cycle, send the cycle's frames.
+
+        ``cycle_time`` (s since the epoch; the real-time loop gives each cycle's): only frames
+        stamped at or before it are taken now, later ones wait for their cycle; the cycle's
+        frames go out stamped with it. None (lockstep): every frame received so far is taken."""
         with self._lock:
-            fw, bus = self.firmware, self.bus
+            fw, bus, pending = self.firmware, self.bus, self._pending
             while True:
                 try:
                     msg = bus.recv(timeout=0.0)
@@ -186,6 +206,11 @@ class TargetSim:
                     break
                 if msg is None:
                     break
+                pending.append(msg)
+            while pending:
+                if cycle_time is not None and pending[0].timestamp > cycle_time:
+                    break
+                msg = pending.popleft()
                 if msg.is_error_frame:
                     self._error_frame(msg)
                     continue
@@ -199,11 +224,11 @@ class TargetSim:
             if fw.cycle % 20 == 0:
                 self._poll_bus_state()
             for arbitration_id, data in fw.step():
+                out = can.Message(arbitration_id=arbitration_id, data=data, is_extended_id=False)
+                if cycle_time is not None:
+                    out.timestamp = cycle_time
                 try:
-                    bus.send(
-                        can.Message(arbitration_id=arbitration_id, data=data, is_extended_id=False),
-                        timeout=self.send_timeout,
-                    )
+                    bus.send(out, timeout=self.send_timeout)
                     self.frames_sent += 1
                 except can.CanError:
                     self.send_errors += 1
@@ -280,7 +305,8 @@ class TargetSim:
 
     def _loop(self) -> None:
         period, stats, stop = self.period, self.stats, self._stop
-        t0 = time.monotonic()
+        t0 = self._t0 = time.monotonic()
+        wall0 = time.time()  #: the wall-clock time of t0: cycle k is at wall0 + k * period
         k = 0
         while not stop.is_set():
             deadline = t0 + k * period
@@ -290,13 +316,15 @@ class TargetSim:
                     break
                 now = time.monotonic()
             late = now - deadline
-            if late > period:
-                skipped = int(late / period)
-                stats.missed += skipped
-                k += skipped
-                late -= skipped * period
+            behind = int(late / period)
+            if behind > self.catch_up_cycles:  # too far behind: skip, simulated time lags
+                stats.missed += behind
+                k += behind
+                late -= behind * period
+            elif behind:
+                stats.caught_up += 1  # run now; the next deadline is past too: back to back
             stats.lateness.append(late)
-            self.step()
+            self.step(wall0 + k * period)
             stats.max_step_time = max(stats.max_step_time, time.monotonic() - now)
             stats.cycles += 1
             k += 1
@@ -337,6 +365,13 @@ def _parser() -> argparse.ArgumentParser:
     ap.add_argument("--rate", type=float, default=None, help="cycle rate in Hz (config: 500)")
     ap.add_argument("--config", type=Path, default=None, help="target_sim YAML (built-in defaults)")
     ap.add_argument("--duration", type=float, default=0.0, help="seconds; 0 = until SIGINT/TERM")
+    ap.add_argument(
+        "--catch-up-cycles",
+        type=int,
+        default=25,
+        help="cycles the real-time loop runs back to back to catch up after waking late; "
+        "further behind it skips them (default 25 = 50 ms at 500 Hz)",
+    )
     ap.add_argument(
         "--realtime-priority",
         type=int,
@@ -389,6 +424,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
         config = _config_from_args(args)
+        if not 0 <= args.catch_up_cycles <= 10_000:
+            raise TargetConfigError(
+                f"--catch-up-cycles must be in 0..10000, got {args.catch_up_cycles}"
+            )
     except TargetConfigError as exc:
         print(f"target_sim: configuration error: {exc}", file=sys.stderr)
         return 2
@@ -408,7 +447,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         done.set()
 
     previous = {s: signal.signal(s, _on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
-    sim = TargetSim(bus, config)
+    sim = TargetSim(bus, config, catch_up_cycles=args.catch_up_cycles)
     try:
         sim.start(priority=args.realtime_priority)
         end = time.monotonic() + args.duration if args.duration > 0 else math.inf

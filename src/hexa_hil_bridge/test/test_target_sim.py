@@ -270,3 +270,64 @@ def test_real_time_thread_scheduling_is_asked_for_and_reported(buses, priority):
     else:  # refused here (or turned off by HEXA_CONTROLLER_REALTIME=0): said, normal scheduling
         assert sim.scheduling.startswith("normal scheduling: SCHED_FIFO"), sim.scheduling
         assert policy == os.SCHED_OTHER
+
+
+def _drain(bus: can.BusABC) -> list[can.Message]:
+    out = []
+    while (m := bus.recv(0.0)) is not None:
+        out.append(m)
+    return out
+
+
+def test_a_cycle_takes_only_the_frames_stamped_by_its_time_and_stamps_its_own():
+    ch = channel()
+    target_bus = can.Bus(interface="virtual", channel=ch, preserve_timestamps=True)
+    host_bus = can.Bus(interface="virtual", channel=ch)
+    try:
+        sim = TargetSim(target_bus)
+        host_bus.send(can.Message(arbitration_id=0x080, data=bytes(8), is_extended_id=False))
+        sent_at = time.time()
+        sim.step(cycle_time=sent_at - 1.0)  # a cycle before the frame was sent
+        assert sim.frames_received == 0  # it waits for its cycle
+        out = _drain(host_bus)
+        assert out and all(m.timestamp == sent_at - 1.0 for m in out)  # the cycle's time
+        sim.step(cycle_time=sent_at + 0.002)
+        assert sim.frames_received == 1
+        host_bus.send(can.Message(arbitration_id=0x080, data=bytes(8), is_extended_id=False))
+        sim.step(cycle_time=sent_at)  # stamped after this cycle: waits
+        assert sim.frames_received == 1
+        sim.step()  # lockstep (no time): every frame received so far
+        assert sim.frames_received == 2
+    finally:
+        target_bus.shutdown()
+        host_bus.shutdown()
+
+
+@pytest.mark.parametrize("catch_up", [25, 0])
+def test_after_waking_late_the_loop_catches_up_instead_of_skipping(buses, catch_up):
+    """A 30 ms stall (the step's lock held, as a GIL holder would): with catch_up_cycles 25 the
+    missed cycles run back to back, so the cycle count stays on the wall clock; with 0 they are
+    skipped (the old behaviour) and simulated time lags."""
+    target_bus, _ = buses
+    sim = TargetSim(target_bus, catch_up_cycles=catch_up)
+    sim.start()
+    try:
+        time.sleep(0.1)
+        with sim._lock:  # the thread cannot step for 30 ms (15 cycles)
+            time.sleep(0.03)
+        time.sleep(0.1)
+        t_end = time.monotonic()
+    finally:
+        sim.stop()
+    elapsed_cycles = (t_end - sim._t0) / sim.period  # type: ignore[attr-defined]
+    if catch_up:
+        assert sim.stats.missed == 0 and sim.stats.caught_up >= 10, sim.stats.summary()
+        assert sim.stats.cycles >= elapsed_cycles - 3, (sim.stats.cycles, elapsed_cycles)
+    else:
+        assert sim.stats.missed >= 10 and sim.stats.caught_up == 0, sim.stats.summary()
+        assert sim.stats.cycles <= elapsed_cycles - 10
+
+
+def test_catch_up_cycles_is_checked():
+    with pytest.raises(TargetConfigError, match="catch_up_cycles"):
+        TargetSim(can.Bus(interface="virtual", channel=channel()), catch_up_cycles=-1)
