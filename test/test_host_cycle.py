@@ -192,3 +192,55 @@ def test_all_in_one_runs_the_suite_on_the_host_cycle(tmp_path: Path) -> None:
         assert d["state"] == "ENABLED", d
         errs = [abs(float(d[f"following_error_{j}_mrad"])) for j in JOINT_NAMES]
         assert all(math.isfinite(e) and e < 5.0 for e in errs), errs
+
+
+def test_without_ik_service_the_host_cycle_controller_takes_setpoints_from_the_topic(
+    tmp_path: Path,
+) -> None:
+    """`--nodes controller,hil_bridge,target_sim`: your own node publishes the setpoints."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rosproc import session
+    from sensor_msgs.msg import JointState
+    from std_srvs.srv import SetBool
+
+    cmd = [sys.executable, "-m", "hexa_bringup.all_in_one", "--channel", f"hc2_{os.getpid()}",
+           "--nodes", "controller,hil_bridge,target_sim",
+           "--ros-args", "-p", "diagnostics_period:=0.2", "-p", "feedback_max_age:=0.05",
+           "-p", "feedback_stale_cycles:=25"]  # fmt: skip
+    with session(tmp_path, {"all_in_one": cmd}, DOMAIN_ID + 1, "host_cycle_sp_test") as c:
+        node = c.node
+        states: list[JointState] = []
+        diag: dict[str, dict[str, str]] = {}
+
+        def on_diag(msg: DiagnosticArray) -> None:
+            for s in msg.status:
+                diag[s.name] = {kv.key: kv.value for kv in s.values}
+
+        node.create_subscription(JointState, "/hexa/drive_states", states.append, 100)
+        node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, 20)
+        pub = node.create_publisher(JointState, "/hexa/drive_setpoints", 10)
+        c.wait(lambda: diag.get("hexa/controller", {}).get("loop") == "host_cycle", "host cycle")
+        c.wait(lambda: pub.get_subscription_count() >= 1 and len(states) > 10, "subscribed")
+        q0 = list(states[-1].position)
+        target = [q + 0.02 for q in q0]  # 20 mrad away on every drive
+
+        def send(q: list[float]) -> None:
+            m = JointState()
+            m.name, m.position, m.velocity = list(JOINT_NAMES), q, [0.0] * 6
+            pub.publish(m)
+
+        send(q0)
+        c.spin(0.1)
+        res = c.call(SetBool, "/hexa/controller/enable", SetBool.Request(data=True))
+        assert res.success, res.message
+        end = time.monotonic() + 20.0
+        while diag.get("hexa/controller", {}).get("state") != "ENABLED":
+            assert time.monotonic() < end, diag.get("hexa/controller")
+            send(q0)
+            c.spin(0.02)
+        end = time.monotonic() + 2.0
+        while time.monotonic() < end:  # the setpoint topic, at 50 Hz, as your node would
+            send(target)
+            c.spin(0.02)
+        moved = [b - a for a, b in zip(q0, states[-1].position, strict=True)]
+        assert all(abs(m - 0.02) < 0.005 for m in moved), moved

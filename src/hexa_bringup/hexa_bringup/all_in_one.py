@@ -167,7 +167,10 @@ class Suite:
             from hexa_controller.controller_node import ControllerNode
 
             controller = ControllerNode(
-                external_loop=self.use_host_cycle, parameter_overrides=overrides("controller")
+                external_loop=self.use_host_cycle,
+                # setpoints from ik_service in the same cycle; without it, from the topic
+                external_setpoints=self.use_host_cycle and "ik_service" in self.names,
+                parameter_overrides=overrides("controller"),
             )
             self._add("controller", controller)
         if "ik_service" in self.names:

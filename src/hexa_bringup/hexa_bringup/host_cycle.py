@@ -24,7 +24,9 @@ this order:
 The topics, services and diagnostics are the same as with separate loops, so recorders and users'
 nodes see no difference; what differs is that the three nodes do not subscribe those three
 topics from each other (a command published on ``/hexa/drive_commands`` by another node is not
-heard by this bridge). The thread asks for SCHED_FIFO (:mod:`hexa_kinematics.realtime`).
+heard by this bridge). Without ik_service in the process the controller still takes its
+setpoints from ``/hexa/drive_setpoints``, e.g. from your own IK node. The thread asks for
+SCHED_FIFO (:mod:`hexa_kinematics.realtime`).
 """
 
 from __future__ import annotations

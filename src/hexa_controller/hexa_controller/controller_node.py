@@ -133,13 +133,16 @@ def _ordered(msg: JointState, field: str) -> list[float] | None:
 
 
 class ControllerNode(Node):
-    """The controller node. ``external_loop=True`` (the all-in-one runner's fused cycle,
-    :class:`~hexa_bringup.host_cycle.HostCycle`): no cycle thread and no subscriptions to the
-    setpoints and drive states; the outside cycle hands them over (:meth:`feed_setpoint`,
-    :meth:`feed_state`) and calls :meth:`step` at the controller's rate. The commands are
-    published either way."""
+    """The controller node. ``external_loop=True`` (the all-in-one runner's host cycle,
+    :class:`~hexa_bringup.host_cycle.HostCycle`): no cycle thread and no drive-state
+    subscription; the outside cycle hands the states over (:meth:`feed_state`) and calls
+    :meth:`step` at the controller's rate. ``external_setpoints=True`` (with it, when
+    ik_service runs in that cycle too): no setpoint subscription either (:meth:`feed_setpoint`).
+    The commands are published either way."""
 
-    def __init__(self, *, external_loop: bool = False, **kwargs: Any) -> None:
+    def __init__(
+        self, *, external_loop: bool = False, external_setpoints: bool = False, **kwargs: Any
+    ) -> None:
         super().__init__("controller", **kwargs)
         self.external_loop = external_loop
         defaults = ControllerConfig().as_ros_params()
@@ -189,10 +192,11 @@ class ControllerNode(Node):
         # regress replays them into the controller core at their log times).
         self.pub_requests = self.create_publisher(String, "/hexa/controller/requests", 20)
         self._decoder = JointStateDecoder(JOINT_NAMES)
-        if not external_loop:
+        if not (external_loop and external_setpoints):
             self.create_subscription(
                 JointState, "/hexa/drive_setpoints", self._on_setpoint_raw, 10, raw=True
             )
+        if not external_loop:
             self.create_subscription(
                 JointState, "/hexa/drive_states", self._on_state_raw, 10, raw=True
             )
