@@ -63,9 +63,9 @@ def test_every_goal_does_what_it_should(demo_run) -> None:
 
 def test_drives_follow_within_the_bounds(demo_run) -> None:
     # Real time on this project's 2-core machines, with the host cycle (one thread for bridge,
-    # controller and setpoints) and target_sim at SCHED_FIFO: 19 of 20 runs within the bounds
-    # on 2026-12-15 (RMS 0.14-0.23 mrad, 0.010-0.012 mm, 0.008-0.014 deg); the other one
-    # latched TARGET_SILENT, since relaxed in the demo (docs/performance.md, "The host cycle").
+    # controller and setpoints) and target_sim at SCHED_FIFO keeping its cycle: 11 of 11 runs
+    # within the bounds on 2026-12-15 (RMS 0.11-0.13 mrad, 0.010 mm, 0.0065-0.0084 deg;
+    # docs/performance.md, "Session 4").
     out, _ = demo_run
     s = json.loads((out / "demo_summary.json").read_text())
     assert s["ok"] is True and not s["errors"] and not s["controller_left_enabled"], s

@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 import os
 import sys
+import threading
 import time
 from pathlib import Path
 from types import SimpleNamespace
@@ -32,21 +33,29 @@ class _Param:
 
 
 class FakeBridge:
-    def __init__(self, log: list[str], rate: float = 500.0) -> None:
+    def __init__(self, log: list[str], rate: float = 500.0, bus_down: bool = False) -> None:
         self.log, self.rate = log, rate
         self.state_hook: Any = None
+        self.cycle_lock = threading.Lock()
+        self.required_cycle_hz: float | None = None
         self.commands: list[list[float]] = []
         bridge = self
 
         class Runner:
+            loop_overruns = 0
+
             def read(self) -> int:
                 bridge.log.append("read")
+                if bus_down:
+                    raise OSError("Network is down")
                 state = SimpleNamespace(positions=(1.0,) * 6, velocities=(0.5,) * 6)
                 bridge.state_hook(state, 123.25, b"cdr")
                 return 7
 
             def write(self, now: float) -> None:
                 bridge.log.append("write")
+                if bus_down:
+                    raise OSError("Network is down")
 
         self.runner = Runner()
 
@@ -63,6 +72,7 @@ class FakeController:
     def __init__(self, log: list[str], rate: float = 500.0, fail: bool = False) -> None:
         self.log, self.fail = log, fail
         self.config = SimpleNamespace(rate_hz=rate)
+        self.errors: list[str] = []
         self.states: list[tuple[Any, ...]] = []
         self.setpoints: list[tuple[Any, ...]] = []
 
@@ -77,6 +87,9 @@ class FakeController:
     def step(self, now: float) -> list[float] | None:
         self.log.append("step")
         return None if self.fail else [0.25] * 6
+
+    def get_logger(self) -> Any:
+        return SimpleNamespace(error=lambda text, **_kw: self.errors.append(text))
 
 
 class FakeIk:
@@ -108,6 +121,7 @@ def test_one_cycle_reads_then_setpoint_then_update_then_writes() -> None:
     assert q == [0.1] * 6 and v == [0.0] * 6 and stamp == pytest.approx(1_700_000_000.5)
     assert bridge.commands == [[0.25] * 6]
     assert cycle.frames_read == 7
+    assert bridge.required_cycle_hz == 500.0  # the bridge refuses to be reconfigured off it
     cycle.stop()
     assert bridge.state_hook is None  # no hand-over once stopped
 
@@ -119,6 +133,17 @@ def test_a_failed_controller_cycle_hands_no_command_to_the_bridge() -> None:
     cycle.step(1.0, 1_000_000_000)
     assert "apply_command" not in log and bridge.commands == []
     assert log[-1] == "write"  # the bridge still cycles (heartbeat; the old command ages out)
+
+
+def test_a_bus_error_is_counted_and_the_rest_of_the_cycle_still_runs() -> None:
+    """The controller must go on supervising (and fault on the stale feedback), not freeze."""
+    log: list[str] = []
+    bridge, ctrl = FakeBridge(log, bus_down=True), FakeController(log)
+    cycle = HostCycle(bridge, ctrl, None)
+    cycle.step(1.0, 1_000_000_000)
+    assert log == ["read", "step", "apply_command", "write"]
+    assert (cycle.read_errors, cycle.write_errors) == (1, 1)
+    assert any("Network is down" in e for e in ctrl.errors)
 
 
 def test_unequal_rates_are_refused_with_the_rates_named() -> None:

@@ -178,7 +178,13 @@ class Suite:
 
             # Planning in a worker process: here it would share the GIL with every deadline
             # thread of the suite (planner_pool.py).
-            ik_params = overrides("ik_service", {"plan_in_subprocess": True})
+            ik_extra: dict[str, Any] = {"plan_in_subprocess": True}
+            if self.use_host_cycle:
+                # FK for /hexa/platform_pose at 50 Hz, not at every drive state: on the host
+                # cycle it runs in the 500 Hz thread (a --ros-args value does not override this;
+                # Suite(params=...) does).
+                ik_extra["platform_pose_rate"] = 50.0
+            ik_params = overrides("ik_service", ik_extra)
             self._add(
                 "ik_service",
                 IkServiceNode(external_loop=self.use_host_cycle, parameter_overrides=ik_params),
@@ -267,6 +273,10 @@ class Suite:
         if self.host_cycle is not None:
             self.host_cycle.stop()  # first: no cycle may run into nodes being torn down
             self.host_cycle = None
+            # Then at once the bridge's DISABLE: nothing heartbeats any more, and tearing the
+            # other nodes down (a planner worker, the recorder's file) can outlast the
+            # target's heartbeat timeout (0.15 s).
+            self.nodes["hil_bridge"]._stop_cycle()
         self._stop_spinners.set()
         for thread in self._threads:
             thread.join(timeout=2.0)

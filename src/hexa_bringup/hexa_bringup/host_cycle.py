@@ -8,9 +8,9 @@ is about eight wake-ups and GIL hand-overs per 2 ms cycle, and on this project's
 the feedback reached the controller tens of ms late (docs/performance.md, "Session 3" and "The
 host cycle").
 
-When all three are in one process, the all-in-one runner drives them from this one thread
-instead, the way ros2_control's controller manager runs read → update → write. Every cycle, in
-this order:
+When the bridge and the controller are in one process (ik_service too, or not), the all-in-one
+runner drives them from this one thread instead, the way ros2_control's controller manager runs
+read → update → write. Every cycle, in this order:
 
 1. **read**: every CAN frame already waiting (``BridgeRunner.read``). Each complete drive state
    is published on ``/hexa/drive_states`` as before, and handed to the controller
@@ -47,8 +47,14 @@ class HostCycleError(ValueError):
 
 class HostCycle:
     """Drives ``bridge`` (HilBridgeNode), ``controller`` (ControllerNode) and ``ik``
-    (IkServiceNode) built with ``external_cycle`` / ``external_loop``; ``ik`` may be None
-    (setpoints then come from nowhere: the controller holds)."""
+    (IkServiceNode) built with ``external_cycle`` / ``external_loop``; ``ik`` may be None (the
+    controller then subscribes its setpoints: ``external_setpoints=False``).
+
+    Each stage is isolated: a bus error in read or write is counted (:attr:`read_errors`,
+    :attr:`write_errors`) and logged, and the rest of the cycle still runs, so the controller
+    goes on supervising (it faults on the stale feedback). The bridge's stages run under its
+    ``cycle_lock``, which its lifecycle transitions take too: no frame goes out after its
+    deactivation, and no read touches a bus being closed."""
 
     def __init__(self, bridge: Any, controller: Any, ik: Any = None) -> None:
         rates = {"hil_bridge cycle_rate": bridge.get_parameter("cycle_rate").value}
@@ -66,9 +72,12 @@ class HostCycle:
         self.scheduling = "not started"  #: how the thread is scheduled (realtime.py's note)
         self.overruns = 0  #: times the cycle fell more than one period behind and skipped ahead
         self.frames_read = 0
+        self.read_errors = 0
+        self.write_errors = 0
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         bridge.state_hook = self._on_state
+        bridge.required_cycle_hz = self.rate_hz  # a reconfigure to another rate is refused
 
     def start(self) -> None:
         self._stop.clear()
@@ -94,18 +103,33 @@ class HostCycle:
 
     def step(self, now: float, wall_ns: int) -> None:
         """One cycle at ``now`` (monotonic s; ``wall_ns`` the system time of the same instant)."""
-        runner = self.bridge.runner
-        if runner is not None:
-            self.frames_read += runner.read()
+        bridge = self.bridge
+        with bridge.cycle_lock:
+            runner = bridge.runner
+            if runner is not None:
+                try:
+                    self.frames_read += runner.read()
+                except Exception as exc:  # noqa: BLE001 - e.g. the bus went down
+                    self.read_errors += 1
+                    self._log(f"CAN read failed: {exc!r}")
         if self.ik is not None:
-            sp = self.ik.step(now, wall_ns)
+            sp = self.ik.step(now, wall_ns)  # never raises
             if sp is not None:
                 self.controller.feed_setpoint(list(sp.angles), list(sp.velocity), wall_ns * 1e-9)
-        efforts = self.controller.step(now)
-        if efforts is not None:
-            self.bridge.apply_command(efforts)
-        if runner is not None:
-            runner.write(now)
+        efforts = self.controller.step(now)  # never raises
+        with bridge.cycle_lock:
+            if efforts is not None and bridge.runner is not None:
+                bridge.apply_command(efforts)
+            runner = bridge.runner
+            if runner is not None:
+                try:
+                    runner.write(now)
+                except Exception as exc:  # noqa: BLE001
+                    self.write_errors += 1
+                    self._log(f"CAN write failed: {exc!r}")
+
+    def _log(self, text: str) -> None:
+        self.controller.get_logger().error(f"host cycle: {text}", throttle_duration_sec=1.0)
 
     def _loop(self) -> None:
         self.scheduling = make_current_thread_realtime(LOOP_PRIORITY)
@@ -116,6 +140,9 @@ class HostCycle:
         """Skipped ahead ``missed`` periods: counted as each node counts its own."""
         self.overruns += 1
         self.controller.overruns += 1
+        runner = self.bridge.runner
+        if runner is not None:
+            runner.loop_overruns += 1
         if self.ik is not None:
             self.ik.missed_ticks += missed
 
@@ -123,6 +150,4 @@ class HostCycle:
         try:
             self.step(now, time.time_ns())
         except Exception as exc:  # noqa: BLE001 - the cycle must never die
-            self.controller.get_logger().error(
-                f"host cycle failed: {exc!r}", throttle_duration_sec=1.0
-            )
+            self._log(f"cycle failed: {exc!r}")

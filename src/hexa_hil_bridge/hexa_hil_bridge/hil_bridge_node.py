@@ -88,6 +88,10 @@ class HilBridgeNode(LifecycleNode):
         self.external_cycle = external_cycle
         #: called with (state, CAN time, its CDR bytes) after each /hexa/drive_states publish
         self.state_hook: Callable[[DriveState, float, bytes], None] | None = None
+        #: held by the outside cycle around runner.read()/write(), and by deactivate/cleanup
+        self.cycle_lock = threading.Lock()
+        #: the outside cycle's rate (Hz): configure refuses another cycle_rate
+        self.required_cycle_hz: float | None = None
         for name, (default, description) in PARAMETERS.items():
             self.declare_parameter(name, default, ParameterDescriptor(description=description))
         self._lock = threading.Lock()  # every call into the core, here and in the runner
@@ -121,6 +125,13 @@ class HilBridgeNode(LifecycleNode):
             )
         except (BridgeError, TypeError, ValueError) as exc:
             self.get_logger().error(f"configure failed: {exc}")
+            return TransitionCallbackReturn.FAILURE
+        required = self.required_cycle_hz
+        if required is not None and config.cycle_hz != required:
+            self.get_logger().error(
+                f"configure failed: cycle_rate = {config.cycle_hz:g} Hz, but this bridge is "
+                f"cycled by the host cycle at {required:g} Hz (the controller's rate)"
+            )
             return TransitionCallbackReturn.FAILURE
         try:
             kwargs: dict[str, Any] = {"interface": param["interface"], "channel": param["channel"]}
@@ -204,9 +215,10 @@ class HilBridgeNode(LifecycleNode):
         return TransitionCallbackReturn.SUCCESS
 
     def _stop_cycle(self) -> None:
-        if self.runner is not None:
-            self.runner.stop()
-            self.runner = None
+        with self.cycle_lock:  # an outside cycle in progress finishes first
+            if self.runner is not None:
+                self.runner.stop()
+                self.runner = None
 
     def _teardown(self) -> None:
         self._stop_cycle()
@@ -326,8 +338,9 @@ class HilBridgeNode(LifecycleNode):
             with self._lock:
                 core.set_command(efforts, time.monotonic())
         except BridgeError as exc:  # counted by the core
+            source = "host cycle" if self.external_cycle else "/hexa/drive_commands"
             self.get_logger().warning(
-                f"/hexa/drive_commands rejected: {exc}", throttle_duration_sec=1.0
+                f"drive command from {source} rejected: {exc}", throttle_duration_sec=1.0
             )
 
     def _srv_enable(self, req: SetBool.Request, res: SetBool.Response) -> SetBool.Response:

@@ -14,9 +14,12 @@
   ``preserve_timestamps=True``, as the all-in-one runner opens it). When the thread wakes late
   (this interpreter's GIL, the machine), it catches up: the missed cycles run back to back, so
   simulated time stays locked to wall time and the plant moves on with the commands it had,
-  as a real board's would. Only beyond ``catch_up_cycles`` (default 25 = 50 ms) does it skip
-  the missed deadlines instead (counted in :attr:`PeriodStats.missed`; simulated time then lags
-  wall time).
+  as a real board's would. A cycle's time is read from the wall clock at each wake-up (minus
+  how late it is), so a step of the system clock moves it along with the host's stamps; a host
+  frame stamped later than the wall clock now is taken at once (another clock), so nothing
+  waits longer than the catching up. Only beyond ``catch_up_cycles`` (default 25 = 50 ms) does
+  it skip the missed deadlines instead (counted in :attr:`PeriodStats.missed`; simulated time
+  then lags wall time).
 
 Console script ``target_sim`` (``ros2 run hexa_hil_bridge target_sim``): see :func:`main`.
 Configuration: ``config/target_sim.yaml`` (plain YAML, not ROS parameters; this is not a node).
@@ -57,6 +60,9 @@ _CAN_ERR_CRTL_PASSIVE = 0x10 | 0x20  # RX_PASSIVE | TX_PASSIVE
 
 _TOP_KEYS = ("rate_hz", "initial_positions_deg", "plant", "firmware", "faults")
 
+
+#: cycles the real-time loop runs back to back after waking late (50 ms at 500 Hz); beyond: skip
+CATCH_UP_CYCLES = 25
 
 #: SCHED_FIFO priority of the real-time thread (main(), the all-in-one runner): above the host's
 #: deadline threads (50), as the simulated DSP should keep its cycle better than the host
@@ -155,13 +161,9 @@ class TargetSim:
         config: TargetConfig | None = None,
         *,
         send_timeout: float = 0.0005,
-        catch_up_cycles: int = 25,
+        catch_up_cycles: int = CATCH_UP_CYCLES,
     ) -> None:
-        if not (isinstance(catch_up_cycles, int) and 0 <= catch_up_cycles <= 10_000):
-            raise TargetConfigError(
-                f"catch_up_cycles must be an integer in 0..10000, got {catch_up_cycles!r}"
-            )
-        self.catch_up_cycles = catch_up_cycles
+        self.catch_up_cycles = self.check_catch_up_cycles(catch_up_cycles)
         self.bus = bus
         self.config = config if config is not None else TargetConfig()
         c = self.config
@@ -187,6 +189,22 @@ class TargetSim:
         self._bus_off = False
         self._pending: deque[can.Message] = deque()  #: received, stamped after this cycle
         self._t0 = 0.0  #: monotonic start of the real-time loop (cycle 0)
+        #: host frames stamped later than the wall clock when taken (a clock other than ours)
+        self.future_stamped = 0
+
+    @property
+    def held_frames(self) -> int:
+        """Host frames received but held for a later cycle (stamped after the current one)."""
+        return len(self._pending)
+
+    @staticmethod
+    def check_catch_up_cycles(value: object) -> int:
+        """``value`` if it is a valid ``catch_up_cycles``; raises TargetConfigError otherwise."""
+        if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= 10_000:
+            raise TargetConfigError(
+                f"catch_up_cycles must be an integer in 0..10000, got {value!r}"
+            )
+        return value
 
     # ---------------------------------------------------------------- lockstep
 
@@ -194,10 +212,13 @@ class TargetSim:
         """Drain received frames (non-blocking), run one cycle, send the cycle's frames.
 
         ``cycle_time`` (s since the epoch; the real-time loop gives each cycle's): only frames
-        stamped at or before it are taken now, later ones wait for their cycle; the cycle's
-        frames go out stamped with it. None (lockstep): every frame received so far is taken."""
+        stamped at or before it are taken now; later ones wait for their cycle, unless stamped
+        later than the wall clock now (another clock: taken at once, counted in
+        :attr:`future_stamped`). The cycle's frames go out stamped with it. None (lockstep):
+        every frame received so far is taken, and the frames go out stamped now."""
         with self._lock:
             fw, bus, pending = self.firmware, self.bus, self._pending
+            wall = time.time()
             while True:
                 try:
                     msg = bus.recv(timeout=0.0)
@@ -209,7 +230,9 @@ class TargetSim:
                 pending.append(msg)
             while pending:
                 if cycle_time is not None and pending[0].timestamp > cycle_time:
-                    break
+                    if pending[0].timestamp <= wall + self.period:
+                        break  # sent after this cycle's time: its own cycle takes it
+                    self.future_stamped += 1  # not this clock: never held back
                 msg = pending.popleft()
                 if msg.is_error_frame:
                     self._error_frame(msg)
@@ -225,8 +248,7 @@ class TargetSim:
                 self._poll_bus_state()
             for arbitration_id, data in fw.step():
                 out = can.Message(arbitration_id=arbitration_id, data=data, is_extended_id=False)
-                if cycle_time is not None:
-                    out.timestamp = cycle_time
+                out.timestamp = cycle_time if cycle_time is not None else wall
                 try:
                     bus.send(out, timeout=self.send_timeout)
                     self.frames_sent += 1
@@ -306,7 +328,6 @@ class TargetSim:
     def _loop(self) -> None:
         period, stats, stop = self.period, self.stats, self._stop
         t0 = self._t0 = time.monotonic()
-        wall0 = time.time()  #: the wall-clock time of t0: cycle k is at wall0 + k * period
         k = 0
         while not stop.is_set():
             deadline = t0 + k * period
@@ -324,7 +345,8 @@ class TargetSim:
             elif behind:
                 stats.caught_up += 1  # run now; the next deadline is past too: back to back
             stats.lateness.append(late)
-            self.step(wall0 + k * period)
+            # this cycle's time on the wall clock, read now (a clock step moves it too)
+            self.step(time.time() - (time.monotonic() - deadline))
             stats.max_step_time = max(stats.max_step_time, time.monotonic() - now)
             stats.cycles += 1
             k += 1
@@ -368,7 +390,7 @@ def _parser() -> argparse.ArgumentParser:
     ap.add_argument(
         "--catch-up-cycles",
         type=int,
-        default=25,
+        default=CATCH_UP_CYCLES,
         help="cycles the real-time loop runs back to back to catch up after waking late; "
         "further behind it skips them (default 25 = 50 ms at 500 Hz)",
     )
@@ -424,10 +446,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
         config = _config_from_args(args)
-        if not 0 <= args.catch_up_cycles <= 10_000:
-            raise TargetConfigError(
-                f"--catch-up-cycles must be in 0..10000, got {args.catch_up_cycles}"
-            )
+        TargetSim.check_catch_up_cycles(args.catch_up_cycles)
     except TargetConfigError as exc:
         print(f"target_sim: configuration error: {exc}", file=sys.stderr)
         return 2

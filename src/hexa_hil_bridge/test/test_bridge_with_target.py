@@ -118,8 +118,9 @@ def test_ten_seconds_at_500_hz_lose_no_frame_and_hold_every_axis(rig: Rig) -> No
     pending = 0
     while rig.sim.bus.recv(0.0) is not None:
         pending += 1
-    # ... and every host frame reached the target (the last few are still queued for it).
-    assert rig.sim.frames_received + pending == st.tx_frames
+    # ... and every host frame reached the target (the last few are still queued for it, or
+    # held for the cycle after the last one).
+    assert rig.sim.frames_received + rig.sim.held_frames + pending == st.tx_frames
     assert pending < 40  # ~0.1 s of host frames sent after the target stopped
     assert sum(fw.rejections.values()) == 0, fw.rejections
     assert st.rx_malformed == 0 and st.rx_counter_errors == 0
@@ -237,7 +238,7 @@ def test_estop_latches(rig: Rig) -> None:
 def test_feedback_sets_that_arrive_late_are_decoded_but_not_published(old_frames: bool) -> None:
     """A set whose frame is more than five cycles old when the receive thread gets to it is not
     handed on (newer ones are queued behind it); fresh ones are. ``preserve_timestamps`` on the
-    target's bus keeps the frames' own timestamp: 0, i.e. very old."""
+    target's bus keeps the frames' own timestamp: each cycle's time, here 1 s ago (old)."""
     ch = f"hexa_bridge_late_{os.getpid()}_{next(_channels)}"
     bus_host = can.Bus(interface="virtual", channel=ch)
     bus_target = can.Bus(interface="virtual", channel=ch, preserve_timestamps=old_frames)
@@ -248,7 +249,7 @@ def test_feedback_sets_that_arrive_late_are_decoded_but_not_published(old_frames
     runner.start()
     try:
         for _ in range(20):
-            sim.step()
+            sim.step(cycle_time=time.time() - 1.0)
             time.sleep(0.002)
         wait_for(lambda: core.stats.rx_frames >= 20, 2.0, "frames")
         time.sleep(0.05)

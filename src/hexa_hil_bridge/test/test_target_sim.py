@@ -331,3 +331,25 @@ def test_after_waking_late_the_loop_catches_up_instead_of_skipping(buses, catch_
 def test_catch_up_cycles_is_checked():
     with pytest.raises(TargetConfigError, match="catch_up_cycles"):
         TargetSim(can.Bus(interface="virtual", channel=channel()), catch_up_cycles=-1)
+
+
+def test_a_frame_stamped_by_another_clock_is_never_held_back():
+    """Host frames stamped ahead of this machine's wall clock (a clock step, an adapter's own
+    clock) are taken at once and counted, not deferred until their time comes."""
+    ch = channel()
+    target_bus = can.Bus(interface="virtual", channel=ch)
+    host_bus = can.Bus(interface="virtual", channel=ch, preserve_timestamps=True)
+    try:
+        sim = TargetSim(target_bus)
+        for _ in range(3):
+            host_bus.send(
+                can.Message(
+                    timestamp=time.time() + 5.0, arbitration_id=0x080, data=bytes(8),
+                    is_extended_id=False,
+                )
+            )  # fmt: skip
+        sim.step(cycle_time=time.time())
+        assert sim.frames_received == 3 and sim.future_stamped == 3
+    finally:
+        target_bus.shutdown()
+        host_bus.shutdown()

@@ -1,7 +1,7 @@
 """``run_at_rate``: a loop that sleeps to absolute deadlines (ROS-free).
 
-The suite's fixed-rate loops (the controller's cycle, ik_service's setpoint stream, the bridge's
-cycle, the all-in-one host cycle) use it instead of rclpy timers, which drop ticks when late
+The nodes' fixed-rate loops (the controller's cycle, ik_service's setpoint stream, the bridge's
+cycle) and the all-in-one host cycle use it instead of rclpy timers, which drop ticks when late
 (DESIGN.md section 4). A cycle that starts more than one period late skips the missed deadlines
 instead of running a burst, and reports how many it skipped.
 """

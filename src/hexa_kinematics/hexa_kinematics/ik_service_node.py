@@ -353,8 +353,9 @@ class IkServiceNode(Node):
                 )
                 self.fk_pose = None  # re-acquire from the next sample, warm-started from nothing
                 return
-        self.fk_pose = pose
-        self.fk_angles = q
+        with self.lock:  # read together by the executor thread (_hold_measured, _markers)
+            self.fk_pose = pose
+            self.fk_angles = q
         if self._hold_first and self.held_measured == 0 and self.stream.counts["accepted"] == 0:
             self._hold_measured()
         out = PoseStamped()
