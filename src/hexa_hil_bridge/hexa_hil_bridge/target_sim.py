@@ -17,9 +17,12 @@
   as a real board's would. A cycle's time is read from the wall clock at each wake-up (minus
   how late it is), so a step of the system clock moves it along with the host's stamps; a host
   frame stamped later than the wall clock now is taken at once (another clock), so nothing
-  waits longer than the catching up. Only beyond ``catch_up_cycles`` (default 25 = 50 ms) does
+  waits longer than the catching up. Only beyond :attr:`TargetSim.catch_up_limit` cycles does
   it skip the missed deadlines instead (counted in :attr:`PeriodStats.missed`; simulated time
-  then lags wall time).
+  then lags wall time). That limit is ``catch_up_cycles`` (default 25 = 50 ms), and never more
+  than half the firmware's command or heartbeat timeout: when the whole machine stalls (the
+  host too: a VM pause, User-Mode Linux), there are no host frames to catch up with, and
+  catching up further would turn the stall into a watchdog fault the board would not see.
 
 Console script ``target_sim`` (``ros2 run hexa_hil_bridge target_sim``): see :func:`main`.
 Configuration: ``config/target_sim.yaml`` (plain YAML, not ROS parameters; this is not a node).
@@ -168,6 +171,9 @@ class TargetSim:
         self.config = config if config is not None else TargetConfig()
         c = self.config
         self.period = 1.0 / c.rate_hz
+        watchdog = min(c.firmware.command_timeout, c.firmware.heartbeat_timeout)
+        #: cycles the loop catches up at most: catch_up_cycles, and half the shorter watchdog
+        self.catch_up_limit = min(catch_up_cycles, int(0.5 * watchdog / self.period))
         q0 = None
         if c.initial_positions_deg is not None:
             q0 = [math.radians(x) for x in c.initial_positions_deg]
@@ -338,7 +344,7 @@ class TargetSim:
                 now = time.monotonic()
             late = now - deadline
             behind = int(late / period)
-            if behind > self.catch_up_cycles:  # too far behind: skip, simulated time lags
+            if behind > self.catch_up_limit:  # too far behind: skip, simulated time lags
                 stats.missed += behind
                 k += behind
                 late -= behind * period

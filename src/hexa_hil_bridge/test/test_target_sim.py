@@ -13,6 +13,7 @@ import can
 import pytest
 
 from hexa_hil_bridge import protocol as p
+from hexa_hil_bridge.firmware import FirmwareConfig
 from hexa_hil_bridge.target_sim import TargetConfig, TargetConfigError, TargetSim, main
 
 PKG_DIR = Path(__file__).resolve().parents[1]
@@ -309,7 +310,9 @@ def test_after_waking_late_the_loop_catches_up_instead_of_skipping(buses, catch_
     missed cycles run back to back, so the cycle count stays on the wall clock; with 0 they are
     skipped (the old behaviour) and simulated time lags."""
     target_bus, _ = buses
-    sim = TargetSim(target_bus, catch_up_cycles=catch_up)
+    fw = FirmwareConfig(command_timeout=0.1)  # catching up is also bounded by half of it: 25
+    sim = TargetSim(target_bus, TargetConfig(firmware=fw), catch_up_cycles=catch_up)
+    assert sim.catch_up_limit == catch_up
     sim.start()
     try:
         time.sleep(0.1)
@@ -326,6 +329,17 @@ def test_after_waking_late_the_loop_catches_up_instead_of_skipping(buses, catch_
     else:
         assert sim.stats.missed >= 10 and sim.stats.caught_up == 0, sim.stats.summary()
         assert sim.stats.cycles <= elapsed_cycles - 10
+
+
+def test_catching_up_never_spans_half_a_watchdog():
+    """With the real firmware's 20 ms command timeout at 500 Hz: at most 5 cycles (10 ms), so a
+    stall of the whole machine (no host frames either) does not become COMMAND_TIMEOUT."""
+    bus = can.Bus(interface="virtual", channel=channel())
+    try:
+        assert TargetSim(bus).catch_up_limit == 5
+        assert TargetSim(bus, catch_up_cycles=2).catch_up_limit == 2
+    finally:
+        bus.shutdown()
 
 
 def test_catch_up_cycles_is_checked():
