@@ -186,8 +186,14 @@ class Demo:
             # FK for /hexa/platform_pose at 50 Hz, not at every drive state (500 Hz): in one
             # interpreter every callback is time the deadline threads wait for the GIL.
             "ik_service": {**DEMO_IK_OVERRIDES, "platform_pose_rate": 50.0},
-            # Stale feedback: 20 ms (the node's default is 10 ms), for the same reason.
-            "controller": {"diagnostics_period": 0.25, "feedback_max_age": 0.02},
+            # Stale feedback: older than 20 ms for 15 cycles, so 50 ms in all, as the bridge's
+            # silent_cycles below (node defaults: 10 ms, 5 cycles). In one CI run the simulated
+            # target, sharing this interpreter, paused for ~30 ms.
+            "controller": {
+                "diagnostics_period": 0.25,
+                "feedback_max_age": 0.02,
+                "feedback_stale_cycles": 15,
+            },
             "hil_bridge": {
                 "record": True,
                 "record_path": str(self.bag_dir),

@@ -67,8 +67,10 @@ _TOP_KEYS = ("rate_hz", "initial_positions_deg", "plant", "firmware", "faults")
 #: cycles the real-time loop runs back to back after waking late (50 ms at 500 Hz); beyond: skip
 CATCH_UP_CYCLES = 25
 
-#: SCHED_FIFO priority of the real-time thread (main(), the all-in-one runner): above the host's
-#: deadline threads (50), as the simulated DSP should keep its cycle better than the host
+#: SCHED_FIFO priority of the real-time thread in the all-in-one runner: above the host's
+#: deadline threads (50), as the simulated DSP should keep its cycle better than the host. The
+#: target_sim program asks for it only with --realtime-priority (in User-Mode Linux, one CPU, a
+#: FIFO target starved the bridge process until the target's command watchdog fired)
 REALTIME_PRIORITY = 60
 
 
@@ -403,9 +405,10 @@ def _parser() -> argparse.ArgumentParser:
     ap.add_argument(
         "--realtime-priority",
         type=int,
-        default=REALTIME_PRIORITY,
-        help=f"SCHED_FIFO priority of the cycle thread where permitted, 0 = normal scheduling "
-        f"(default {REALTIME_PRIORITY}: above the host's loops, as a DSP keeps its cycle)",
+        default=0,
+        help=f"SCHED_FIFO priority of the cycle thread where permitted (e.g. {REALTIME_PRIORITY}, "
+        "above the host's loops); default 0 = normal scheduling: on a one-CPU machine a FIFO "
+        "target starves the host's processes",
     )
     fi = ap.add_argument_group("fault injection (override the config's faults: section)")
     fi.add_argument("--rx-drop", type=float, help="fraction of received frames dropped")
