@@ -256,7 +256,22 @@ class Demo:
             _wait(lambda: driver.feedback > 10, 10.0, "drive feedback from the target")
             _wait(lambda: driver.enable_client.service_is_ready(), 10.0, "the controller")
             _wait(lambda: driver.reset_client.service_is_ready(), 10.0, "the controller")
-            time.sleep(0.5)  # start-up settles (DDS discovery, the recorder subscribing)
+            # The topic recorder (its own process) must hear the one-off messages: the
+            # controller's request log (the enable) and the goals. Wait until it subscribes
+            # (the goals also have ik_service as a subscriber).
+            requests = suite.nodes["controller"].pub_requests
+            if not _wait_soft(
+                lambda: (
+                    requests.get_subscription_count() >= 1
+                    and all(
+                        pub.get_subscription_count() >= 2
+                        for pub in (driver.pub_pose, driver.pub_path, driver.pub_traj)
+                    )
+                ),
+                15.0,
+            ):
+                self.errors.append("the recorder did not subscribe within 15 s")
+            time.sleep(0.2)  # start-up settles (DDS discovery)
             for attempt in range(5):
                 state = driver.diag.get("hexa/controller", {}).get("state", "")
                 if state in ("FAULT", "ESTOP"):  # e.g. feedback stale while starting up
