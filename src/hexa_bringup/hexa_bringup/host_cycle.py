@@ -91,10 +91,6 @@ class HostCycle:
             self._thread = None
         self.bridge.state_hook = None
 
-    @property
-    def running(self) -> bool:
-        return self._thread is not None and self._thread.is_alive()
-
     def _on_state(self, state: Any, can_time: float, data: bytes) -> None:
         """A complete drive state, just published by the bridge (inside :meth:`step`'s read)."""
         self.controller.feed_state(list(state.positions), list(state.velocities), can_time)
