@@ -349,6 +349,7 @@ class TargetSim:
             if behind > self.catch_up_limit:  # too far behind: skip, simulated time lags
                 stats.missed += behind
                 k += behind
+                deadline += behind * period
                 late -= behind * period
             elif behind:
                 stats.caught_up += 1  # run now; the next deadline is past too: back to back

@@ -331,6 +331,37 @@ def test_after_waking_late_the_loop_catches_up_instead_of_skipping(buses, catch_
         assert sim.stats.cycles <= elapsed_cycles - 10
 
 
+def test_after_skipping_the_next_cycle_has_the_time_it_runs_at():
+    """With catching up off, a 30 ms stall skips the missed deadlines; the cycle run then is
+    stamped with its own deadline near the wall clock, not the first deadline it missed (which
+    would also hold back every host frame sent during the stall). Compared: each frame's stamp
+    (its cycle's time) with the wall clock when it is sent."""
+    bus = can.Bus(interface="virtual", channel=channel(), preserve_timestamps=True)
+    lags: dict[float, float] = {}  # cycle time -> longest wait from it until a frame went out
+    send = bus.send
+
+    def timed_send(msg: can.Message, timeout: float | None = None) -> None:
+        lags[msg.timestamp] = max(lags.get(msg.timestamp, 0.0), time.time() - msg.timestamp)
+        send(msg, timeout)
+
+    bus.send = timed_send  # type: ignore[method-assign]
+    try:
+        sim = TargetSim(bus, catch_up_cycles=0)
+        sim.start()
+        try:
+            time.sleep(0.1)
+            with sim._lock:  # the step waiting here had its time: the next deadlines are missed
+                time.sleep(0.03)
+            time.sleep(0.05)
+        finally:
+            sim.stop()
+        assert sim.stats.missed >= 10 and len(lags) > 50, (sim.stats.summary(), len(lags))
+        late = {round(t - min(lags), 3): round(x * 1e3, 1) for t, x in lags.items() if x > 0.01}
+        assert len(late) == 1, f"cycles sent > 10 ms after their time (s: ms): {late}"
+    finally:
+        bus.shutdown()
+
+
 def test_catching_up_never_spans_half_a_watchdog():
     """With the real firmware's 20 ms command timeout at 500 Hz: at most 5 cycles (10 ms), so a
     stall of the whole machine (no host frames either) does not become COMMAND_TIMEOUT."""
