@@ -8,6 +8,7 @@ rates on the wire, `cansend` injects malformed frames the bridge must count and 
 
 from __future__ import annotations
 
+import itertools
 import math
 import os
 import re
@@ -28,14 +29,18 @@ from std_srvs.srv import SetBool, Trigger
 
 from hexa_hil_bridge import protocol as p
 
-RATE = 100.0  # Hz, target and bridge
+# Hz, target and bridge. Inside UML every syscall is slow: at 100 Hz the target, the bridge and
+# this test took ~40 %, ~36 % and ~40 % of UML's one CPU (`ps`), and a bridge stall of 170-240 ms
+# tripped the target's command watchdog in 4 runs of 14 on a busy host (docs/performance.md).
+RATE = 50.0
+HEARTBEAT = 0.1  # s, the bridge's heartbeat period
 DOMAIN_ID = 40 + os.getpid() % 40
 KP, KD = 10.0, 1.1  # soft PD (wn = 15 rad/s) for the slow loop through DDS inside UML
 TARGET_YAML = f"""
 rate_hz: {RATE}
 firmware:
-  command_timeout: 0.15
-  heartbeat_timeout: 0.6
+  command_timeout: 0.3
+  heartbeat_timeout: 1.0
 """
 BRIDGE_ARGS = [
     "--ros-args",
@@ -46,9 +51,9 @@ BRIDGE_ARGS = [
     "-p",
     f"cycle_rate:={RATE}",
     "-p",
-    "heartbeat_period:=0.05",
+    f"heartbeat_period:={HEARTBEAT}",
     "-p",
-    "command_timeout:=0.3",
+    "command_timeout:=0.5",
     "-p",
     "silent_cycles:=20",
     "-p",
@@ -166,46 +171,85 @@ def rig(tmp_path_factory):  # type: ignore[no-untyped-def]
             stop(pr)
 
 
-def _candump(seconds: float, tmp: Path, ex) -> Counter:  # type: ignore[no-untyped-def]
+_CANDUMP_LINE = re.compile(r"^\(([\d.]+)\) vcan0 ([0-9A-F]{3})#([0-9A-F]*)$")
+
+
+def _start_candump(tmp: Path) -> tuple[subprocess.Popen, Path]:
+    """``candump -L vcan0`` in the background. Started before enabling: forking this process
+    takes ~0.1 s inside UML, and while it forks the test's PD loop (the commands) stands still."""
     out = tmp / "candump.log"
-    with open(out, "w") as f:
-        proc = subprocess.Popen(["candump", "-L", "vcan0"], stdout=f, stderr=subprocess.STDOUT)
-        try:
-            end = time.monotonic() + seconds
-            while time.monotonic() < end:
-                ex.spin_once(timeout_sec=0.02)  # keep the PD loop of the test client running
-        finally:
-            stop(proc)
-    ids: Counter = Counter()
-    pat = re.compile(r"^\(([\d.]+)\) vcan0 ([0-9A-F]{3})#([0-9A-F]*)$")
+    f = open(out, "w")  # noqa: SIM115 - the child keeps it open; closed with the process
+    proc = subprocess.Popen(["candump", "-L", "vcan0"], stdout=f, stderr=subprocess.STDOUT)
+    f.close()
+    return proc, out
+
+
+def _stop_candump(dump: tuple[subprocess.Popen, Path]) -> list[tuple[float, int, bytes]]:
+    """Stop candump; its frames as (kernel time stamp, id, data)."""
+    proc, out = dump
+    stop(proc)
+    rows = []
     for line in out.read_text().splitlines():
-        m = pat.match(line.strip())
+        m = _CANDUMP_LINE.match(line.strip())
         if m:
-            ids[int(m.group(2), 16)] += 1
-    return ids
+            rows.append((float(m.group(1)), int(m.group(2), 16), bytes.fromhex(m.group(3))))
+    return rows
+
+
+def _wire_story(rows: list[tuple[float, int, bytes]], t_enabled: float) -> str:
+    """For a failure: when the target's status first said FAULT, and the longest gaps between
+    the host's command frames up to then (times from the moment the test saw ENABLED)."""
+    fault_at = next(
+        (
+            t
+            for t, arb, data in rows
+            if arb == p.ID_STATUS and p.decode(arb, data).state == p.State.FAULT
+        ),
+        None,
+    )
+    end = fault_at if fault_at is not None else math.inf
+    cmd = [t for t, arb, _ in rows if arb == p.ID_COMMAND[0] and t <= end]
+    if fault_at is not None:
+        cmd.append(fault_at)  # the silence up to the fault counts too
+    gaps = sorted(((b - a, a - t_enabled) for a, b in itertools.pairwise(cmd)), reverse=True)[:3]
+    at = "never" if fault_at is None else f"{fault_at - t_enabled:+.3f} s"
+    return f"status FAULT at {at}; longest command gaps up to it (ms, at s): " + ", ".join(
+        f"{g * 1e3:.0f} at {a:+.2f}" for g, a in gaps
+    )
 
 
 def test_enable_and_hold_over_socketcan_with_candump(rig) -> None:  # type: ignore[no-untyped-def]
     st, wait, call, fresh = rig["state"], rig["wait"], rig["call"], rig["fresh_diag"]
     wait(lambda: fresh().get("target_state") == "IDLE", "target IDLE")
-    assert call(Trigger, "/hexa/hil_bridge/reset", Trigger.Request()).success
-    wait(lambda: fresh().get("target_faults") == "none", "REBOOTED acknowledged")
-    st["hold"] = list(st["states"][-1].position)
-    assert call(SetBool, "/hexa/hil_bridge/enable", SetBool.Request(data=True)).success
-    wait(lambda: fresh().get("target_state") == "ENABLED", "target ENABLED")
-    window = 3.0
-    ids = _candump(window, rig["tmp"], rig["ex"])
-    d = fresh()
-    assert d["target_state"] == "ENABLED" and d["bridge_faults"] == "none", d
+    dump = _start_candump(rig["tmp"])
+    try:
+        assert call(Trigger, "/hexa/hil_bridge/reset", Trigger.Request()).success
+        wait(lambda: fresh().get("target_faults") == "none", "REBOOTED acknowledged")
+        st["hold"] = list(st["states"][-1].position)
+        assert call(SetBool, "/hexa/hil_bridge/enable", SetBool.Request(data=True)).success
+        wait(lambda: fresh().get("target_state") == "ENABLED", "target ENABLED")
+        t_on = time.time()  # the guest's wall clock, as candump's kernel stamps
+        window = 3.0
+        wait(lambda: time.time() > t_on + window, "the hold window")  # the PD loop keeps going
+        t_off = time.time()
+        d = fresh()
+    finally:
+        rows = _stop_candump(dump)
+    assert d["target_state"] == "ENABLED" and d["bridge_faults"] == "none", (
+        f"target {d['target_state']} ({d.get('target_faults')}), bridge {d['bridge_faults']}; "
+        f"{_wire_story(rows, t_on)}: {d}"
+    )
+    ids = Counter(arb for t, arb, _ in rows if t_on <= t <= t_off)
     # On the wire, seen by an outside client: every feedback id at the cycle rate, the commands
-    # at the cycle rate, heartbeat every 50 ms, status and effort every 40 ms.
+    # at the cycle rate, the heartbeats at their period, status and effort every 40 ms.
     for arb in p.ID_FEEDBACK:
         assert 0.5 * RATE * window <= ids[arb] <= 1.2 * RATE * window, (hex(arb), ids)
     for arb in p.ID_COMMAND:
         assert ids[arb] >= 0.3 * RATE * window, (hex(arb), ids)  # sent while commands are fresh
-    assert 0.5 * 20 * window <= ids[p.ID_HEARTBEAT] <= 1.3 * 20 * window, ids
+    beats = window / HEARTBEAT
+    assert 0.5 * beats <= ids[p.ID_HEARTBEAT] <= 1.3 * beats, ids
     assert 0.5 * 25 * window <= ids[p.ID_STATUS] <= 1.3 * 25 * window, ids
-    assert set(ids) <= p.HOST_IDS | p.TARGET_IDS, ids
+    assert {arb for _, arb, _ in rows} <= p.HOST_IDS | p.TARGET_IDS, ids
     worst = max(
         abs(q - t) for s in st["states"][-50:] for q, t in zip(s.position, st["hold"], strict=True)
     )
