@@ -40,6 +40,7 @@ published:
 
 from __future__ import annotations
 
+import itertools
 import json
 import os
 import pickle
@@ -302,11 +303,13 @@ def compare_stream(
     msg_type: Any,
     bag_frozen: list[tuple[int, int]],
     live_frozen: list[tuple[int, int]],
+    bag_gaps: str = "",
 ) -> dict[str, tuple[int, int, int, int, int]]:
     """The bag against the listener, per publisher group: no duplicates, and from the bag's
     first message of a group on exactly the same messages (same bytes), except those published
     while the recorder (lost) or the listener (unheard) was frozen. Returns group -> (messages in
-    the bag, missed before the recorder's subscription, missed at the end, lost, unheard)."""
+    the bag, missed before the recorder's subscription, missed at the end, lost, unheard).
+    ``bag_gaps`` (the recorder's longest pauses) goes into the message of a loss."""
     groups: dict[str, tuple[dict[int, bytes], dict[int, bytes]]] = {}
     for side, blobs in ((0, bag), (1, live)):
         for blob in blobs:
@@ -328,7 +331,8 @@ def compare_stream(
         lost = {s for s in missing if in_freeze(s, bag_frozen)}
         assert missing == lost, (
             f"{topic} [{group}]: {len(missing - lost)} of {len(window)} lost while the recorder "
-            f"ran ({len(lost)} more while it was frozen)"
+            f"ran ({len(lost)} more while it was frozen); stamps of the lost (ns): "
+            f"{sorted(missing - lost)[:10]}; {bag_gaps}"
         )
         same = window & set(b)
         assert all(same_cdr(b[s], v[s], group) for s in same), f"{topic} [{group}]: differ"
@@ -469,6 +473,11 @@ def test_record_a_live_run_and_read_it_back(tmp_path: Path) -> None:
     end_ns = min(max(t for t, _r, _m in recorded[s]) for s in STREAMS[:4])
     bag_frozen = freezes([t for t in bag_times if start_ns <= t <= end_ns])
     live_frozen = freezes([t for t in live_times if start_ns <= t <= end_ns])
+    inside = sorted(t for t in bag_times if start_ns <= t <= end_ns)
+    gaps = sorted(itertools.pairwise(inside), key=lambda ab: ab[0] - ab[1])[:5]
+    bag_gaps = "the recorder's longest receive gaps (ms, from ns): " + ", ".join(
+        f"{(b - a) / 1e6:.0f} from {a}" for a, b in gaps
+    )
     print(f"freezes (ms): recorder {[(b - a) // 1_000_000 for a, b in bag_frozen]}, "
           f"listener {[(b - a) // 1_000_000 for a, b in live_frozen]}")  # fmt: skip
 
@@ -496,8 +505,9 @@ def test_record_a_live_run_and_read_it_back(tmp_path: Path) -> None:
     report = {}
     for topic in STREAMS:
         report[topic] = compare_stream(
-            topic, raw_bag[topic], raw_live[topic], TOPICS[topic], bag_frozen, live_frozen
-        )
+            topic, raw_bag[topic], raw_live[topic], TOPICS[topic], bag_frozen, live_frozen,
+            bag_gaps,
+        )  # fmt: skip
     print(json.dumps(report, indent=1))
     for topic, groups in report.items():
         for group, (n, _head, tail, lost, _unheard) in groups.items():
