@@ -275,7 +275,7 @@ def render(dbc: Path = DEFAULT_DBC) -> str:
     w("")
     w(f"Total: **{total / 1000:.3f} kbit/s = {100 * total / baud:.2f} % of {baud // 1000} kbit/s**")
     w("(goal ≤ 50 %). Computed from the DBC's `GenMsgCycleTime` and `Baudrate`;")
-    w("`test_bus_budget.py` recomputes it and checks the goal. At a reduced cycle (e.g. 100 Hz")
+    w("`test_bus_budget.py` recomputes it and checks the goal. At a reduced cycle (e.g. 50 Hz")
     w("inside User-Mode Linux) the load scales down accordingly.")
     w("")
 
