@@ -7,6 +7,7 @@ from __future__ import annotations
 import os
 
 import can
+import pytest
 import rclpy
 from rclpy.lifecycle import TransitionCallbackReturn
 from rclpy.parameter import Parameter
@@ -36,6 +37,8 @@ def test_lifecycle_round_trip(tmp_path, monkeypatch) -> None:  # type: ignore[no
             assert node.bus is not None and node.core is not None and node.runner is None
             assert node.trigger_activate() == OK
             assert node.runner is not None and node.runner.running
+            # the cycle thread asked for SCHED_FIFO 50 (realtime_priority) and says how it went
+            assert node.runner.priority == 50
             hb = None
             while hb is None:
                 m = listener.recv(timeout=2.0)
@@ -60,16 +63,16 @@ def test_lifecycle_round_trip(tmp_path, monkeypatch) -> None:  # type: ignore[no
         rclpy.try_shutdown(context=ctx)
 
 
-def test_bad_parameters_fail_configure(tmp_path, monkeypatch) -> None:  # type: ignore[no-untyped-def]
+@pytest.mark.parametrize(
+    "bad", [Parameter("cycle_rate", value=0.0), Parameter("realtime_priority", value=100)]
+)
+def test_bad_parameters_fail_configure(tmp_path, monkeypatch, bad) -> None:  # type: ignore[no-untyped-def]
     monkeypatch.setenv("ROS_LOG_DIR", str(tmp_path))
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=20 + (os.getpid() + 73) % 80)
     node = HilBridgeNode(
         context=ctx,
-        parameter_overrides=[
-            Parameter("interface", value="virtual"),
-            Parameter("cycle_rate", value=0.0),
-        ],
+        parameter_overrides=[Parameter("interface", value="virtual"), bad],
     )
     try:
         assert node.trigger_configure() != OK

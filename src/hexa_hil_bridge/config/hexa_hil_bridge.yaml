@@ -22,4 +22,5 @@ hil_bridge:
     geometry_file: ""         # geometry YAML for the recording's metadata (empty: hexa_kinematics')
     controller_config: ""     # controller parameter file for the metadata (empty: installed)
     diagnostics_period: 1.0   # s: period of /diagnostics
+    realtime_priority: 50     # SCHED_FIFO priority of the cycle thread where permitted (0: normal)
     autostart: true           # configure and activate at start (no lifecycle manager needed)

@@ -2,8 +2,12 @@
 
 Two threads: python-can's Notifier receives frames and hands them to the core (a complete feedback
 set goes straight to ``on_state``, for the lowest latency), and a cycle thread sleeping to absolute
-deadlines sends the core's frames every cycle (DESIGN.md §4: rclpy timers drop ticks). One lock
-serialises every call into the core. The ``hil_bridge`` node is this plus ROS topics.
+deadlines sends the core's frames every cycle (DESIGN.md §4: rclpy timers drop ticks). The cycle
+thread carries the heartbeat and the commands that feed the target's watchdogs (20 ms on the
+real firmware), so it asks for SCHED_FIFO at ``priority`` where permitted, as the controller's
+loop does (:func:`hexa_kinematics.realtime.make_current_thread_realtime`; how it came out:
+:attr:`BridgeRunner.scheduling`). One lock serialises every call into the core. The
+``hil_bridge`` node is this plus ROS topics.
 
 ``start(threads=False)`` starts neither thread: an outside cycle (the all-in-one runner's
 :class:`~hexa_bringup.host_cycle.HostCycle`, ros2_control style) then calls :meth:`read` (take
@@ -19,6 +23,7 @@ from collections.abc import Callable
 import can
 
 from hexa_kinematics.deadline import run_at_rate
+from hexa_kinematics.realtime import make_current_thread_realtime
 
 from .bridge_core import BridgeCore, DriveState
 
@@ -38,7 +43,14 @@ class BridgeRunner:
         send_timeout: float = 0.002,
         lock: threading.Lock | None = None,
         late_state_cycles: float = 5.0,
+        priority: int = 0,
     ) -> None:
+        if isinstance(priority, bool) or not isinstance(priority, int) or not 0 <= priority <= 99:
+            raise ValueError(f"priority must be an integer in 0..99 (0: normal), got {priority!r}")
+        self.priority = priority  #: SCHED_FIFO priority the cycle thread asks for (0: none)
+        #: how the cycle thread is scheduled: "not started", "outside cycle", or the note of
+        #: make_current_thread_realtime ("SCHED_FIFO 50", "normal scheduling: ...")
+        self.scheduling = "not started"
         self.bus = bus
         self.core = core
         self.on_state = on_state
@@ -70,6 +82,7 @@ class BridgeRunner:
         self._stop.clear()
         self._last_cycle = None
         if not threads:
+            self.scheduling = "outside cycle"
             return
         self._notifier = can.Notifier(self.bus, [self._on_message], timeout=0.05)
         self._thread = threading.Thread(target=self._loop, name="hil_bridge_cycle", daemon=True)
@@ -93,6 +106,7 @@ class BridgeRunner:
         return self._thread is not None and self._thread.is_alive()
 
     def _loop(self) -> None:
+        self.scheduling = make_current_thread_realtime(self.priority)
         run_at_rate(self.core.config.cycle_hz, self._stop, self._cycle, self._count_overrun)
 
     def _count_overrun(self, missed: int) -> None:

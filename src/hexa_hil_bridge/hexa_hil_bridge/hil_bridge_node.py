@@ -64,6 +64,10 @@ PARAMETERS: dict[str, tuple[Any, str]] = {
     "geometry_file": ("", "geometry YAML for the recording's metadata (empty: hexa_kinematics')"),
     "controller_config": ("", "controller parameter file for the metadata (empty: installed)"),
     "diagnostics_period": (1.0, "s: period of /diagnostics"),
+    "realtime_priority": (
+        50,
+        "SCHED_FIFO priority of the cycle thread where permitted, 0..99 (0: normal scheduling)",
+    ),
     "autostart": (True, "configure and activate at start (no lifecycle manager needed)"),
 }
 
@@ -103,6 +107,7 @@ class HilBridgeNode(LifecycleNode):
         self.recording_error = "none"
         self._diag_prev: tuple[float, tuple[int, int, int, int]] | None = None
         self._bitrate = 1_000_000
+        self._priority = 0  #: realtime_priority, read at configure
         self._channel = ""  #: header.frame_id of the CanFrame messages (the CAN channel)
         self._pub_state: Any = None
         self._state_encoder = JointStateEncoder(JOINT_NAMES)
@@ -126,6 +131,14 @@ class HilBridgeNode(LifecycleNode):
         except (BridgeError, TypeError, ValueError) as exc:
             self.get_logger().error(f"configure failed: {exc}")
             return TransitionCallbackReturn.FAILURE
+        priority = param["realtime_priority"]
+        if isinstance(priority, bool) or not isinstance(priority, int) or not 0 <= priority <= 99:
+            self.get_logger().error(
+                f"configure failed: realtime_priority must be an integer in 0..99 "
+                f"(0: normal scheduling), got {priority!r}"
+            )
+            return TransitionCallbackReturn.FAILURE
+        self._priority = priority
         required = self.required_cycle_hz
         if required is not None and config.cycle_hz != required:
             self.get_logger().error(
@@ -198,6 +211,7 @@ class HilBridgeNode(LifecycleNode):
             on_state=self._publish_state,
             on_frame=self._on_frame if (self._publish_frames or self.recorder) else None,
             lock=self._lock,
+            priority=self._priority,
         )
         self.runner.start(threads=not self.external_cycle)
         return super().on_activate(state)
@@ -394,6 +408,7 @@ class HilBridgeNode(LifecycleNode):
         self._diag_prev = (now, counts)
         r = self.runner
         values["loop_overruns"] = r.loop_overruns if r else 0
+        values["loop_scheduling"] = r.scheduling if r else "not started"
         values["tx_errors"] = r.tx_errors if r else 0
         values["rx_handler_errors"] = r.handler_errors if r else 0
         values["late_states_skipped"] = r.late_states_skipped if r else 0

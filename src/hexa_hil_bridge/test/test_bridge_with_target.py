@@ -262,3 +262,46 @@ def test_feedback_sets_that_arrive_late_are_decoded_but_not_published(old_frames
         assert got == [] and runner.late_states_skipped >= 10, runner.late_states_skipped
     else:
         assert len(got) >= 10 and runner.late_states_skipped == 0
+
+
+@pytest.mark.parametrize("priority", [0, 50])
+def test_the_cycle_thread_asks_for_real_time_and_says_how_it_came_out(priority: int) -> None:
+    """The cycle thread (heartbeat and commands: what feeds the target's watchdogs) asks for
+    SCHED_FIFO itself; where that is refused (no CAP_SYS_NICE) the note says why, and the
+    bridge still cycles. Under an outside cycle the runner starts no thread of its own."""
+    ch = f"hexa_bridge_sched_{os.getpid()}_{next(_channels)}"
+    bus = can.Bus(interface="virtual", channel=ch)
+    core = BridgeCore(BridgeConfig())
+    runner = BridgeRunner(bus, core, priority=priority)
+    assert runner.scheduling == "not started"
+    runner.start()
+    try:
+        wait_for(lambda: core.stats.tx_frames >= 5, 2.0, "frames sent")
+        policy = os.sched_getscheduler(runner._thread.native_id)  # type: ignore[union-attr]
+    finally:
+        runner.stop()
+    if priority == 0:
+        assert runner.scheduling.startswith("normal scheduling: SCHED_FIFO off"), runner.scheduling
+        assert policy == os.SCHED_OTHER
+    elif runner.scheduling == f"SCHED_FIFO {priority}":
+        assert policy == os.SCHED_FIFO
+    else:  # refused here (or off by HEXA_CONTROLLER_REALTIME=0): said, and normal scheduling
+        assert runner.scheduling.startswith("normal scheduling: SCHED_FIFO"), runner.scheduling
+        assert policy == os.SCHED_OTHER
+    outside = BridgeRunner(bus, BridgeCore(BridgeConfig()), priority=priority)
+    outside.start(threads=False)
+    try:
+        assert outside.scheduling == "outside cycle" and not outside.running
+    finally:
+        outside.stop()
+        bus.shutdown()
+
+
+@pytest.mark.parametrize("priority", [-1, 100, 1.5, True])
+def test_a_bad_priority_is_refused(priority: object) -> None:
+    bus = can.Bus(interface="virtual", channel=f"hexa_bridge_badprio_{os.getpid()}")
+    try:
+        with pytest.raises(ValueError, match=r"priority must be an integer in 0\.\.99"):
+            BridgeRunner(bus, BridgeCore(BridgeConfig()), priority=priority)  # type: ignore[arg-type]
+    finally:
+        bus.shutdown()
