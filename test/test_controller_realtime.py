@@ -107,7 +107,9 @@ def test_hold_then_follow_a_ramp(rig: Rig) -> None:
     res = rig.call(SetBool, "/hexa/controller/enable", SetBool.Request(data=True))
     assert res.success, res.message
     rig.wait(
-        lambda: rig.diag.get("hexa/controller", {}).get("state") == "ENABLED", "controller ENABLED"
+        lambda: rig.diag.get("hexa/controller", {}).get("state") == "ENABLED",
+        "controller ENABLED",
+        detail=lambda: {n: rig.diag.get(n) for n in ("hexa/controller", "hexa/hil_bridge")},
     )
     rig.wait(
         lambda: rig.diag.get("hexa/hil_bridge", {}).get("target_state") == "ENABLED",
