@@ -66,9 +66,12 @@ def test_drives_follow_within_the_bounds(demo_run) -> None:
     # controller and setpoints) and target_sim at SCHED_FIFO keeping its cycle: 11 of 11 runs
     # within the bounds on 2026-12-15 (RMS 0.11-0.13 mrad, 0.010 mm, 0.0065-0.0084 deg;
     # docs/performance.md, "Session 4").
-    out, _ = demo_run
+    out, run = demo_run
     s = json.loads((out / "demo_summary.json").read_text())
-    assert s["ok"] is True and not s["errors"] and not s["controller_left_enabled"], s
+    why = {k: s.get(k) for k in ("errors", "controller_left_enabled", "host_cycle", "target_sim")}
+    assert s["ok"] is True and not s["errors"] and not s["controller_left_enabled"], (
+        f"{why}; the demo's last lines:\n" + "\n".join(run.stdout.splitlines()[-40:])
+    )
     assert max(s["tracking"]["rms_mrad"]) <= 0.5, s["tracking"]
     assert s["pose_error"]["position_rms_mm"] <= 0.2, s["pose_error"]
     assert s["pose_error"]["angle_rms_deg"] <= 0.02, s["pose_error"]

@@ -237,6 +237,10 @@ class Demo:
             }
             stats = vars(bridge.core.stats).copy() if bridge.core is not None else {}
             nonzero = int(ctrl.nonzero_while_disabled)
+            keeping = {  # how the host cycle and the simulated target kept their cycles
+                "host_cycle": _host_cycle_stats(suite.host_cycle),
+                "target_sim": _target_stats(suite.sim),
+            }
         finally:
             _stop_process(self.recorder_proc, "recorder")  # closes the bag (SIGINT)
             suite.stop()
@@ -244,7 +248,7 @@ class Demo:
                 _stop_process(self.target_proc, "target_sim")
         self._rename_can_bag()
         assert driver is not None
-        return self._summary(driver, loop, stats, nonzero, wall)
+        return {**self._summary(driver, loop, stats, nonzero, wall), **keeping}
 
     # ------------------------------------------------------------------ the script
     def _script(self, suite: Suite, driver: Any) -> None:
@@ -335,7 +339,9 @@ class Demo:
                 if done is not None:
                     phase["result"] = {3: "reached", 2: "preempted", 4: "aborted"}[done[2]]
                     break
-                self._say(t0, step.phase, f"moving, following error max {worst:.3f} mrad")
+                state = fe.get("state", "ENABLED")
+                left = "" if state == "ENABLED" else f"; controller {state}: {fe.get('reason')}"
+                self._say(t0, step.phase, f"moving, following error max {worst:.3f} mrad{left}")
                 if time.monotonic() - begin > 120.0:
                     raise RuntimeError(f"{step.phase}: not reached within 120 s")
         time.sleep(step.settle)
@@ -521,6 +527,34 @@ class Demo:
         plt.close(fig)
 
 
+def _host_cycle_stats(cycle: Any) -> dict[str, Any] | None:
+    """The host cycle's own counters (None with --separate-loops)."""
+    if cycle is None:
+        return None
+    return {
+        "scheduling": cycle.scheduling,
+        "overruns": cycle.overruns,
+        "read_errors": cycle.read_errors,
+        "write_errors": cycle.write_errors,
+    }
+
+
+def _target_stats(sim: Any) -> dict[str, Any] | None:
+    """How the in-process simulated target kept its cycle (None when it runs elsewhere)."""
+    if sim is None:
+        return None
+    st = sim.stats
+    return {
+        "scheduling": sim.scheduling,
+        "cycles": st.cycles,
+        "lateness_p99_ms": round(st.percentile(99) * 1e3, 3),
+        "lateness_max_ms": round(max(st.lateness, default=0.0) * 1e3, 3),
+        "caught_up": st.caught_up,
+        "missed": st.missed,
+        "longest_step_ms": round(st.max_step_time * 1e3, 3),
+    }
+
+
 def _periods(periods: Any, rate: float, missed: int) -> dict[str, Any]:
     """Statistics of a node's loop periods (s; a list, or a ring buffer with ``recent()``)."""
     values = periods.recent() if hasattr(periods, "recent") else periods
@@ -634,6 +668,18 @@ def print_summary(s: dict[str, Any]) -> None:
             f"loop {name}: period p50 {d['p50_us']} µs, p99 {d['p99_us']} µs, max {d['max_us']} µs"
             f" (nominal {d['nominal_us']:.0f}); > 2 periods: {d.get('over_two_periods', '?')}, "
             f"missed/overruns: {d['missed_or_overruns']}"
+        )
+    hc, tg = s.get("host_cycle"), s.get("target_sim")
+    if hc:
+        print(
+            f"host cycle: {hc['scheduling']}; overruns {hc['overruns']}, read errors "
+            f"{hc['read_errors']}, write errors {hc['write_errors']}"
+        )
+    if tg:
+        print(
+            f"target_sim: {tg['scheduling']}; lateness p99 {tg['lateness_p99_ms']} ms, max "
+            f"{tg['lateness_max_ms']} ms; caught up {tg['caught_up']}, missed {tg['missed']}, "
+            f"longest step {tg['longest_step_ms']} ms"
         )
     c = s["can"]
     print(
