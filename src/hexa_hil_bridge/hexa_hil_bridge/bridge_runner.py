@@ -23,7 +23,7 @@ from collections.abc import Callable
 import can
 
 from hexa_kinematics.deadline import run_at_rate
-from hexa_kinematics.realtime import make_current_thread_realtime
+from hexa_kinematics.realtime import check_priority, make_current_thread_realtime
 
 from .bridge_core import BridgeCore, DriveState
 
@@ -45,9 +45,8 @@ class BridgeRunner:
         late_state_cycles: float = 5.0,
         priority: int = 0,
     ) -> None:
-        if isinstance(priority, bool) or not isinstance(priority, int) or not 0 <= priority <= 99:
-            raise ValueError(f"priority must be an integer in 0..99 (0: normal), got {priority!r}")
-        self.priority = priority  #: SCHED_FIFO priority the cycle thread asks for (0: none)
+        #: SCHED_FIFO priority the cycle thread asks for (0: none)
+        self.priority = check_priority(priority)
         #: how the cycle thread is scheduled: "not started", "outside cycle", or the note of
         #: make_current_thread_realtime ("SCHED_FIFO 50", "normal scheduling: ...")
         self.scheduling = "not started"

@@ -32,6 +32,7 @@ from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool, Trigger
 
 from hexa_kinematics.joint_state_cdr import JointStateEncoder
+from hexa_kinematics.realtime import check_priority
 from hexa_kinematics.ros_main import run_node
 from hexa_msgs_py.msg import CanFrame
 
@@ -131,14 +132,11 @@ class HilBridgeNode(LifecycleNode):
         except (BridgeError, TypeError, ValueError) as exc:
             self.get_logger().error(f"configure failed: {exc}")
             return TransitionCallbackReturn.FAILURE
-        priority = param["realtime_priority"]
-        if isinstance(priority, bool) or not isinstance(priority, int) or not 0 <= priority <= 99:
-            self.get_logger().error(
-                f"configure failed: realtime_priority must be an integer in 0..99 "
-                f"(0: normal scheduling), got {priority!r}"
-            )
+        try:
+            self._priority = check_priority(param["realtime_priority"], "realtime_priority")
+        except ValueError as exc:
+            self.get_logger().error(f"configure failed: {exc}")
             return TransitionCallbackReturn.FAILURE
-        self._priority = priority
         required = self.required_cycle_hz
         if required is not None and config.cycle_hz != required:
             self.get_logger().error(

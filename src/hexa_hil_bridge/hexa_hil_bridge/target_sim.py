@@ -46,7 +46,7 @@ from typing import Any
 
 import can
 
-from hexa_kinematics.realtime import make_current_thread_realtime
+from hexa_kinematics.realtime import check_priority, make_current_thread_realtime
 from hexa_kinematics.yaml_config import check_mapping, read_yaml
 
 from . import protocol as p
@@ -457,7 +457,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         config = _config_from_args(args)
         TargetSim.check_catch_up_cycles(args.catch_up_cycles)
-    except TargetConfigError as exc:
+        check_priority(args.realtime_priority, "--realtime-priority")
+    except ValueError as exc:  # TargetConfigError is one
         print(f"target_sim: configuration error: {exc}", file=sys.stderr)
         return 2
     kwargs: dict[str, Any] = {"interface": args.interface, "channel": args.channel}

@@ -223,9 +223,14 @@ def test_main_runs_for_a_duration_and_prints_a_summary(capsys):
     assert out.count("\n") == 1 and "frames sent" in out and "rejected 0" in out
 
 
-def test_main_reports_configuration_errors(capsys):
-    rc = main(["--interface", "virtual", "--channel", channel(), "--rx-drop", "3"])
-    assert rc == 2 and "rx_drop" in capsys.readouterr().err
+@pytest.mark.parametrize(
+    ("args", "named"),
+    [(["--rx-drop", "3"], "rx_drop"), (["--realtime-priority", "150"], "--realtime-priority")],
+)
+def test_main_reports_configuration_errors(capsys, args, named):
+    rc = main(["--interface", "virtual", "--channel", channel(), *args])
+    err = capsys.readouterr().err
+    assert rc == 2 and named in err, err
 
 
 def test_console_script_stops_cleanly_on_sigterm():

@@ -24,7 +24,7 @@ import ctypes
 import ctypes.util
 import os
 
-__all__ = ["ENV_SWITCH", "make_current_thread_realtime", "realtime_requested"]
+__all__ = ["ENV_SWITCH", "check_priority", "make_current_thread_realtime", "realtime_requested"]
 
 ENV_SWITCH = "HEXA_CONTROLLER_REALTIME"  #: "0" turns SCHED_FIFO off
 _PR_SET_TIMERSLACK = 29  # linux/prctl.h
@@ -32,6 +32,16 @@ _PR_SET_TIMERSLACK = 29  # linux/prctl.h
 
 def realtime_requested() -> bool:
     return os.environ.get(ENV_SWITCH, "1").strip().lower() not in ("0", "false", "no", "off")
+
+
+def check_priority(value: object, name: str = "priority") -> int:
+    """``value`` if it is a valid SCHED_FIFO priority request (an integer in 0..99, 0: normal
+    scheduling); raises ValueError saying what is allowed otherwise."""
+    if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= 99:
+        raise ValueError(
+            f"{name} must be an integer in 0..99 (0: normal scheduling), got {value!r}"
+        )
+    return value
 
 
 def _set_timer_slack(ns: int) -> bool:
