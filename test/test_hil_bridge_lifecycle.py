@@ -45,6 +45,8 @@ def test_lifecycle_round_trip(tmp_path, monkeypatch) -> None:  # type: ignore[no
                 assert m is not None, "no heartbeat on the bus after activate"
                 if m.arbitration_id == p.ID_HEARTBEAT:
                     hb = p.decode(m.arbitration_id, bytes(m.data))
+            sched = node.runner.scheduling  # the thread has cycled: it has said
+            assert sched == "SCHED_FIFO 50" or sched.startswith("normal scheduling: "), sched
             assert node.trigger_deactivate() == OK
             assert node.runner is None and node.core is not None and not node.core.active
             # The last frame on the bus asks the target for DISABLE.

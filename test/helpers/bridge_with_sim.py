@@ -17,7 +17,7 @@ from rclpy.experimental import EventsExecutor
 from rclpy.parameter import Parameter
 
 from hexa_hil_bridge.hil_bridge_node import HilBridgeNode
-from hexa_hil_bridge.target_sim import TargetConfig, TargetSim
+from hexa_hil_bridge.target_sim import REALTIME_PRIORITY, TargetConfig, TargetSim
 
 
 def main() -> int:
@@ -42,7 +42,9 @@ def main() -> int:
         config, firmware=dataclasses.replace(config.firmware, command_timeout=args.command_timeout)
     )
     sim = TargetSim(target_bus, config)
-    sim.start()
+    # above the bridge's cycle thread (SCHED_FIFO 50), as in the all-in-one runner: the simulated
+    # DSP keeps its cycle
+    sim.start(priority=REALTIME_PRIORITY)
     node = HilBridgeNode(
         parameter_overrides=[
             Parameter("interface", value="virtual"),

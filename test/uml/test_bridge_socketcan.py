@@ -53,6 +53,8 @@ BRIDGE_ARGS = [
     "-p",
     f"heartbeat_period:={HEARTBEAT}",
     "-p",
+    # longer than the target's 0.3 s: the bridge resends the last command through a stall of
+    # this test's PD loop, so only a stall of the bridge itself trips the target's watchdog
     "command_timeout:=0.5",
     "-p",
     "silent_cycles:=20",
@@ -196,15 +198,19 @@ def _stop_candump(dump: tuple[subprocess.Popen, Path]) -> list[tuple[float, int,
     return rows
 
 
+def _status_state(data: bytes) -> p.State | None:
+    """A TARGET_STATUS frame's state; None if it does not decode (the story must not raise)."""
+    try:
+        return p.decode(p.ID_STATUS, data).state  # type: ignore[union-attr]
+    except p.ProtocolError:
+        return None
+
+
 def _wire_story(rows: list[tuple[float, int, bytes]], t_enabled: float) -> str:
     """For a failure: when the target's status first said FAULT, and the longest gaps between
     the host's command frames up to then (times from the moment the test saw ENABLED)."""
     fault_at = next(
-        (
-            t
-            for t, arb, data in rows
-            if arb == p.ID_STATUS and p.decode(arb, data).state == p.State.FAULT
-        ),
+        (t for t, arb, data in rows if arb == p.ID_STATUS and _status_state(data) == p.State.FAULT),
         None,
     )
     end = fault_at if fault_at is not None else math.inf

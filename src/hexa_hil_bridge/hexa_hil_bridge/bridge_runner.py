@@ -80,6 +80,7 @@ class BridgeRunner:
             self.core.activate()
         self._stop.clear()
         self._last_cycle = None
+        self.scheduling = "not started"  # until the new thread says
         if not threads:
             self.scheduling = "outside cycle"
             return

@@ -129,12 +129,8 @@ class HilBridgeNode(LifecycleNode):
                 malformed_limit=int(param["malformed_limit"]),
                 max_effort=float(param["max_effort"]),
             )
-        except (BridgeError, TypeError, ValueError) as exc:
-            self.get_logger().error(f"configure failed: {exc}")
-            return TransitionCallbackReturn.FAILURE
-        try:
             self._priority = check_priority(param["realtime_priority"], "realtime_priority")
-        except ValueError as exc:
+        except (BridgeError, TypeError, ValueError) as exc:
             self.get_logger().error(f"configure failed: {exc}")
             return TransitionCallbackReturn.FAILURE
         required = self.required_cycle_hz

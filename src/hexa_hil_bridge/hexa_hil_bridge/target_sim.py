@@ -301,11 +301,12 @@ class TargetSim:
     def start(self, priority: int = 0) -> None:
         """Run :meth:`step` at ``rate_hz`` on a thread of its own, from absolute deadlines.
 
-        ``priority`` > 0: the thread asks for SCHED_FIFO at that priority
+        ``priority`` (0..99, else ValueError) > 0: the thread asks for SCHED_FIFO at that priority
         (:func:`hexa_kinematics.realtime.make_current_thread_realtime`; refused: normal
         scheduling). A real DSP keeps its cycle to the microsecond; a simulated one that wakes
         late reports the plant's state late, which the host sees as tracking error that is not
         the controller's. How it came out: :attr:`scheduling`."""
+        check_priority(priority)
         if self._thread is not None and self._thread.is_alive():
             raise RuntimeError("TargetSim is already running")
         self._stop.clear()

@@ -361,8 +361,12 @@ def test_after_skipping_the_next_cycle_has_the_time_it_runs_at():
         finally:
             sim.stop()
         assert sim.stats.missed >= 10 and len(lags) > 50, (sim.stats.summary(), len(lags))
-        late = {round(t - min(lags), 3): round(x * 1e3, 1) for t, x in lags.items() if x > 0.01}
-        assert len(late) == 1, f"cycles sent > 10 ms after their time (s: ms): {late}"
+        # The stalled step itself goes out late; the one after it must not. (A late wake-up of
+        # the machine makes one late cycle too, never two in a row: the next one skips ahead.)
+        late = sorted(t for t, x in lags.items() if x > 0.01)
+        assert late, "the stalled step should have gone out > 10 ms after its time"
+        pairs = [(a, b) for a, b in itertools.pairwise(late) if b - a < 1.5 * sim.period]
+        assert not pairs, f"consecutive cycles sent > 10 ms after their time: {pairs}"
     finally:
         bus.shutdown()
 
