@@ -278,6 +278,13 @@ def test_real_time_thread_scheduling_is_asked_for_and_reported(buses, priority):
         assert policy == os.SCHED_OTHER
 
 
+def test_a_bad_priority_is_refused_before_any_thread_starts(buses):
+    sim = TargetSim(buses[0])
+    with pytest.raises(ValueError, match=r"priority must be an integer in 0\.\.99"):
+        sim.start(priority=100)
+    assert not sim.running and sim.scheduling == "not started"
+
+
 def _drain(bus: can.BusABC) -> list[can.Message]:
     out = []
     while (m := bus.recv(0.0)) is not None:
