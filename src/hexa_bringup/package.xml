@@ -16,6 +16,8 @@
   <exec_depend>launch_ros</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
+  <!-- and mcap (demo, regress read the bags), from pip: rosdistro has no key for it (see
+       hexa_hil_bridge's package.xml) -->
 
   <test_depend>python3-pytest</test_depend>
 

@@ -20,6 +20,9 @@
   <!-- cantools is no Debian/Ubuntu package: rosdistro's rosdep/python.yaml has no
        python3-cantools key, only python3-cantools-pip (pip: cantools). -->
   <exec_depend>python3-cantools-pip</exec_depend>
+  <!-- mcap (the MCAP writer and reader of the recordings) is needed too, but rosdistro has no
+       key for it at all (no python3-mcap, no python3-mcap-pip in rosdep/python.yaml, checked
+       2026-12-15): install it with pip (requirements.txt's version), as docker/Dockerfile does. -->
 
   <test_depend>ament_index_python</test_depend>
   <test_depend>python3-pytest</test_depend>
