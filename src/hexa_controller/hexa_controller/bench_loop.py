@@ -92,8 +92,9 @@ def run(rate: float, seconds: float, reference: bool, executor: str = "events") 
     from rclpy.parameter import Parameter
     from sensor_msgs.msg import JointState
 
+    from hexa_kinematics.joint_state_cdr import JointStateDecoder
+
     from .controller_node import JOINT_NAMES, ControllerNode, configure_process
-    from .joint_state_cdr import JointStateDecoder
 
     ctx = rclpy.Context()
     rclpy.init(context=ctx)

@@ -9,7 +9,7 @@ Timing (docs/control.md, "The node's loop"): the cycle thread runs at SCHED_FIFO
 :data:`LOOP_PRIORITY` where permitted (else normal scheduling, noted on /diagnostics; see
 :mod:`hexa_kinematics.realtime`). The subscriptions are raw: the executor thread, which holds the
 GIL the cycle thread waits for, only reads the positions and velocities out of the CDR bytes
-(:mod:`hexa_controller.joint_state_cdr`; other messages take the reference path, ``_ordered``).
+(:mod:`hexa_kinematics.joint_state_cdr`; other messages take the reference path, ``_ordered``).
 ``main()`` sets a switch interval of :data:`SWITCH_INTERVAL` and freezes the garbage collector's
 start-up objects (:func:`configure_process`). Services: ``/hexa/controller/enable``
 (std_srvs/SetBool), ``/hexa/controller/estop`` and ``/hexa/controller/reset`` (std_srvs/Trigger).
@@ -41,12 +41,11 @@ from std_srvs.srv import SetBool, Trigger
 
 from hexa_kinematics.deadline import run_at_rate
 from hexa_kinematics.gc_policy import quiet_gc
-from hexa_kinematics.joint_state_cdr import JointStateEncoder
+from hexa_kinematics.joint_state_cdr import JointStateDecoder, JointStateEncoder
 from hexa_kinematics.realtime import make_current_thread_realtime
 from hexa_kinematics.ros_main import run_node
 
 from .config import ControllerConfig, ControllerConfigError
-from .joint_state_cdr import JointStateDecoder
 from .supervisor import Commands, Controller, ControllerState, DriveStates, Setpoints
 
 JOINT_NAMES = ("drive_a1", "drive_b1", "drive_a2", "drive_b2", "drive_a3", "drive_b3")

@@ -19,8 +19,8 @@ from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import JointState
 
 from hexa_controller.controller_node import JOINT_NAMES, Samples, _ordered
-from hexa_controller.joint_state_cdr import JointStateDecoder
 from hexa_kinematics import realtime
+from hexa_kinematics.joint_state_cdr import JointStateDecoder
 
 DECODER = JointStateDecoder(JOINT_NAMES)
 

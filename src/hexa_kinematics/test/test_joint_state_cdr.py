@@ -9,7 +9,7 @@ from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 
 from hexa_kinematics import JOINT_NAMES
-from hexa_kinematics.joint_state_cdr import JointStateEncoder
+from hexa_kinematics.joint_state_cdr import JointStateDecoder, JointStateEncoder
 
 
 @pytest.mark.parametrize(
@@ -36,3 +36,12 @@ def test_rclpy_and_rosbags_read_back_the_message(pos, vel, eff, frame_id) -> Non
     r = ts.deserialize_cdr(data, "sensor_msgs/msg/JointState")  # strict: no trailing bytes
     assert list(r.position) == pos and list(r.effort) == eff and r.header.frame_id == frame_id
     assert list(r.name) == list(JOINT_NAMES)
+
+
+@pytest.mark.parametrize("vel", [[0.5, -0.25, 1.0, 2.0, -3.0, 4.0], []])
+def test_the_decoder_reads_back_what_the_encoder_wrote(vel) -> None:  # type: ignore[no-untyped-def]
+    """One layout, one module: the controller's fast path reads the bridge's drive states."""
+    pos = [0.1, -2.0, 3.5, 1e-9, -7.25, 6.0]
+    data = JointStateEncoder(JOINT_NAMES, "hexa_base").encode(1, pos, vel, [1.0] * 6)
+    assert JointStateDecoder(JOINT_NAMES).decode(data) == (pos, vel or None)
+    assert JointStateDecoder(tuple(reversed(JOINT_NAMES))).decode(data) is None  # other order
