@@ -1,25 +1,33 @@
-"""A python-can bus between processes of one machine, over Unix datagram sockets (ROS-free).
+"""A python-can bus between processes of one machine, over Unix sockets (ROS-free).
 
 ``can.Bus(interface="hexa_ipc", channel="demo")`` (after :func:`register`): every bus on the
 same channel receives every frame another one sends, as on python-can's ``virtual`` bus, but
 across processes, with no root, no kernel module and nothing on the network. It exists so that
 the simulated target can run in a process of its own, as the real DSP board does, while the
-ROS nodes share another: python-can's ``virtual`` bus only connects buses of one process.
+ROS nodes share another (python-can's ``virtual`` bus only connects buses of one process), and so
+that a passive recorder (:mod:`hexa_hil_bridge.can_tap`) can listen from a third.
 
-Each bus binds a socket file ``<dir>/<pid>-<n>.sock`` in the channel's directory
-(``$XDG_RUNTIME_DIR`` or the temp dir, ``hexa-ipc-<channel>``) and sends each frame to every
-other socket file there (the list is refreshed every 0.2 s, so a bus that joins later is heard
-within that time). A frame is one datagram: timestamp (the sender's ``time.time()``, like the
-``virtual`` bus), arbitration id, flags, DLC and data. A peer that has gone away (its socket
-refuses) is dropped from the list; a full peer (its receive buffer, about 200 kB) loses the
-frame, as a real bus node with a full queue would, and :attr:`IpcBus.dropped` counts it.
+Each bus listens on a ``SOCK_SEQPACKET`` socket file ``<dir>/<pid>-<n>.sock`` in the channel's
+directory (``$XDG_RUNTIME_DIR`` or the temp dir, ``hexa-ipc-<channel>``) and keeps one connection
+to every other socket file there (the list is refreshed every 0.2 s, so a bus that joins later is
+heard within that time). A frame is one packet: timestamp (the sender's ``time.time()``, like the
+``virtual`` bus), arbitration id, flags, DLC, length and data (``<dIBBB`` + data, little endian).
+Connections, not datagrams: a Unix datagram socket queues at most ``net.unix.max_dgram_qlen``
+packets (10 by default), a cycle and a half of this protocol's frames, whereas a connection is
+bounded by its send buffer (a few hundred frames). A receiver takes what is waiting on all its
+connections at once and hands it out in timestamp order. A peer that has gone away (refused or
+hung up) is dropped; a peer that does not read (its buffer full) loses the frame, as a real bus
+node with a full queue would, and :attr:`IpcBus.dropped` counts it.
 """
 
 from __future__ import annotations
 
+import collections
 import errno
 import itertools
+import math
 import os
+import select
 import socket
 import struct
 import tempfile
@@ -37,6 +45,7 @@ INTERFACE = "hexa_ipc"
 _HEAD = struct.Struct("<dIBBB")
 _EXTENDED, _REMOTE, _ERROR, _FD, _BRS, _ESI = 1, 2, 4, 8, 16, 32
 _REFRESH_S = 0.2
+_SNDBUF = 1 << 20  #: asked per connection (the kernel caps it at 2 x wmem_max)
 _counter = itertools.count()
 
 
@@ -57,28 +66,56 @@ class IpcBus(can.BusABC):
         self.directory = channel_dir(str(channel))
         self.directory.mkdir(mode=0o700, parents=True, exist_ok=True)
         self.path = self.directory / f"{os.getpid()}-{next(_counter)}.sock"
-        self._sock = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)
-        self._sock.bind(str(self.path))
-        self._out = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)
-        self._out.setblocking(False)
+        self._listener = socket.socket(socket.AF_UNIX, socket.SOCK_SEQPACKET)
+        self._listener.bind(str(self.path))
+        self._listener.listen(64)
+        self._listener.setblocking(False)
+        self._poll = select.poll()
+        self._poll.register(self._listener.fileno(), select.POLLIN)
+        self._inbound: dict[int, socket.socket] = {}  #: fd -> accepted connection
+        self._pending: collections.deque[can.Message] = collections.deque()
         self.receive_own_messages = receive_own_messages
         self.channel_info = f"hexa_ipc {channel}"
-        self.dropped = 0
-        self._peers: list[str] = []
+        self.dropped = 0  #: frames a peer had no room for
+        self._out: dict[str, socket.socket] = {}  #: peer path -> connection
+        self._refused: set[str] = set()  #: stale socket files (their process has gone)
         self._peers_at = 0.0
         super().__init__(channel=channel, **kwargs)
 
-    def _refresh(self) -> list[str]:
+    @property
+    def peers(self) -> list[str]:
+        """The socket files this bus sends to."""
+        return list(self._out)
+
+    def _refresh(self) -> None:
         now = time.monotonic()
-        if now - self._peers_at > _REFRESH_S:
-            own = str(self.path)
-            self._peers = [
-                str(p)
-                for p in self.directory.glob("*.sock")
-                if self.receive_own_messages or str(p) != own
-            ]
-            self._peers_at = now
-        return self._peers
+        if now - self._peers_at <= _REFRESH_S:
+            return
+        self._peers_at = now
+        own = str(self.path)
+        found = {str(p) for p in self.directory.glob("*.sock")}
+        if not self.receive_own_messages:
+            found.discard(own)
+        for path in list(self._out):
+            if path not in found:
+                self._close_out(path)
+        for path in found - self._out.keys() - self._refused:
+            conn = socket.socket(socket.AF_UNIX, socket.SOCK_SEQPACKET)
+            try:
+                conn.setsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF, _SNDBUF)
+                conn.connect(path)
+            except OSError:  # refused (its process has gone), or vanished meanwhile
+                conn.close()
+                self._refused.add(path)
+                continue
+            conn.setblocking(False)
+            self._out[path] = conn
+        self._refused &= found
+
+    def _close_out(self, path: str) -> None:
+        conn = self._out.pop(path, None)
+        if conn is not None:
+            conn.close()
 
     def send(self, msg: can.Message, timeout: float | None = None) -> None:
         flags = (
@@ -91,30 +128,55 @@ class IpcBus(can.BusABC):
         )
         data = bytes(msg.data)
         frame = _HEAD.pack(time.time(), msg.arbitration_id, flags, msg.dlc, len(data)) + data
-        gone = []
-        for peer in self._refresh():
+        self._refresh()
+        for path, conn in list(self._out.items()):
             try:
-                self._out.sendto(frame, peer)
-            except (FileNotFoundError, ConnectionRefusedError):
-                gone.append(peer)
+                conn.send(frame)
             except BlockingIOError:
                 self.dropped += 1
+            except (BrokenPipeError, ConnectionResetError, ConnectionRefusedError):
+                self._close_out(path)  # the peer has gone; the file goes with its shutdown
             except OSError as exc:
                 if exc.errno in (errno.ENOBUFS, errno.EAGAIN):
                     self.dropped += 1
                 else:
-                    raise can.CanOperationError(f"hexa_ipc send to {peer}: {exc}") from exc
-        if gone:
-            self._peers = [p for p in self._peers if p not in gone]
+                    raise can.CanOperationError(f"hexa_ipc send to {path}: {exc}") from exc
 
-    def _recv_internal(self, timeout: float | None) -> tuple[can.Message | None, bool]:
-        self._sock.settimeout(timeout)
-        try:
-            frame = self._sock.recv(_HEAD.size + 64)
-        except (TimeoutError, BlockingIOError):  # timeout 0: non-blocking, nothing there
-            return None, False
+    def _take(self, wait_ms: int) -> None:
+        """Accept new connections and read every packet waiting, in timestamp order."""
+        batch: list[can.Message] = []
+        for fd, _events in self._poll.poll(wait_ms):
+            if fd == self._listener.fileno():
+                while True:
+                    try:
+                        conn, _ = self._listener.accept()
+                    except (BlockingIOError, InterruptedError):
+                        break
+                    conn.setblocking(False)
+                    self._inbound[conn.fileno()] = conn
+                    self._poll.register(conn.fileno(), select.POLLIN)
+                continue
+            conn = self._inbound[fd]
+            while True:
+                try:
+                    frame = conn.recv(_HEAD.size + 64)
+                except (BlockingIOError, InterruptedError):
+                    break
+                except OSError:
+                    frame = b""
+                if not frame:  # the peer closed its end
+                    self._poll.unregister(fd)
+                    del self._inbound[fd]
+                    conn.close()
+                    break
+                batch.append(self._message(frame))
+        if len(batch) > 1:
+            batch.sort(key=lambda m: m.timestamp)
+        self._pending.extend(batch)
+
+    def _message(self, frame: bytes) -> can.Message:
         stamp, arb, flags, dlc, n = _HEAD.unpack_from(frame)
-        msg = can.Message(
+        return can.Message(
             timestamp=stamp,
             arbitration_id=arb,
             is_extended_id=bool(flags & _EXTENDED),
@@ -128,12 +190,23 @@ class IpcBus(can.BusABC):
             channel=self.channel_info,
             is_rx=True,
         )
-        return msg, False
+
+    def _recv_internal(self, timeout: float | None) -> tuple[can.Message | None, bool]:
+        if not self._pending:
+            wait_ms = -1 if timeout is None else max(0, math.ceil(timeout * 1000.0))
+            self._take(wait_ms)
+        if self._pending:
+            return self._pending.popleft(), False
+        return None, False  # python-can's recv calls again while its timeout lasts
 
     def shutdown(self) -> None:
         super().shutdown()
-        for s in (self._sock, self._out):
-            s.close()
+        for path in list(self._out):
+            self._close_out(path)
+        for conn in self._inbound.values():
+            conn.close()
+        self._inbound.clear()
+        self._listener.close()
         try:
             self.path.unlink()
         except FileNotFoundError:

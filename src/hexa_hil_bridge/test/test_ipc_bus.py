@@ -66,11 +66,32 @@ def test_a_peer_that_went_away_is_dropped_and_bad_channels_are_refused() -> None
     time.sleep(0.25)
     b.shutdown()
     a.send(_msg(2))  # b's socket is gone: no error, and it leaves the list
-    assert a._peers == []
+    assert a.peers == []
     a.shutdown()
     for bad in ("", "a/b", ".."):
         with pytest.raises(ValueError, match="plain name"):
             IpcBus(bad)
+
+
+def test_a_receiver_that_reads_late_still_gets_hundreds_of_frames_in_order() -> None:
+    """Not capped at net.unix.max_dgram_qlen (10 by default) as a datagram socket would be: 300
+    frames from two senders wait while the receiver is busy, then come out in send order."""
+    rx, a, b = IpcBus("t5"), IpcBus("t5"), IpcBus("t5")
+    try:
+        time.sleep(0.25)
+        for i in range(150):
+            a.send(can.Message(arbitration_id=0x101, data=[i % 256], is_extended_id=False))
+            b.send(can.Message(arbitration_id=0x102, data=[i % 256], is_extended_id=False))
+        got = []
+        while (m := rx.recv(0.2)) is not None:
+            got.append((m.arbitration_id, m.data[0], m.timestamp))
+    finally:
+        for bus in (rx, a, b):
+            bus.shutdown()
+    assert a.dropped == b.dropped == 0
+    assert len(got) == 300
+    assert [t for *_, t in got] == sorted(t for *_, t in got)
+    assert [d for i, d, _ in got if i == 0x101] == [i % 256 for i in range(150)]
 
 
 def test_across_processes_round_trip(tmp_path: Path) -> None:
