@@ -27,6 +27,12 @@ from hexa_kinematics.realtime import check_priority, make_current_thread_realtim
 
 from .bridge_core import BridgeCore, DriveState
 
+#: frames decoded per :meth:`BridgeRunner.read`: four cycles of a full feedback set (6 feedback
+#: frames, plus status and effort); more waiting means the host fell behind
+READ_MAX_FRAMES = 32
+#: frames taken off the bus per read at most (the rest wait for the next cycle)
+READ_MAX_BACKLOG = 256
+
 StateCallback = Callable[[DriveState, float], None]  # (state, CAN receive timestamp)
 FrameCallback = Callable[[can.Message, bool], None]  # (frame, is_rx)
 
@@ -65,6 +71,11 @@ class BridgeRunner:
         #: (2 cycles, tried first, dropped 15 % of the sets in a loaded demo and so made the
         #: controller's feedback stale by itself.)
         self.late_states_skipped = 0
+        #: frames read but not decoded because a backlog had built up (read() keeps the newest)
+        self.rx_backlog_dropped = 0
+        self.rx_before_start = 0  #: frames found waiting at start (outside cycle), not decoded
+        self.rx_backlog_events = 0  #: reads that dropped a backlog
+        self.rx_backlog_max = 0  #: the largest number of frames one read found waiting
         self.late_state_age = late_state_cycles / core.config.cycle_hz if late_state_cycles else 0.0
         self.last_handler_error: BaseException | None = None
         self.periods: list[float] = []  #: measured cycle periods (s), bounded
@@ -83,6 +94,7 @@ class BridgeRunner:
         self.scheduling = "not started"  # until the new thread says
         if not threads:
             self.scheduling = "outside cycle"
+            self._discard_waiting()
             return
         self._notifier = can.Notifier(self.bus, [self._on_message], timeout=0.05)
         self._thread = threading.Thread(target=self._loop, name="hil_bridge_cycle", daemon=True)
@@ -119,18 +131,47 @@ class BridgeRunner:
         self._last_cycle = now
         self.write(now)
 
-    def read(self, max_frames: int = 1000) -> int:
-        """Take every frame already waiting on the bus (no wait), as the Notifier would; returns
-        how many. ``max_frames`` bounds one call (a flooded bus cannot hold the cycle)."""
-        n = 0
-        recv = self.bus.recv
-        while n < max_frames:
+    def _discard_waiting(self, limit: int = 100_000) -> None:
+        """Frames that queued up before activation are stale: passed to ``on_frame`` (a
+        recording stays whole) and counted in :attr:`rx_before_start`, not decoded."""
+        recv, on_frame = self.bus.recv, self.on_frame
+        for _ in range(limit):
             msg = recv(0.0)
             if msg is None:
                 break
+            self.rx_before_start += 1
+            if on_frame is not None:
+                on_frame(msg, True)
+
+    def read(self, max_frames: int = READ_MAX_FRAMES, max_backlog: int = READ_MAX_BACKLOG) -> int:
+        """Take the frames already waiting on the bus (no wait); returns how many were handled.
+
+        Bounded, so that an overload shows as counted drops and never as a stalled cycle: at
+        most ``max_backlog`` frames are taken off the bus per call, and of those only the newest
+        ``max_frames`` are decoded; the older ones are dropped and counted in
+        :attr:`rx_backlog_dropped` (still passed to ``on_frame``, so a recording stays whole).
+        A backlog larger than ``max_backlog`` shrinks by that much every cycle.
+        """
+        recv = self.bus.recv
+        frames: list[can.Message] = []
+        while len(frames) < max_backlog:
+            msg = recv(0.0)
+            if msg is None:
+                break
+            frames.append(msg)
+        excess = len(frames) - max_frames
+        if excess > 0:
+            self.rx_backlog_dropped += excess
+            self.rx_backlog_events += 1
+            self.rx_backlog_max = max(self.rx_backlog_max, len(frames))
+            on_frame = self.on_frame
+            if on_frame is not None:
+                for msg in frames[:excess]:
+                    on_frame(msg, True)
+            frames = frames[excess:]
+        for msg in frames:
             self._on_message(msg)
-            n += 1
-        return n
+        return len(frames)
 
     def write(self, now: float) -> None:
         """One cycle of the core at ``now``: send its frames, pass on the bus state."""

@@ -406,6 +406,8 @@ class HilBridgeNode(LifecycleNode):
         values["tx_errors"] = r.tx_errors if r else 0
         values["rx_handler_errors"] = r.handler_errors if r else 0
         values["late_states_skipped"] = r.late_states_skipped if r else 0
+        values["rx_backlog_dropped"] = r.rx_backlog_dropped if r else 0
+        values["rx_backlog_max"] = r.rx_backlog_max if r else 0
         rec = self.recorder
         if rec is not None:
             values["recording_file"] = str(rec.writer.current_file)

@@ -305,3 +305,40 @@ def test_a_bad_priority_is_refused(priority: object) -> None:
             BridgeRunner(bus, BridgeCore(BridgeConfig()), priority=priority)  # type: ignore[arg-type]
     finally:
         bus.shutdown()
+
+
+def test_a_backlog_is_dropped_and_counted_not_drained_in_one_cycle() -> None:
+    """An outside cycle's read takes at most 256 frames off the bus and decodes only the newest
+    32: a backlog of 1,000 frames costs four short reads, never one long one, and every frame
+    still reaches on_frame (the recording)."""
+    ch = f"hexa_bridge_backlog_{os.getpid()}_{next(_channels)}"
+    bus_host = can.Bus(interface="virtual", channel=ch)
+    bus_target = can.Bus(interface="virtual", channel=ch)
+    sim = TargetSim(bus_target, TargetConfig())
+    core = BridgeCore(BridgeConfig())
+    seen: list[int] = []
+    runner = BridgeRunner(
+        bus_host, core, on_frame=lambda m, rx: seen.append(m.arbitration_id) if rx else None,
+    )  # fmt: skip
+    runner.start(threads=False)
+    try:
+        for _ in range(150):  # 150 cycles of 6 feedback frames (+ status, effort)
+            sim.step()
+        time.sleep(0.05)
+        waiting = 150 * 6
+        reads = []
+        while True:
+            n = runner.read()
+            if n == 0:
+                break
+            reads.append(n)
+    finally:
+        runner.stop()
+        bus_host.shutdown()
+        bus_target.shutdown()
+    assert len(seen) >= waiting  # every frame was passed on to on_frame
+    assert all(n <= 32 for n in reads), reads
+    assert runner.rx_backlog_events >= 3 and runner.rx_backlog_max == 256
+    assert runner.rx_backlog_dropped == len(seen) - core.stats.rx_frames
+    assert core.stats.rx_frames <= 32 * len(reads) and core.stats.rx_malformed == 0
+    assert core.stats.states_published >= 3  # complete sets among the newest frames
