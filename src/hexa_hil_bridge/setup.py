@@ -24,6 +24,7 @@ setup(
     entry_points={
         "console_scripts": [
             "target_sim = hexa_hil_bridge.target_sim:main",
+            "can_tap = hexa_hil_bridge.can_tap:main",
             "hil_bridge = hexa_hil_bridge.hil_bridge_node:main",
             "recorder = hexa_hil_bridge.recorder_node:main",
             "replay = hexa_hil_bridge.replay_node:main",

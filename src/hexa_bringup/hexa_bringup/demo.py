@@ -160,6 +160,18 @@ class Demo:
         self.errors: list[str] = []
         self.target_proc: subprocess.Popen[str] | None = None
         self.recorder_proc: subprocess.Popen[str] | None = None
+        self.tap_proc: subprocess.Popen[str] | None = None
+        self.tap_in_process = True
+        self.target_stats_file = out / "demo_target_stats.json"
+        self.cpu = ProcessCpu()
+
+    def _spawn(self, name: str, args: list[str]) -> subprocess.Popen[str]:
+        proc = subprocess.Popen(
+            [sys.executable, "-m", *args], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+            text=True,
+        )  # fmt: skip
+        self.cpu.add(name, proc.pid)
+        return proc
 
     def run(self) -> dict[str, Any]:
         if self.bag_dir.exists():
@@ -169,18 +181,33 @@ class Demo:
         # The topic recorder is a process of its own, as `ros2 bag record` would be: it takes
         # ~2,500 messages/s, which in the suite's interpreter would compete for its GIL.
         topics = "[" + ",".join(DEMO_TOPICS) + "]"
-        self.recorder_proc = subprocess.Popen(
-            [sys.executable, "-m", "hexa_hil_bridge.recorder_node", "--ros-args",
-             "-p", f"path:={self.bag_dir}", "-p", "stem:=demo_topics", "-p", f"topics:={topics}"],
-            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+        self.recorder_proc = self._spawn(
+            "recorder",
+            ["hexa_hil_bridge.recorder_node", "--ros-args", "-p", f"path:={self.bag_dir}",
+             "-p", "stem:=demo_topics", "-p", f"topics:={topics}"],
         )  # fmt: skip
+        # On a bus that reaches other processes, the CAN bag is written by a passive tap of its
+        # own (another listener on the bus), so the control process does no recording work; it
+        # starts first and stops last, so it has every frame of the run.
+        self.tap_in_process = self.interface == "virtual"
+        if not self.tap_in_process:
+            self.tap_proc = self._spawn(
+                "can_tap",
+                ["hexa_hil_bridge.can_tap", "--interface", self.interface, "--channel",
+                 self.channel, "--path", str(self.bag_dir), "--stem", "demo_can"],
+            )  # fmt: skip
+            assert self.tap_proc.stdout is not None
+            line = self.tap_proc.stdout.readline()
+            if not line.startswith("can_tap: recording"):
+                rest = self.tap_proc.communicate(timeout=10)[0]
+                raise SuiteError(f"the CAN tap did not start: {line}{rest}".strip())
         if self.target == "sim" and self.interface == "virtual":
             nodes.append("target_sim")
         elif self.target == "sim":
-            self.target_proc = subprocess.Popen(
-                [sys.executable, "-m", "hexa_hil_bridge.target_sim",
-                 "--interface", self.interface, "--channel", self.channel],
-                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+            self.target_proc = self._spawn(
+                "target_sim",
+                ["hexa_hil_bridge.target_sim", "--interface", self.interface, "--channel",
+                 self.channel, "--stats-file", str(self.target_stats_file)],
             )  # fmt: skip
         params: dict[str, dict[str, Any]] = {
             # FK for /hexa/platform_pose at 50 Hz, not at every drive state (500 Hz): in one
@@ -195,7 +222,7 @@ class Demo:
                 "feedback_stale_cycles": 15,
             },
             "hil_bridge": {
-                "record": True,
+                "record": self.tap_in_process,
                 "record_path": str(self.bag_dir),
                 "diagnostics_period": 0.5,
                 # Target silent: 25 cycles (50 ms; the node's default is 5 = 10 ms). The
@@ -224,9 +251,11 @@ class Demo:
             driver = make_driver(self.steps)
             suite.add_node(driver)
             worker = threading.Thread(target=self._script, args=(suite, driver), daemon=True)
+            self.cpu.start()
             worker.start()
             while worker.is_alive():
                 suite.spin_once(0.05)
+            cpu = self.cpu.stop()
             wall = time.monotonic() - t_start
             ctrl = suite.nodes["controller"]
             ik = suite.nodes["ik_service"]
@@ -237,16 +266,25 @@ class Demo:
             }
             stats = vars(bridge.core.stats).copy() if bridge.core is not None else {}
             nonzero = int(ctrl.nonzero_while_disabled)
-            keeping = {  # how the host cycle and the simulated target kept their cycles
-                "host_cycle": _host_cycle_stats(suite.host_cycle),
+            keeping: dict[str, Any] = {  # how each process kept its cycle
+                "host_cycle": _host_cycle_stats(suite.host_cycle, bridge.runner),
                 "target_sim": _target_stats(suite.sim),
+                "cpu_percent": cpu,
             }
         finally:
             _stop_process(self.recorder_proc, "recorder")  # closes the bag (SIGINT)
             suite.stop()
             if self.target_proc is not None:
                 _stop_process(self.target_proc, "target_sim")
-        self._rename_can_bag()
+            _stop_process(self.tap_proc, "can_tap")
+        if self.target_proc is not None and self.target_stats_file.is_file():
+            keeping["target_sim"] = {
+                "process": True,
+                **json.loads(self.target_stats_file.read_text()),
+            }
+        keeping["keeping_up"] = keeping_up(keeping)
+        if self.tap_in_process:
+            self._rename_can_bag()
         assert driver is not None
         return {**self._summary(driver, loop, stats, nonzero, wall), **keeping}
 
@@ -527,32 +565,97 @@ class Demo:
         plt.close(fig)
 
 
-def _host_cycle_stats(cycle: Any) -> dict[str, Any] | None:
-    """The host cycle's own counters (None with --separate-loops)."""
+def _host_cycle_stats(cycle: Any, runner: Any) -> dict[str, Any] | None:
+    """The host cycle's own counters and the bridge's read backlog (None with --separate-loops)."""
     if cycle is None:
         return None
     return {
         "scheduling": cycle.scheduling,
+        "cycles": cycle.cycles,
         "overruns": cycle.overruns,
         "read_errors": cycle.read_errors,
         "write_errors": cycle.write_errors,
+        "rx_backlog_dropped": runner.rx_backlog_dropped if runner is not None else 0,
+        "rx_backlog_max": runner.rx_backlog_max if runner is not None else 0,
+        "late_states_skipped": runner.late_states_skipped if runner is not None else 0,
     }
+
+
+class ProcessCpu:
+    """CPU time of this process and of the demo's child processes over the scenario (Linux)."""
+
+    def __init__(self) -> None:
+        self.pids: dict[str, int] = {}
+        self._t0 = 0.0
+        self._start: dict[str, float] = {}
+
+    def add(self, name: str, pid: int) -> None:
+        self.pids[name] = pid
+
+    def _sample(self) -> dict[str, float]:
+        out = {"control process": time.process_time()}
+        tick = os.sysconf("SC_CLK_TCK")
+        for name, pid in self.pids.items():
+            try:
+                fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            out[name] = (int(fields[11]) + int(fields[12])) / tick  # utime + stime
+        return out
+
+    def start(self) -> None:
+        self._t0, self._start = time.monotonic(), self._sample()
+
+    def stop(self) -> dict[str, float]:
+        """Per process: percent of one core over the time since :meth:`start`."""
+        wall = max(time.monotonic() - self._t0, 1e-6)
+        end = self._sample()
+        return {
+            k: round(100.0 * (end[k] - self._start[k]) / wall, 1) for k in end if k in self._start
+        }
+
+
+def keeping_up(k: dict[str, Any]) -> list[str]:
+    """How each process kept its cycle, in words: what a reader needs to tell a machine that
+    could not keep up from a controller that tracks badly."""
+    words: list[str] = []
+    hc = k.get("host_cycle")
+    if hc:
+        cycles = max(int(hc["cycles"]), 1)
+        share = 100.0 * hc["overruns"] / cycles
+        verdict = "kept up" if share < 1.0 else "did NOT keep up"
+        words.append(
+            f"host cycle {verdict}: {hc['overruns']} of {cycles} cycles overran ({share:.2f} %)"
+            + (
+                f"; {hc['rx_backlog_dropped']} received frames dropped from read backlogs "
+                f"(largest {hc['rx_backlog_max']} waiting; at most 32 are decoded per cycle)"
+                if hc["rx_backlog_dropped"]
+                else ""
+            )
+        )
+    tg = k.get("target_sim")
+    if tg:
+        where = "its own process" if tg.get("process") else "the control process"
+        cycles = max(int(tg["cycles"]), 1)
+        slow = tg["missed"] > 0.01 * cycles or tg["lateness_p99_ms"] > 2.0
+        verdict = "did NOT keep its cycle" if slow else "kept its cycle"
+        lost = tg.get("bus_dropped")
+        words.append(
+            f"target ({where}) {verdict}: lateness p99 {tg['lateness_p99_ms']} ms, max "
+            f"{tg['lateness_max_ms']} ms, {tg['missed']} cycles skipped, {tg['caught_up']} "
+            "caught up" + (f", {lost} frames found the host's queue full" if lost else "")
+        )
+    cpu = k.get("cpu_percent") or {}
+    if cpu:
+        words.append(
+            "CPU (% of one core): " + ", ".join(f"{name} {v:.0f}" for name, v in cpu.items())
+        )
+    return words
 
 
 def _target_stats(sim: Any) -> dict[str, Any] | None:
     """How the in-process simulated target kept its cycle (None when it runs elsewhere)."""
-    if sim is None:
-        return None
-    st = sim.stats
-    return {
-        "scheduling": sim.scheduling,
-        "cycles": st.cycles,
-        "lateness_p99_ms": round(st.percentile(99) * 1e3, 3),
-        "lateness_max_ms": round(max(st.lateness, default=0.0) * 1e3, 3),
-        "caught_up": st.caught_up,
-        "missed": st.missed,
-        "longest_step_ms": round(st.max_step_time * 1e3, 3),
-    }
+    return None if sim is None else sim.stats_dict()
 
 
 def _periods(periods: Any, rate: float, missed: int) -> dict[str, Any]:
@@ -669,18 +772,8 @@ def print_summary(s: dict[str, Any]) -> None:
             f" (nominal {d['nominal_us']:.0f}); > 2 periods: {d.get('over_two_periods', '?')}, "
             f"missed/overruns: {d['missed_or_overruns']}"
         )
-    hc, tg = s.get("host_cycle"), s.get("target_sim")
-    if hc:
-        print(
-            f"host cycle: {hc['scheduling']}; overruns {hc['overruns']}, read errors "
-            f"{hc['read_errors']}, write errors {hc['write_errors']}"
-        )
-    if tg:
-        print(
-            f"target_sim: {tg['scheduling']}; lateness p99 {tg['lateness_p99_ms']} ms, max "
-            f"{tg['lateness_max_ms']} ms; caught up {tg['caught_up']}, missed {tg['missed']}, "
-            f"longest step {tg['longest_step_ms']} ms"
-        )
+    for line in s.get("keeping_up", []):
+        print(line)
     c = s["can"]
     print(
         f"CAN frames: sent {c['tx_frames']}, received {c['rx_frames']} "
@@ -708,7 +801,12 @@ def print_summary(s: dict[str, Any]) -> None:
 def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="demo", description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", type=Path, default=Path("out"))
-    ap.add_argument("--interface", default=os.environ.get("CAN_INTERFACE") or "virtual")
+    ap.add_argument(
+        "--interface",
+        default=os.environ.get("CAN_INTERFACE") or "hexa_ipc",
+        help="hexa_ipc (default: the target in its own process, no root), socketcan, or virtual "
+        "(the target in the control process)",
+    )
     ap.add_argument("--channel", default=os.environ.get("CAN_CHANNEL") or "")
     ap.add_argument("--target", default=os.environ.get("TARGET") or "sim", choices=("sim", "none"))
     ap.add_argument(
@@ -717,7 +815,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         help="the nodes' own deadline threads, DDS between them (default: one host cycle)",
     )
     a = ap.parse_args(argv)
-    channel = a.channel or ("hexa_demo" if a.interface in ("virtual", "hexa_ipc") else "vcan0")
+    # hexa_ipc: a channel of this run's own, so that two demos on one machine never share a bus
+    default_channel = {"virtual": "hexa_demo", "hexa_ipc": f"hexa_demo_{os.getpid()}"}
+    channel = a.channel or default_channel.get(a.interface, "vcan0")
     if a.interface == "virtual" and a.target == "none":
         print("demo: TARGET=none needs a real bus (CAN_INTERFACE=socketcan)", file=sys.stderr)
         return 2

@@ -70,6 +70,7 @@ class HostCycle:
         self.rate_hz = float(controller.config.rate_hz)
         self.bridge, self.controller, self.ik = bridge, controller, ik
         self.scheduling = "not started"  #: how the thread is scheduled (realtime.py's note)
+        self.cycles = 0  #: cycles run
         self.overruns = 0  #: times the cycle fell more than one period behind and skipped ahead
         self.frames_read = 0
         self.read_errors = 0
@@ -143,6 +144,7 @@ class HostCycle:
             self.ik.missed_ticks += missed
 
     def _cycle(self, now: float) -> None:
+        self.cycles += 1
         try:
             self.step(now, time.time_ns())
         except Exception as exc:  # noqa: BLE001 - the cycle must never die

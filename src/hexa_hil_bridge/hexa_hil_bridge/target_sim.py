@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import json
 import math
 import signal
 import sys
@@ -363,6 +364,26 @@ class TargetSim:
 
     # ---------------------------------------------------------------- reporting
 
+    def stats_dict(self) -> dict[str, Any]:
+        """How the real-time loop kept its cycle, and the frame counts (JSON-ready)."""
+        st = self.stats
+        return {
+            "scheduling": self.scheduling,
+            "cycles": st.cycles,
+            "lateness_p50_ms": round(st.percentile(50) * 1e3, 3),
+            "lateness_p99_ms": round(st.percentile(99) * 1e3, 3),
+            "lateness_max_ms": round(max(st.lateness, default=0.0) * 1e3, 3),
+            "caught_up": st.caught_up,
+            "missed": st.missed,
+            "longest_step_ms": round(st.max_step_time * 1e3, 3),
+            "frames_sent": self.frames_sent,
+            "frames_received": self.frames_received,
+            "send_errors": self.send_errors,
+            #: frames a peer of a hexa_ipc bus had no room for (None on other buses)
+            "bus_dropped": getattr(self.bus, "dropped", None),
+            "state": self.firmware.state.name,
+        }
+
     def summary(self) -> str:
         fw = self.firmware
         reasons = ", ".join(f"{r} {fw.rejections[r]}" for r in REJECT_REASONS)
@@ -397,6 +418,10 @@ def _parser() -> argparse.ArgumentParser:
     ap.add_argument("--rate", type=float, default=None, help="cycle rate in Hz (config: 500)")
     ap.add_argument("--config", type=Path, default=None, help="target_sim YAML (built-in defaults)")
     ap.add_argument("--duration", type=float, default=0.0, help="seconds; 0 = until SIGINT/TERM")
+    ap.add_argument(
+        "--stats-file", type=Path, default=None,
+        help="at the end, write how the loop kept its cycle (lateness, missed, frames) as JSON",
+    )  # fmt: skip
     ap.add_argument(
         "--catch-up-cycles",
         type=int,
@@ -493,6 +518,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         for s, handler in previous.items():
             signal.signal(s, handler)
     print(f"{sim.summary()}; {sim.stats.summary()}; {sim.scheduling}", flush=True)
+    if args.stats_file is not None:
+        try:
+            args.stats_file.write_text(json.dumps(sim.stats_dict(), indent=2))
+        except OSError as exc:
+            print(f"target_sim: cannot write {args.stats_file}: {exc}", file=sys.stderr)
+            return 1
     return 0 if sim.error is None else 1
 
 
