@@ -145,17 +145,21 @@ class IpcBus(can.BusABC):
     def _take(self, wait_ms: int) -> None:
         """Accept new connections and read every packet waiting, in timestamp order."""
         batch: list[can.Message] = []
+        ready: list[int] = []
         for fd, _events in self._poll.poll(wait_ms):
-            if fd == self._listener.fileno():
-                while True:
-                    try:
-                        conn, _ = self._listener.accept()
-                    except (BlockingIOError, InterruptedError):
-                        break
-                    conn.setblocking(False)
-                    self._inbound[conn.fileno()] = conn
-                    self._poll.register(conn.fileno(), select.POLLIN)
+            if fd != self._listener.fileno():
+                ready.append(fd)
                 continue
+            while True:  # new peers: read them at once too (their first frames may be there)
+                try:
+                    conn, _ = self._listener.accept()
+                except (BlockingIOError, InterruptedError):
+                    break
+                conn.setblocking(False)
+                self._inbound[conn.fileno()] = conn
+                self._poll.register(conn.fileno(), select.POLLIN)
+                ready.append(conn.fileno())
+        for fd in ready:
             conn = self._inbound[fd]
             while True:
                 try:

@@ -83,7 +83,7 @@ def test_a_receiver_that_reads_late_still_gets_hundreds_of_frames_in_order() -> 
             a.send(can.Message(arbitration_id=0x101, data=[i % 256], is_extended_id=False))
             b.send(can.Message(arbitration_id=0x102, data=[i % 256], is_extended_id=False))
         got = []
-        while (m := rx.recv(0.2)) is not None:
+        while (m := rx.recv(0.0 if not got else 0.2)) is not None:  # 0: what is there now
             got.append((m.arbitration_id, m.data[0], m.timestamp))
     finally:
         for bus in (rx, a, b):
