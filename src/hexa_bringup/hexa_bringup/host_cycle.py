@@ -39,6 +39,8 @@ from hexa_kinematics.deadline import run_at_rate
 from hexa_kinematics.realtime import make_current_thread_realtime
 
 LOOP_PRIORITY = 50  #: SCHED_FIFO priority of the cycle thread (as the controller's own loop)
+STAGES = ("read", "setpoint", "update", "write")  #: the stages of :attr:`HostCycle.profile`
+PROFILE_MAX = 500_000  #: cycles a profile keeps at most (about 17 min at 500 Hz)
 
 
 class HostCycleError(ValueError):
@@ -70,6 +72,9 @@ class HostCycle:
         self.rate_hz = float(controller.config.rate_hz)
         self.bridge, self.controller, self.ik = bridge, controller, ik
         self.scheduling = "not started"  #: how the thread is scheduled (realtime.py's note)
+        #: None, or a list that gets each cycle's thread CPU time per stage (ns; STAGES order):
+        #: set it to [] to measure (bench_host_cycle does)
+        self.profile: list[tuple[int, int, int, int]] | None = None
         self.cycles = 0  #: cycles run
         self.overruns = 0  #: times the cycle fell more than one period behind and skipped ahead
         self.frames_read = 0
@@ -100,6 +105,9 @@ class HostCycle:
 
     def step(self, now: float, wall_ns: int) -> None:
         """One cycle at ``now`` (monotonic s; ``wall_ns`` the system time of the same instant)."""
+        prof = self.profile
+        clock = time.thread_time_ns
+        t0 = clock() if prof is not None else 0
         bridge = self.bridge
         with bridge.cycle_lock:
             runner = bridge.runner
@@ -109,11 +117,14 @@ class HostCycle:
                 except Exception as exc:  # noqa: BLE001 - e.g. the bus went down
                     self.read_errors += 1
                     self._log(f"CAN read failed: {exc!r}")
+        t1 = clock() if prof is not None else 0
         if self.ik is not None:
             sp = self.ik.step(now, wall_ns)  # never raises
             if sp is not None:
                 self.controller.feed_setpoint(list(sp.angles), list(sp.velocity), wall_ns * 1e-9)
+        t2 = clock() if prof is not None else 0
         efforts = self.controller.step(now)  # never raises
+        t3 = clock() if prof is not None else 0
         with bridge.cycle_lock:
             if efforts is not None and bridge.runner is not None:
                 bridge.apply_command(efforts)
@@ -124,6 +135,8 @@ class HostCycle:
                 except Exception as exc:  # noqa: BLE001
                     self.write_errors += 1
                     self._log(f"CAN write failed: {exc!r}")
+        if prof is not None and len(prof) < PROFILE_MAX:
+            prof.append((t1 - t0, t2 - t1, t3 - t2, clock() - t3))
 
     def _log(self, text: str) -> None:
         self.controller.get_logger().error(f"host cycle: {text}", throttle_duration_sec=1.0)

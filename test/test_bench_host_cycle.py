@@ -1,0 +1,47 @@
+"""bench_host_cycle runs the real control process against target_sim and reports every stage.
+
+Only that it measures what it says (cycles profiled, four stages, the reference loop, the goal
+lines); the figures themselves are the benchmark's business, not a test's (they depend on the
+machine: docs/performance.md).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+
+def test_the_benchmark_profiles_every_stage_of_the_host_cycle(tmp_path: Path) -> None:
+    env = dict(os.environ)
+    env.update(
+        ROS_DOMAIN_ID=str(30 + os.getpid() % 60),
+        ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+        ROS_LOG_DIR=str(tmp_path / "roslog"),
+        XDG_RUNTIME_DIR=str(tmp_path),
+    )
+    out = tmp_path / "bench.json"
+    proc = subprocess.run(
+        [sys.executable, "-m", "hexa_bringup.bench_host_cycle", "--seconds", "2",
+         "--json", str(out)],
+        capture_output=True, text=True, timeout=120, env=env,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    r = json.loads(out.read_text())
+    assert r["cycles"] > 500 and r["controller_state_at_end"] == "ENABLED", r
+    assert list(r["stages"]) == ["read", "setpoint", "update", "write"]
+    total = r["host_cycle"]["p50_us"]
+    assert 0 < r["reference_loop"]["p50_us"] and all(
+        0 < s["p50_us"] <= total for s in r["stages"].values()
+    ), r
+    for text in ("reference (bare loop)", "host cycle (all stages)", "host cycle p50"):
+        assert text in proc.stdout
+    assert r["cpu_model"] in proc.stdout
+
+
+def test_a_bad_duration_is_refused() -> None:
+    from hexa_bringup.bench_host_cycle import main
+
+    assert main(["--seconds", "0"]) == 2
