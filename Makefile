@@ -32,6 +32,8 @@ $(BUILD_STAMP): $(VENV_STAMP) $(SRC_FILES) colcon.meta
 	colcon build --symlink-install --base-paths src
 	source install/setup.bash
 	python -c "from hexa_msgs_py.srv import SolveIK, SolveFK; from hexa_msgs_py.msg import CanFrame"
+	# The simulated target's C firmware (gcc, -Werror), into its cache folder (c_target.py).
+	python -m hexa_hil_bridge.c_target --build
 	mv build/.hexa_build.started $@
 
 lint: $(VENV_STAMP)

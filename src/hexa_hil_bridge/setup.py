@@ -13,6 +13,7 @@ setup(
         ("share/" + package_name, ["package.xml"]),
         ("share/" + package_name + "/config", glob("config/*.yaml")),
         ("share/" + package_name + "/protocol", ["protocol/hexa.dbc"]),
+        ("share/" + package_name + "/firmware_c", glob("firmware_c/*")),
     ],
     install_requires=["setuptools"],
     zip_safe=True,
