@@ -45,6 +45,10 @@ from .all_in_one import Suite, SuiteError
 from .lockstep import DEMO_IK_OVERRIDES, REQUESTS_TOPIC
 from .scenario import Step, demo_scenario
 
+#: SCHED_FIFO of the C target process where permitted (above the host cycle's 50: the simulated
+#: DSP keeps its cycle; at ~5 % of a core it cannot starve the host on two cores)
+TARGET_PRIORITY = 60
+
 DEMO_TOPICS = [
     "/hexa/goal_pose",
     "/hexa/goal_path",
@@ -206,8 +210,9 @@ class Demo:
         elif self.target == "sim":
             self.target_proc = self._spawn(
                 "target_sim",
-                ["hexa_hil_bridge.target_sim", "--interface", self.interface, "--channel",
-                 self.channel, "--stats-file", str(self.target_stats_file)],
+                ["hexa_hil_bridge.target_sim", "--impl", "c", "--interface", self.interface,
+                 "--channel", self.channel, "--stats-file", str(self.target_stats_file),
+                 "--realtime-priority", str(TARGET_PRIORITY)],
             )  # fmt: skip
         params: dict[str, dict[str, Any]] = {
             # FK for /hexa/platform_pose at 50 Hz, not at every drive state (500 Hz): in one
@@ -280,6 +285,7 @@ class Demo:
         if self.target_proc is not None and self.target_stats_file.is_file():
             keeping["target_sim"] = {
                 "process": True,
+                "impl": "C firmware",
                 **json.loads(self.target_stats_file.read_text()),
             }
         keeping["keeping_up"] = keeping_up(keeping)
@@ -636,6 +642,8 @@ def keeping_up(k: dict[str, Any]) -> list[str]:
     tg = k.get("target_sim")
     if tg:
         where = "its own process" if tg.get("process") else "the control process"
+        if tg.get("impl"):
+            where = f"{tg['impl']}, {where}"
         cycles = max(int(tg["cycles"]), 1)
         slow = tg["missed"] > 0.01 * cycles or tg["lateness_p99_ms"] > 2.0
         verdict = "did NOT keep its cycle" if slow else "kept its cycle"

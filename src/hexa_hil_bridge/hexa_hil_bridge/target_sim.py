@@ -24,7 +24,10 @@
   host too: a VM pause, User-Mode Linux), there are no host frames to catch up with, and
   catching up further would turn the stall into a watchdog fault the board would not see.
 
-Console script ``target_sim`` (``ros2 run hexa_hil_bridge target_sim``): see :func:`main`.
+Console script ``target_sim`` (``ros2 run hexa_hil_bridge target_sim``): see :func:`main`. On
+SocketCAN and ``hexa_ipc`` it runs the C firmware's executable (``firmware_c/``,
+:mod:`hexa_hil_bridge.c_target`), as a real board runs its own C; ``--impl python`` (or another
+python-can interface) runs this module's loop on the Python firmware, the C one's test oracle.
 Configuration: ``config/target_sim.yaml`` (plain YAML, not ROS parameters; this is not a node).
 """
 
@@ -34,6 +37,7 @@ import argparse
 import dataclasses
 import json
 import math
+import os
 import signal
 import sys
 import threading
@@ -413,6 +417,11 @@ def _parser() -> argparse.ArgumentParser:
         description="Simulated hexa C2000 target (firmware + six drives) on a CAN bus.",
     )
     ap.add_argument("--interface", default="socketcan", help="python-can interface (socketcan)")
+    ap.add_argument(
+        "--impl", choices=IMPLS, default="c",
+        help="c (default): the C firmware's executable, on socketcan and hexa_ipc; python: the "
+        "Python firmware (the test oracle), on any python-can interface",
+    )  # fmt: skip
     ap.add_argument("--channel", default="vcan0", help="CAN channel (vcan0)")
     ap.add_argument("--bitrate", type=int, default=None, help="bitrate, if the interface sets it")
     ap.add_argument("--rate", type=float, default=None, help="cycle rate in Hz (config: 500)")
@@ -472,6 +481,44 @@ def _config_from_args(args: argparse.Namespace) -> TargetConfig:
         raise TargetConfigError(str(exc)) from None
 
 
+IMPLS = ("c", "python")
+C_INTERFACES = ("socketcan", IPC_INTERFACE)  #: what the C executable's HAL speaks
+
+
+def c_command(args: argparse.Namespace, config: TargetConfig) -> list[str]:
+    """The C executable's command line for these options (the config as ``--set`` pairs)."""
+    from .c_target import config_items, executable_path
+
+    cmd = [str(executable_path()), "--interface", args.interface, "--channel", args.channel]
+    for key, value in config_items(config):
+        cmd += ["--set", f"{key}={value}"]
+    cmd += ["--duration", repr(args.duration), "--catch-up-cycles", str(args.catch_up_cycles)]
+    cmd += ["--realtime-priority", str(args.realtime_priority)]
+    if args.stats_file is not None:
+        cmd += ["--stats-file", str(args.stats_file)]
+    return cmd
+
+
+def _run_c(cmd: list[str], replace_process: bool) -> int:
+    """Run the C target: in place of this process (the console script), or as a child whose
+    exit status is returned, with SIGINT/SIGTERM passed on (a caller's own process)."""
+    sys.stdout.flush()
+    if replace_process:
+        os.execv(cmd[0], cmd)
+    import subprocess
+
+    child = subprocess.Popen(cmd)
+    previous = {
+        s: signal.signal(s, lambda signum, _f: child.send_signal(signum))
+        for s in (signal.SIGINT, signal.SIGTERM)
+    }
+    try:
+        return child.wait()
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """``target_sim [--interface I] [--channel C] [--rate HZ] [--config YAML] [--duration S] ...``
 
@@ -487,6 +534,21 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ValueError as exc:  # TargetConfigError is one
         print(f"target_sim: configuration error: {exc}", file=sys.stderr)
         return 2
+    if args.impl == "c" and args.interface in C_INTERFACES:
+        from .c_target import BuildError
+
+        if args.bitrate is not None:
+            print("target_sim: --bitrate is ignored by the C target (set it with ip link)",
+                  file=sys.stderr)  # fmt: skip
+        try:
+            cmd = c_command(args, config)
+        except (BuildError, ValueError) as exc:
+            print(f"target_sim: the C target: {exc}", file=sys.stderr)
+            return 2
+        return _run_c(cmd, replace_process=argv is None)
+    if args.impl == "c":
+        print(f"target_sim: the C target speaks {' and '.join(C_INTERFACES)}; running the Python "
+              f"firmware on {args.interface}", file=sys.stderr)  # fmt: skip
     kwargs: dict[str, Any] = {"interface": args.interface, "channel": args.channel}
     if args.bitrate is not None:
         kwargs["bitrate"] = args.bitrate

@@ -1,6 +1,7 @@
 """TargetSim on a python-can virtual bus: lockstep closed loop, real time, console script."""
 
 import itertools
+import json
 import math
 import os
 import signal
@@ -414,3 +415,24 @@ def test_a_frame_stamped_by_another_clock_is_never_held_back():
     finally:
         target_bus.shutdown()
         host_bus.shutdown()
+
+
+@pytest.mark.parametrize("impl", ["c", "python"])
+def test_main_runs_the_c_target_on_hexa_ipc_and_the_python_one_on_request(
+    tmp_path, monkeypatch, capfd, impl
+):
+    """target_sim on hexa_ipc runs the C executable by default (as a child when called as a
+    function); --impl python the Python oracle. Both write the same stats file."""
+    monkeypatch.setenv("XDG_RUNTIME_DIR", str(tmp_path))
+    stats = tmp_path / "stats.json"
+    rc = main(
+        ["--impl", impl, "--interface", "hexa_ipc", "--channel", "cli", "--duration", "0.5",
+         "--stats-file", str(stats), "--rate", "250"]
+    )  # fmt: skip
+    out = capfd.readouterr().out
+    assert rc == 0, out
+    assert out.startswith("hexa_target:" if impl == "c" else "target_sim:"), out
+    assert "(0.5" in out or "simulated at 250 Hz" in out, out
+    s = json.loads(stats.read_text())
+    assert 100 <= s["cycles"] <= 130 and s["state"] == "IDLE" and s["frames_sent"] > 0, s
+    assert s["bus_dropped"] == 0
