@@ -3,16 +3,18 @@
 ::
 
     all_in_one [--nodes ik_service,controller,hil_bridge,target_sim,recorder]
-               [--interface virtual] [--channel hexa] [--record-path DIR] [--separate-loops]
+               [--interface hexa_ipc] [--channel hexa] [--record-path DIR] [--separate-loops]
                [--ros-args ...]
 
 The nodes are the same classes their own executables run (``ik_service``, ``controller``,
-``hil_bridge``, ``recorder``); ``target_sim`` is the simulated target (not a ROS node) on a thread
-of its own. A python-can ``virtual`` bus only connects buses of one process, so the simulated
-target must run here when the bus is virtual (the runner then uses
-:class:`~hexa_hil_bridge.fast_virtual.FastVirtualBus`: the same bus without a deepcopy per
-frame). Over SocketCAN (``--interface socketcan --channel vcan0``) the target may run anywhere
-(``target_sim`` executable) or be a real board.
+``hil_bridge``, ``recorder``); ``target_sim`` is the simulated target (not a ROS node). On a bus
+that reaches other processes (``hexa_ipc``, the default, or SocketCAN) it runs as a process of
+its own, the C firmware's executable at SCHED_FIFO 60 where permitted, started and stopped with
+the suite, as a real board is its own computer. A python-can ``virtual`` bus only connects buses
+of one process, so there the Python target runs here, on a thread of its own (the runner then
+uses :class:`~hexa_hil_bridge.fast_virtual.FastVirtualBus`: the same bus without a deepcopy per
+frame). Leave ``target_sim`` out of ``--nodes`` to drive a target started elsewhere (a real
+board on ``--interface socketcan --channel can0``).
 
 How it runs (DESIGN.md section 4): when hil_bridge and controller both run here, one thread
 drives the bridge, the controller and ik_service's setpoint stream in a fixed order every cycle
@@ -40,6 +42,7 @@ import signal
 import sys
 import threading
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
 NODE_NAMES = ("ik_service", "controller", "hil_bridge", "target_sim", "recorder")
@@ -94,7 +97,9 @@ class Suite:
         self.target_command_timeout = target_command_timeout
         self.ros_args = list(ros_args or [])
         self.nodes: dict[str, Any] = {}
-        self.sim: Any = None
+        self.sim: Any = None  #: the in-process TargetSim (virtual bus only)
+        self.target_proc: Any = None  #: target_sim as a process of its own (other buses)
+        self._target_dir: Any = None
         self._target_bus: Any = None
         self.executor: Any = None  # the caller's nodes (add_node), spun by spin()/spin_once()
         self._executors: dict[str, Any] = {}
@@ -134,15 +139,16 @@ class Suite:
 
             register()
             bus_interface = INTERFACE
-        if "target_sim" in self.names:
+        if "target_sim" in self.names and self.interface != "virtual":
+            self._start_target_process()
+        elif "target_sim" in self.names:
             from hexa_hil_bridge.target_sim import REALTIME_PRIORITY, TargetConfig, TargetSim
 
             # preserve_timestamps on a virtual bus: each target frame carries the time of the
             # cycle it belongs to, as on the wire from a DSP that keeps its cycle (target_sim).
-            extra: dict[str, Any] = (
-                {"preserve_timestamps": True} if self.interface == "virtual" else {}
+            self._target_bus = can.Bus(
+                interface=bus_interface, channel=self.channel, preserve_timestamps=True
             )
-            self._target_bus = can.Bus(interface=bus_interface, channel=self.channel, **extra)
             config = TargetConfig()
             if self.target_command_timeout is not None:
                 fw = dataclasses.replace(
@@ -207,6 +213,42 @@ class Suite:
                 raise SuiteError(str(exc)) from exc
             self.host_cycle.start()
         self._settle_process()
+
+    def _start_target_process(self) -> None:
+        """target_sim (the C firmware) as a process of its own on the bus, as a real board is
+        its own computer; stopped by :meth:`stop`."""
+        import subprocess
+        import tempfile
+
+        from hexa_hil_bridge.target_sim import REALTIME_PRIORITY
+
+        cmd = [sys.executable, "-m", "hexa_hil_bridge.target_sim", "--interface",
+               self.interface, "--channel", self.channel,
+               "--realtime-priority", str(REALTIME_PRIORITY)]  # fmt: skip
+        if self.target_command_timeout is not None:
+            self._target_dir = tempfile.TemporaryDirectory(prefix="hexa_target_")
+            config = Path(self._target_dir.name) / "target_sim.yaml"
+            config.write_text(f"firmware:\n  command_timeout: {self.target_command_timeout!r}\n")
+            cmd += ["--config", str(config)]
+        self.target_proc = subprocess.Popen(cmd)
+
+    def _stop_target_process(self) -> None:
+        import signal
+        import subprocess
+
+        proc, self.target_proc = self.target_proc, None
+        if proc is None:
+            return
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGINT)
+            try:
+                proc.wait(timeout=5.0)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+        if self._target_dir is not None:
+            self._target_dir.cleanup()
+            self._target_dir = None
 
     @staticmethod
     def _settle_process() -> None:
@@ -298,6 +340,7 @@ class Suite:
         self.nodes.clear()
         if self.sim is not None:
             self.sim.stop()
+        self._stop_target_process()
         if self._target_bus is not None:
             self._target_bus.shutdown()
         if self.executor is not None:
@@ -316,7 +359,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         "--nodes", default=",".join(DEFAULT_NODES), help=f"any of {', '.join(NODE_NAMES)}"
     )
     ap.add_argument(
-        "--interface", default="virtual", help="python-can interface (virtual, socketcan)"
+        "--interface",
+        default="hexa_ipc",
+        help="python-can interface: hexa_ipc (default; target_sim then runs as a process of its "
+        "own), socketcan (the same on --channel), virtual (target_sim in this process)",
     )
     ap.add_argument("--channel", default="hexa", help="CAN channel (socketcan: vcan0, can0)")
     ap.add_argument("--record-path", help="also run the recorder, writing into this directory")
