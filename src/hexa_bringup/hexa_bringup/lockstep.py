@@ -3,9 +3,12 @@
 :class:`LockstepRig` wires the suite's ROS-free cores exactly as the nodes wire them, on a
 python-can ``virtual`` bus: :class:`~hexa_kinematics.goal_stream.GoalStream` (ik_service),
 :class:`~hexa_controller.supervisor.Controller` (controller),
-:class:`~hexa_hil_bridge.bridge_core.BridgeCore` (hil_bridge) and
-:class:`~hexa_hil_bridge.target_sim.TargetSim` (the simulated C2000 target), stepped at the
-control rate on a simulated clock. One cycle at time ``t``:
+:class:`~hexa_hil_bridge.bridge_core.BridgeCore` (hil_bridge) and the simulated C2000 target,
+stepped at the control rate on a simulated clock. The target is the C firmware and plant
+(``firmware_c/``) through ctypes, :class:`~hexa_hil_bridge.c_target.CFirmware`, one
+``step()`` per cycle (:class:`CTargetSim`); ``impl="python"`` runs the Python firmware
+(:class:`~hexa_hil_bridge.target_sim.TargetSim`) instead, the C one's test oracle, which gives
+the same frames bit for bit. One cycle at time ``t``:
 
 1. the target runs its cycle (applies the last commands, advances the plant, sends feedback);
 2. the host decodes every received frame (``/hexa/can/rx``); a complete feedback set is a new
@@ -39,6 +42,7 @@ from hexa_controller.config import ControllerConfig
 from hexa_controller.supervisor import Commands, Controller, ControllerState, DriveStates, Setpoints
 from hexa_hil_bridge import protocol as p
 from hexa_hil_bridge.bridge_core import JOINT_NAMES, BridgeCore, DriveState
+from hexa_hil_bridge.c_target import CFirmware
 from hexa_hil_bridge.can_record import CANFRAME_TYPE, TOPIC_RX, TOPIC_TX, canframe_cdr
 from hexa_hil_bridge.mcap_writer import McapBagWriter
 from hexa_hil_bridge.target_sim import TargetConfig, TargetSim
@@ -52,6 +56,8 @@ from .scenario import Step
 #: Simulated time of cycle 0 (s since the epoch, as stamps): a fixed origin keeps bags identical.
 T_ORIGIN = 1_000_000.0
 REQUESTS_TOPIC = "/hexa/controller/requests"
+#: the target implementations: the C firmware (default) or the Python one (the test oracle)
+IMPLS = ("c", "python")
 
 TOPIC_TYPES: dict[str, str] = {
     "/hexa/goal_pose": "geometry_msgs/msg/PoseStamped",
@@ -82,10 +88,17 @@ def stamp_s(t: float) -> float:
 
 
 class BagSink:
-    """Writes the rig's messages into one MCAP file (``directory/<stem>_0.mcap``)."""
+    """Writes the rig's messages into one MCAP file (``directory/<stem>_0.mcap``).
+
+    The writer's clock (chunk flushes, at least every second) is the simulated time of the
+    messages, not the wall clock: the file, not only its messages, is then the same on every
+    run (with the wall clock the chunk boundaries followed the speed of the machine)."""
 
     def __init__(self, directory: str | Path, stem: str, run_metadata: Mapping[str, str]) -> None:
-        self.writer = McapBagWriter(directory, stem, run_metadata=run_metadata)
+        self._now = 0.0  #: simulated time of the message being written (s since T_ORIGIN)
+        self.writer = McapBagWriter(
+            directory, stem, run_metadata=run_metadata, clock=lambda: self._now
+        )
         for topic, type_name in TOPIC_TYPES.items():
             self.writer.add_topic(topic, type_name)
         self.writer.start()
@@ -94,6 +107,7 @@ class BagSink:
 
     def write(self, topic: str, cdr: bytes, t: float) -> None:
         n = _ns(t)
+        self._now = t - T_ORIGIN
         self.writer.write(topic, cdr, n, n)
         self.counts[topic] = self.counts.get(topic, 0) + 1
 
@@ -116,7 +130,49 @@ class CycleLog:
         return CycleLog([], [], [], [], [])
 
 
+class CTargetSim:
+    """The C firmware on a python-can bus in lockstep: :meth:`TargetSim.step` without a cycle
+    time (every frame received so far, then one cycle, its frames sent), on
+    :class:`~hexa_hil_bridge.c_target.CFirmware`.
+
+    Only what a private ``virtual`` bus needs: it carries no error frames and its state is
+    always ACTIVE, so the bus-state poll of TargetSim (error counters 0/0, no bus-off) is the
+    firmware's initial state and is left out.
+    """
+
+    def __init__(self, bus: can.BusABC, config: TargetConfig | None = None) -> None:
+        self.bus = bus
+        self.config = config if config is not None else TargetConfig()
+        self.firmware = CFirmware(self.config)  # initial positions: the config's, else home
+        self.plant = self.firmware.plant
+        self.frames_received = 0
+        self.frames_sent = 0
+
+    def step(self) -> None:
+        fw, bus = self.firmware, self.bus
+        while (msg := bus.recv(0.0)) is not None:
+            if msg.is_error_frame:
+                continue
+            self.frames_received += 1
+            fw.receive(
+                msg.arbitration_id,
+                bytes(msg.data),
+                is_extended_id=msg.is_extended_id,
+                is_remote_frame=msg.is_remote_frame,
+            )
+        for arbitration_id, data in fw.step():
+            bus.send(can.Message(arbitration_id=arbitration_id, data=data, is_extended_id=False))
+            self.frames_sent += 1
+
+    def run_steps(self, n: int) -> None:
+        for _ in range(n):
+            self.step()
+
+
 class LockstepRig:
+    """The whole loop on a simulated clock (see the module). ``impl``: the target's firmware,
+    ``"c"`` (the C firmware through ctypes, default) or ``"python"`` (TargetSim, the oracle)."""
+
     def __init__(
         self,
         *,
@@ -126,7 +182,11 @@ class LockstepRig:
         target: TargetConfig | None = None,
         sink: BagSink | None = None,
         keep_log: bool = True,
+        impl: str = "c",
     ) -> None:
+        if impl not in IMPLS:
+            raise ValueError(f"lockstep: impl must be one of {IMPLS}, got {impl!r}")
+        self.impl = impl
         self.geometry = geometry or Geometry.default()
         self.controller_config = controller or ControllerConfig()
         self.rate = float(self.controller_config.rate_hz)
@@ -134,7 +194,11 @@ class LockstepRig:
         ch = f"hexa_lockstep_{os.getpid()}_{next(_channels)}"
         self.bus_host = can.Bus(interface="virtual", channel=ch, receive_own_messages=False)
         self.bus_target = can.Bus(interface="virtual", channel=ch, receive_own_messages=False)
-        self.sim = TargetSim(self.bus_target, target or TargetConfig())
+        self.sim: CTargetSim | TargetSim = (
+            CTargetSim(self.bus_target, target or TargetConfig())
+            if impl == "c"
+            else TargetSim(self.bus_target, target or TargetConfig())
+        )
         self.bridge = BridgeCore()
         self.bridge.activate()
         self.ctrl = Controller(self.controller_config)
@@ -325,8 +389,12 @@ def demo_limits(overrides: Mapping[str, float] | None = None) -> MotionLimits:
     return MotionLimits.from_mapping(dict(DEMO_IK_OVERRIDES if overrides is None else overrides))
 
 
-def record_phase(directory: Path, step_names: Sequence[str], stem: str) -> tuple[Path, LockstepRig]:
-    """One golden bag: boot, enable, run the named scenario steps from home, settle."""
+def record_phase(
+    directory: Path, step_names: Sequence[str], stem: str, impl: str = "c"
+) -> tuple[Path, LockstepRig]:
+    """One golden bag: boot, enable, run the named scenario steps from home, settle.
+
+    ``impl``: the target's firmware (:data:`IMPLS`; the golden bags are made with ``"c"``)."""
     from .scenario import demo_scenario
 
     steps = {s.phase: s for s in demo_scenario()}
@@ -335,10 +403,11 @@ def record_phase(directory: Path, step_names: Sequence[str], stem: str) -> tuple
             "scenario_steps": list(step_names),
             "ik_overrides": GOLDEN_IK_OVERRIDES,
             "control_rate_hz": ControllerConfig().rate_hz,
+            "target_impl": impl,
         }
     )
     sink = BagSink(directory, stem, meta)
-    rig = LockstepRig(limits=demo_limits(GOLDEN_IK_OVERRIDES), sink=sink)
+    rig = LockstepRig(limits=demo_limits(GOLDEN_IK_OVERRIDES), sink=sink, impl=impl)
     try:
         rig.enable()
         rig.run_for(0.05)
