@@ -40,6 +40,12 @@ RUN source /opt/ros/jazzy/setup.bash \
     && colcon build --base-paths src --event-handlers console_cohesion+ \
     && rm -rf build log
 
+# The simulated target's C firmware (hexa_target), built once into the image (c_target.py's
+# cache folder), so that target_sim starts at once.
+ENV HEXA_CACHE_DIR=/opt/hexa/cache
+RUN source /opt/ros/jazzy/setup.bash && source install/setup.bash \
+    && python3 -m hexa_hil_bridge.c_target --build
+
 COPY docker/entrypoint.sh /hexa_entrypoint.sh
 RUN chmod 755 /hexa_entrypoint.sh
 
