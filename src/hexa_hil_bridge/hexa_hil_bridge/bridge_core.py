@@ -42,6 +42,13 @@ def frame_bits(dlc: int) -> int:
     return 8 * dlc + 47 + (34 + 8 * dlc - 1) // 4
 
 
+_FRAME_BITS = tuple(frame_bits(n) for n in range(9))  # per data length 0..8 (on_frame)
+_FB_BASE = p.ID_FEEDBACK[0]  # feedback ids are _FB_BASE + axis, axis 0..5
+_FB_UNPACK = p._FB.unpack  # the feedback layout of the fast codec
+_FB_SCALE = p._VELOCITY_SCALE
+_AXIS_FLAGS = p._AXIS_FLAGS
+
+
 class BridgeError(ValueError):
     """A command or parameter given to the bridge is malformed; the message says what is allowed."""
 
@@ -172,7 +179,7 @@ class BridgeCore:
         self._mode_changed = False
         if not was_active:
             return []
-        frame = p.encode(p.Heartbeat(self._hb_counter, p.Mode.DISABLE))
+        frame = p.encode_heartbeat(self._hb_counter, p.Mode.DISABLE)
         self._hb_counter = p.next_counter(self._hb_counter)
         self.stats.tx_frames += 1
         return [frame]
@@ -227,11 +234,28 @@ class BridgeCore:
         """Feed one received frame; returns a new complete :class:`DriveState` when one is ready."""
         st = self.stats
         st.rx_frames += 1
-        st.rx_bits += frame_bits(min(len(data), 8))
+        n = len(data)
+        st.rx_bits += _FRAME_BITS[n] if n < 8 else _FRAME_BITS[8]
         if is_error:
             st.rx_error_frames += 1
             self._on_error_frame(arbitration_id, bytes(data))
             return None
+        axis = arbitration_id - _FB_BASE
+        if 0 <= axis < 6 and n == 6 and type(data) in (bytes, bytearray):
+            # Feedback, the 6 frames of every cycle: p.decode's result without its objects.
+            b0, lo, hi, vel = _FB_UNPACK(data)
+            counter = b0 & 0xF
+            link = self._link
+            last = link.last_counter.get(arbitration_id)
+            if last is not None and not 1 <= ((counter - last) & 0xF) <= 15:  # p.counter_ok
+                st.rx_counter_errors += 1  # repeated frame: ignore it
+                return None
+            link.last_counter[arbitration_id] = counter
+            link.last_rx = stamp
+            self._silent = 0
+            return self._feedback(
+                axis, _AXIS_FLAGS[b0 >> 4], (hi << 16) | lo, vel * _FB_SCALE, stamp
+            )
         if arbitration_id in p.HOST_IDS:
             st.rx_host_ids += 1  # our own frames echoed, or a second host: ignore, count
             return None
@@ -249,35 +273,8 @@ class BridgeCore:
         link.last_rx = stamp
         self._silent = 0
         if isinstance(msg, p.Feedback):
-            st.rx_feedback += 1
-            a = msg.axis
-            before = link.positions[a]
-            last_t = link.last_fb_time[a]
-            counts = link.unwrap[a].update(msg.position_counts)
-            q = p.counts_to_rad(counts)
-            limit = self.config.max_drive_speed
-            if last_t is not None and abs(q - before) > limit * max(
-                stamp - last_t, 2.0 / self.config.cycle_hz
-            ):
-                st.rx_implausible += 1
-                self._malformed(stamp, "implausible position step")
-            link.last_fb_time[a] = stamp
-            link.positions[a] = q
-            link.velocities[a] = msg.velocity
-            link.flags[a] = msg.flags
-            link.fresh.add(a)
-            if len(link.fresh) == 6:
-                link.fresh.clear()
-                st.states_published += 1
-                self._last_state = DriveState(
-                    stamp,
-                    tuple(link.positions),
-                    tuple(link.velocities),
-                    link.efforts,
-                    tuple(link.flags),
-                )
-                return self._last_state
-        elif isinstance(msg, p.Status):
+            return self._feedback(msg.axis, msg.flags, msg.position_counts, msg.velocity, stamp)
+        if isinstance(msg, p.Status):
             link.status = msg
             if link.boot_count is None:
                 link.boot_count = msg.boot_count
@@ -286,6 +283,41 @@ class BridgeCore:
                 self._fault(BridgeFault.TARGET_REBOOTED, "the target rebooted (boot count changed)")
         elif isinstance(msg, p.Effort):
             link.efforts = tuple(msg.efforts)
+        return None
+
+    def _feedback(
+        self, a: int, flags: p.AxisFlag, position_counts: int, velocity: float, stamp: float
+    ) -> DriveState | None:
+        """One accepted feedback frame of axis ``a``; the drive state when the set is complete."""
+        st = self.stats
+        link = self._link
+        st.rx_feedback += 1
+        before = link.positions[a]
+        last_t = link.last_fb_time[a]
+        counts = link.unwrap[a].update(position_counts)
+        q = p.counts_to_rad(counts)
+        if last_t is not None:
+            cfg = self.config
+            if abs(q - before) > cfg.max_drive_speed * max(stamp - last_t, 2.0 / cfg.cycle_hz):
+                st.rx_implausible += 1
+                self._malformed(stamp, "implausible position step")
+        link.last_fb_time[a] = stamp
+        link.positions[a] = q
+        link.velocities[a] = velocity
+        link.flags[a] = flags
+        fresh = link.fresh
+        fresh.add(a)
+        if len(fresh) == 6:
+            fresh.clear()
+            st.states_published += 1
+            self._last_state = DriveState(
+                stamp,
+                tuple(link.positions),
+                tuple(link.velocities),
+                link.efforts,
+                tuple(link.flags),
+            )
+            return self._last_state
         return None
 
     def on_bus_state(self, state: str) -> None:
@@ -317,7 +349,7 @@ class BridgeCore:
         hb_due = self._last_hb is None or now - self._last_hb >= self.config.heartbeat_period - 1e-9
         if hb_due or self._mode_changed or self._reset_pending:
             mode = p.Mode.FAULT_RESET if self._reset_pending else self._mode
-            out.append(p.encode(p.Heartbeat(self._hb_counter, mode)))
+            out.append(p.encode_heartbeat(self._hb_counter, mode))
             self._hb_counter = p.next_counter(self._hb_counter)
             self._last_hb = now
             self._mode_changed = False
@@ -326,11 +358,11 @@ class BridgeCore:
             e = self._efforts
             assert e is not None
             c = self._cmd_counter
-            out.append(p.encode(p.Command(0, c, (e[0], e[1], e[2]))))
-            out.append(p.encode(p.Command(1, c, (e[3], e[4], e[5]))))
+            out.append(p.encode_command(0, c, e[0:3]))
+            out.append(p.encode_command(1, c, e[3:6]))
             self._cmd_counter = p.next_counter(c)
         st.tx_frames += len(out)
-        st.tx_bits += sum(frame_bits(len(d)) for _, d in out)
+        st.tx_bits += sum([frame_bits(len(d)) for _, d in out])
         return out
 
     def commanding(self, now: float) -> bool:

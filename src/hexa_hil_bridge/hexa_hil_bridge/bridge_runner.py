@@ -12,6 +12,10 @@ loop does (:func:`hexa_kinematics.realtime.make_current_thread_realtime`; how it
 ``start(threads=False)`` starts neither thread: an outside cycle (the all-in-one runner's
 :class:`~hexa_bringup.host_cycle.HostCycle`, ros2_control style) then calls :meth:`read` (take
 every frame waiting on the bus) and :meth:`write` (one cycle of the core) itself, in its order.
+
+A bus with a raw API (``recv_raw``, ``send_raw``, ``raw_message``: the ``hexa_ipc`` bus) is read
+and written through it, with no ``can.Message`` per frame (``on_frame`` still gets messages,
+built only then); any other python-can bus goes through ``recv``/``send``.
 """
 
 from __future__ import annotations
@@ -37,6 +41,13 @@ StateCallback = Callable[[DriveState, float], None]  # (state, CAN receive times
 FrameCallback = Callable[[can.Message, bool], None]  # (frame, is_rx)
 
 
+def has_raw_api(bus: object) -> bool:
+    """Whether ``bus`` has the raw frame API of :class:`~hexa_hil_bridge.ipc_bus.IpcBus`
+    (looked up on the class, so a mock's invented attributes do not count)."""
+    cls = type(bus)
+    return all(callable(getattr(cls, n, None)) for n in ("recv_raw", "send_raw", "raw_message"))
+
+
 class BridgeRunner:
     """Runs a :class:`BridgeCore` on ``bus`` in real time (see the module docstring)."""
 
@@ -57,6 +68,7 @@ class BridgeRunner:
         #: make_current_thread_realtime ("SCHED_FIFO 50", "normal scheduling: ...")
         self.scheduling = "not started"
         self.bus = bus
+        self.raw_io = has_raw_api(bus)  #: read and write through the bus's raw API
         self.core = core
         self.on_state = on_state
         self.on_frame = on_frame
@@ -152,6 +164,8 @@ class BridgeRunner:
         :attr:`rx_backlog_dropped` (still passed to ``on_frame``, so a recording stays whole).
         A backlog larger than ``max_backlog`` shrinks by that much every cycle.
         """
+        if self.raw_io:
+            return self._read_raw(max_frames, max_backlog)
         recv = self.bus.recv
         frames: list[can.Message] = []
         while len(frames) < max_backlog:
@@ -161,9 +175,7 @@ class BridgeRunner:
             frames.append(msg)
         excess = len(frames) - max_frames
         if excess > 0:
-            self.rx_backlog_dropped += excess
-            self.rx_backlog_events += 1
-            self.rx_backlog_max = max(self.rx_backlog_max, len(frames))
+            self._count_backlog(excess, len(frames))
             on_frame = self.on_frame
             if on_frame is not None:
                 for msg in frames[:excess]:
@@ -171,6 +183,44 @@ class BridgeRunner:
             frames = frames[excess:]
         for msg in frames:
             self._on_message(msg)
+        return len(frames)
+
+    def _count_backlog(self, excess: int, taken: int) -> None:
+        self.rx_backlog_dropped += excess
+        self.rx_backlog_events += 1
+        self.rx_backlog_max = max(self.rx_backlog_max, taken)
+
+    def _read_raw(self, max_frames: int, max_backlog: int) -> int:
+        """:meth:`read` through the bus's raw API: the same bounds, counters and callbacks."""
+        bus = self.bus
+        frames = bus.recv_raw(max_backlog)  # type: ignore[attr-defined]
+        excess = len(frames) - max_frames
+        if excess > 0:
+            self._count_backlog(excess, len(frames))
+            on_frame = self.on_frame
+            if on_frame is not None:
+                for raw in frames[:excess]:
+                    on_frame(bus.raw_message(raw), True)  # type: ignore[attr-defined]
+            frames = frames[excess:]
+        core, lock, on_state = self.core, self.lock, self.on_state
+        monotonic = time.monotonic
+        late = self.late_state_age
+        for raw in frames:
+            # as _on_message, unrolled for the raw tuple
+            try:
+                if self.on_frame is not None:
+                    self.on_frame(bus.raw_message(raw), True)  # type: ignore[attr-defined]
+                with lock:
+                    state = core.on_frame(raw[1], raw[2], monotonic(), is_error=raw[3])
+                if state is not None and on_state is not None:
+                    stamp = raw[0]
+                    if late and time.time() - stamp > late:
+                        self.late_states_skipped += 1
+                        continue
+                    on_state(state, stamp)
+            except Exception as exc:  # noqa: BLE001 - a bad frame must never kill the cycle
+                self.handler_errors += 1
+                self.last_handler_error = exc
         return len(frames)
 
     def write(self, now: float) -> None:
@@ -185,6 +235,19 @@ class BridgeRunner:
                 self.core.on_bus_state(name)
 
     def _send(self, frames: list[tuple[int, bytes]]) -> None:
+        if self.raw_io:
+            send_raw = self.bus.send_raw  # type: ignore[attr-defined]
+            for arb, data in frames:
+                try:
+                    send_raw(arb, data)
+                except can.CanError:
+                    self.tx_errors += 1
+                    continue
+                if self.on_frame is not None:
+                    msg = can.Message(arbitration_id=arb, data=data, is_extended_id=False)
+                    msg.timestamp = time.time()
+                    self.on_frame(msg, False)
+            return
         for arb, data in frames:
             msg = can.Message(arbitration_id=arb, data=data, is_extended_id=False)
             try:

@@ -18,6 +18,10 @@ bounded by its send buffer (a few hundred frames). A receiver takes what is wait
 connections at once and hands it out in timestamp order. A peer that has gone away (refused or
 hung up) is dropped; a peer that does not read (its buffer full) loses the frame, as a real bus
 node with a full queue would, and :attr:`IpcBus.dropped` counts it.
+
+Besides python-can's ``recv``/``send``, :meth:`IpcBus.recv_raw` and :meth:`IpcBus.send_raw` move
+frames as plain tuples (no ``can.Message`` per frame, no ``BusABC.recv`` wrapper): the host
+cycle's fast path. Both APIs share one queue and may be mixed.
 """
 
 from __future__ import annotations
@@ -26,6 +30,7 @@ import collections
 import errno
 import itertools
 import math
+import operator
 import os
 import select
 import socket
@@ -47,6 +52,11 @@ _EXTENDED, _REMOTE, _ERROR, _FD, _BRS, _ESI = 1, 2, 4, 8, 16, 32
 _REFRESH_S = 0.2
 _SNDBUF = 1 << 20  #: asked per connection (the kernel caps it at 2 x wmem_max)
 _counter = itertools.count()
+_STAMP_KEY = operator.itemgetter(0)
+
+#: a received frame as :meth:`IpcBus.recv_raw` gives it:
+#: (timestamp, arbitration_id, data, is_error, flags, dlc); flags as in the packet
+RawFrame = tuple[float, int, bytes, bool, int, int]
 
 
 def channel_dir(channel: str) -> Path:
@@ -73,7 +83,7 @@ class IpcBus(can.BusABC):
         self._poll = select.poll()
         self._poll.register(self._listener.fileno(), select.POLLIN)
         self._inbound: dict[int, socket.socket] = {}  #: fd -> accepted connection
-        self._pending: collections.deque[can.Message] = collections.deque()
+        self._pending: collections.deque[RawFrame] = collections.deque()
         self.receive_own_messages = receive_own_messages
         self.channel_info = f"hexa_ipc {channel}"
         self.dropped = 0  #: frames a peer had no room for
@@ -93,7 +103,12 @@ class IpcBus(can.BusABC):
             return
         self._peers_at = now
         own = str(self.path)
-        found = {str(p) for p in self.directory.glob("*.sock")}
+        base = str(self.directory)
+        try:
+            names = os.listdir(base)
+        except FileNotFoundError:
+            names = []
+        found = {os.path.join(base, n) for n in names if n.endswith(".sock")}
         if not self.receive_own_messages:
             found.discard(own)
         for path in list(self._out):
@@ -127,7 +142,17 @@ class IpcBus(can.BusABC):
             | (_ESI if msg.error_state_indicator else 0)
         )
         data = bytes(msg.data)
-        frame = _HEAD.pack(time.time(), msg.arbitration_id, flags, msg.dlc, len(data)) + data
+        self._send_frame(
+            _HEAD.pack(time.time(), msg.arbitration_id, flags, msg.dlc, len(data)) + data
+        )
+
+    def send_raw(self, arbitration_id: int, data: bytes) -> None:
+        """Send a classic data frame with a standard id: the same packet as
+        ``send(can.Message(arbitration_id=..., data=..., is_extended_id=False))``."""
+        n = len(data)
+        self._send_frame(_HEAD.pack(time.time(), arbitration_id, 0, n, n) + data)
+
+    def _send_frame(self, frame: bytes) -> None:
         self._refresh()
         for path, conn in list(self._out.items()):
             try:
@@ -144,7 +169,9 @@ class IpcBus(can.BusABC):
 
     def _take(self, wait_ms: int) -> None:
         """Accept new connections and read every packet waiting, in timestamp order."""
-        batch: list[can.Message] = []
+        batch: list[RawFrame] = []
+        unpack = _HEAD.unpack_from
+        head = _HEAD.size
         ready: list[int] = []
         for fd, _events in self._poll.poll(wait_ms):
             if fd != self._listener.fileno():
@@ -173,13 +200,15 @@ class IpcBus(can.BusABC):
                     del self._inbound[fd]
                     conn.close()
                     break
-                batch.append(self._message(frame))
+                stamp, arb, flags, dlc, n = unpack(frame)
+                batch.append((stamp, arb, frame[head : head + n], bool(flags & _ERROR), flags, dlc))
         if len(batch) > 1:
-            batch.sort(key=lambda m: m.timestamp)
+            batch.sort(key=_STAMP_KEY)
         self._pending.extend(batch)
 
-    def _message(self, frame: bytes) -> can.Message:
-        stamp, arb, flags, dlc, n = _HEAD.unpack_from(frame)
+    def raw_message(self, raw: RawFrame) -> can.Message:
+        """The ``can.Message`` of a frame from :meth:`recv_raw` (what ``recv`` returns)."""
+        stamp, arb, data, _err, flags, dlc = raw
         return can.Message(
             timestamp=stamp,
             arbitration_id=arb,
@@ -190,17 +219,35 @@ class IpcBus(can.BusABC):
             bitrate_switch=bool(flags & _BRS),
             error_state_indicator=bool(flags & _ESI),
             dlc=dlc,
-            data=frame[_HEAD.size : _HEAD.size + n],
+            data=data,
             channel=self.channel_info,
             is_rx=True,
         )
+
+    def recv_raw(self, limit: int = 256) -> list[RawFrame]:
+        """Every frame waiting now (no wait), oldest first, at most ``limit`` (the rest stay
+        queued for the next call): the frames ``recv(0.0)`` would return one by one, as
+        :data:`RawFrame` tuples. Filters set on the bus apply as in ``recv``."""
+        self._take(0)
+        pending = self._pending
+        n = min(limit, len(pending))
+        if n == len(pending):
+            out = list(pending)
+            pending.clear()
+        else:
+            pop = pending.popleft
+            out = [pop() for _ in range(n)]
+        if self._filters is not None:
+            match = self._matches_filters
+            out = [f for f in out if match(self.raw_message(f))]
+        return out
 
     def _recv_internal(self, timeout: float | None) -> tuple[can.Message | None, bool]:
         if not self._pending:
             wait_ms = -1 if timeout is None else max(0, math.ceil(timeout * 1000.0))
             self._take(wait_ms)
         if self._pending:
-            return self._pending.popleft(), False
+            return self.raw_message(self._pending.popleft()), False
         return None, False  # python-can's recv calls again while its timeout lasts
 
     def shutdown(self) -> None:

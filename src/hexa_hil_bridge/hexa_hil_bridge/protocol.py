@@ -35,7 +35,7 @@ import functools
 import math
 import pathlib
 import struct
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Union
 
@@ -77,6 +77,8 @@ __all__ = [
     "decode_cantools",
     "encode",
     "encode_cantools",
+    "encode_command",
+    "encode_heartbeat",
     "frame_crc",
     "load_database",
     "next_counter",
@@ -405,14 +407,15 @@ class PositionUnwrapper:
 
     def update(self, wire_counts: int) -> int:
         """Feed one wire value (signed 24-bit; other ints are wrapped first); returns counts."""
-        wire = wrap24(wire_counts)
-        if self._last_wire is None:
+        wire = ((wire_counts + 0x800000) & 0xFFFFFF) - 0x800000  # wrap24, inline (hot path)
+        last = self._last_wire
+        if last is None:
             if self._initial is None:
                 self._counts = wire
             else:
                 self._counts = self._initial + wrap24(wire - self._initial)
         else:
-            self._counts += wrap24(wire - self._last_wire)
+            self._counts += ((wire - last + 0x800000) & 0xFFFFFF) - 0x800000
         self._last_wire = wire
         return self._counts
 
@@ -459,25 +462,31 @@ def _raw(value: float, scale: float, lo: int, hi: int, name: str) -> int:
     return raw
 
 
-def _encode_heartbeat(m: Heartbeat) -> tuple[int, bytes]:
-    mode = int(m.mode)
-    if not 0 <= mode < len(_MODES):
-        raise RangeError(f"mode={m.mode!r} is not a Mode")
-    body = bytes((_uint(m.counter, 4, "counter") | (mode << 4), _uint(m.version, 8, "version")))
+def encode_heartbeat(
+    counter: int, mode: Mode, version: int = PROTOCOL_VERSION
+) -> tuple[int, bytes]:
+    """``encode(Heartbeat(counter, mode, version))`` without the message object (hot path)."""
+    mode_value = int(mode)
+    if not 0 <= mode_value < len(_MODES):
+        raise RangeError(f"mode={mode!r} is not a Mode")
+    body = bytes((_uint(counter, 4, "counter") | (mode_value << 4), _uint(version, 8, "version")))
     crc = _crc_update(_CRC_AFTER_ID[ID_HEARTBEAT], body) ^ _CRC_XOROUT
     return ID_HEARTBEAT, bytes((crc,)) + body
 
 
-def _encode_command(m: Command) -> tuple[int, bytes]:
-    group = m.group
+def _encode_heartbeat(m: Heartbeat) -> tuple[int, bytes]:
+    return encode_heartbeat(m.counter, m.mode, m.version)
+
+
+def encode_command(group: int, counter: int, efforts: Sequence[float]) -> tuple[int, bytes]:
+    """``encode(Command(group, counter, efforts))`` without the message object (hot path)."""
     if group != 0 and group != 1:
         raise RangeError(f"group={group!r} is not 0 or 1")
-    efforts = m.efforts
     if len(efforts) != 3:
         raise RangeError(f"a Command carries 3 efforts, got {len(efforts)}")
     s = _EFFORT_CMD_SCALE
     body = _CMD_BODY.pack(
-        _uint(m.counter, 4, "counter"),
+        _uint(counter, 4, "counter"),
         _raw(efforts[0], s, -32768, 32767, "efforts[0]"),
         _raw(efforts[1], s, -32768, 32767, "efforts[1]"),
         _raw(efforts[2], s, -32768, 32767, "efforts[2]"),
@@ -485,6 +494,10 @@ def _encode_command(m: Command) -> tuple[int, bytes]:
     arbitration_id = ID_COMMAND[group]
     crc = _crc_update(_CRC_AFTER_ID[arbitration_id], body) ^ _CRC_XOROUT
     return arbitration_id, bytes((crc,)) + body
+
+
+def _encode_command(m: Command) -> tuple[int, bytes]:
+    return encode_command(m.group, m.counter, m.efforts)
 
 
 def _encode_feedback(m: Feedback) -> tuple[int, bytes]:
