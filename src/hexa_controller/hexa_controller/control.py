@@ -86,6 +86,8 @@ class AxisLoop:
         dt: float,
     ) -> float:
         """One cycle: setpoint and measurement in, effort [N·m] out (``dt`` in s, > 0)."""
+        # Written out with conditionals instead of min/max calls (the same values, NaN
+        # included: min(a, b) is b if b < a else a): this runs six times per cycle.
         g = self.gains
         e = sp_position - position
         # Derivative on the measurement, first-order filtered.
@@ -94,28 +96,45 @@ class AxisLoop:
         else:
             r = 0.0 if self._q_prev is None else (position - self._q_prev) / dt
         self._q_prev = position
-        if g.derivative_tau > 0.0:
-            self.rate += (1.0 - math.exp(-dt / g.derivative_tau)) * (r - self.rate)
+        tau = g.derivative_tau
+        rate = self.rate
+        if tau > 0.0:
+            rate += (1.0 - math.exp(-dt / tau)) * (r - rate)
         else:
-            self.rate = r
+            rate = r
+        self.rate = rate
         ff = g.kv * sp_velocity + g.ka * sp_acceleration
-        if g.friction_ff > 0.0:
-            ff += g.friction_ff * max(-1.0, min(1.0, sp_velocity / g.friction_ff_band))
-        base = g.kp * e - g.kd * self.rate + ff
+        fr = g.friction_ff
+        if fr > 0.0:
+            x = sp_velocity / g.friction_ff_band
+            x = x if x < 1.0 else 1.0
+            ff += fr * (x if x > -1.0 else -1.0)
+        base = g.kp * e - g.kd * rate + ff
         il = g.integrator_limit
         step = g.ki * e * dt
-        integral = max(-il, min(il, self.integral + step))
+        i = self.integral + step
+        i = i if i < il else il
+        integral = i if i > -il else -il
         u = base + integral
         lim = g.effort_limit
-        out = max(-lim, min(lim, u))
+        prev = self.effort
         ds = g.slew_limit * dt
-        out = max(self.effort - ds, min(self.effort + ds, out))
+        hi, lo = prev + ds, prev - ds
+        out = u if u < lim else lim
+        out = out if out > -lim else -lim
+        out = out if out < hi else hi
+        out = out if out > lo else lo
         self.limited = out != u
         if self.limited and (u - out) * step > 0.0:
             # Clamping anti-windup: do not integrate further into the limit.
-            integral = max(-il, min(il, self.integral))
+            i = self.integral
+            i = i if i < il else il
+            integral = i if i > -il else -il
             u = base + integral
-            out = max(self.effort - ds, min(self.effort + ds, max(-lim, min(lim, u))))
+            out = u if u < lim else lim
+            out = out if out > -lim else -lim
+            out = out if out < hi else hi
+            out = out if out > lo else lo
         self.integral = integral
         self.effort = out
         return out

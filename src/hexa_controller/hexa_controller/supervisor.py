@@ -148,13 +148,13 @@ class Transition:
 
 
 def _finite(values: Sequence[float] | None) -> bool:
-    return values is None or all(math.isfinite(v) for v in values)
+    return values is None or all(map(math.isfinite, values))
 
 
 def _vec(name: str, values: Sequence[float] | None) -> tuple[float, ...] | None:
     if values is None:
         return None
-    out = tuple(float(v) for v in values)
+    out = tuple(map(float, values))
     if len(out) != NUM_AXES:
         raise ValueError(f"{name}: need {NUM_AXES} values, got {len(out)}")
     return out
@@ -342,9 +342,10 @@ class Controller:
         else:
             target, vel, acc, holding = self._hold, _ZERO, _ZERO, True
             self._sp_prev, self._sp_acc = None, _ZERO
+        # max() of the list, then its first index: the same k as max(range, key=...)
         jump = [abs(a - b) for a, b in zip(target, self._hold, strict=True)]
-        k = max(range(NUM_AXES), key=lambda i: jump[i])
-        if jump[k] > c.max_setpoint_step:
+        if max(jump) > c.max_setpoint_step:
+            k = jump.index(max(jump))
             self._fault(
                 FaultCause.SETPOINT_JUMP,
                 f"setpoint of axis {k} jumped {jump[k]:.4f} rad in one cycle "
@@ -356,20 +357,24 @@ class Controller:
         if shift != 0.0:
             half = 0.5 * shift * shift
             aligned = tuple(
-                p + v * shift + a * half for p, v, a in zip(target, vel, acc, strict=True)
+                [p + v * shift + a * half for p, v, a in zip(target, vel, acc, strict=True)]
             )
-        err = tuple(a - b for a, b in zip(aligned, q, strict=True))
-        k = max(range(NUM_AXES), key=lambda i: abs(err[i]))
-        if abs(err[k]) > c.max_following_error:
+        err = tuple([a - b for a, b in zip(aligned, q, strict=True)])
+        abs_err = [abs(x) for x in err]
+        if max(abs_err) > c.max_following_error:
+            k = abs_err.index(max(abs_err))
             self._fault(
                 FaultCause.FOLLOWING_ERROR,
                 f"following error of axis {k} is {err[k]:+.4f} rad "
                 f"(limit {c.max_following_error:g} rad)",
             )
             return self._zero(target)
+        loops = self.loops
         efforts = tuple(
-            loop.update(aligned[i], vel[i], acc[i], q[i], qd[i], dt)
-            for i, loop in enumerate(self.loops)
+            [
+                loop.update(aligned[i], vel[i], acc[i], q[i], qd[i], dt)
+                for i, loop in enumerate(loops)
+            ]
         )
         return Commands(
             efforts,
@@ -377,7 +382,7 @@ class Controller:
             err,
             target,
             holding,
-            tuple(loop.limited for loop in self.loops),
+            tuple([loop.limited for loop in loops]),
             self.reason,
         )
 

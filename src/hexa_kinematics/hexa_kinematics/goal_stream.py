@@ -135,9 +135,10 @@ class GoalStream:
                 # A tick on the sample grid (to float noise) takes the sample itself.
                 k = min(max(int(math.floor(x + 1e-6)), 0), n - 1)
                 s = x - k
+                # (row.tolist(): the same Python floats as float() of each element, cheaper)
                 if k == n - 1 or s <= 1e-6:
-                    self.angles = tuple(float(v) for v in traj.angles[k])
-                    self.velocity = tuple(float(v) for v in traj.velocities[k])
+                    self.angles = tuple(traj.angles[k].tolist())
+                    self.velocity = tuple(traj.velocities[k].tolist())
                     near = k
                 else:
                     self.angles, self.velocity = _hermite(
@@ -146,8 +147,8 @@ class GoalStream:
                     )  # fmt: skip
                     near = k + 1 if s >= 0.5 and k + 1 < n - 1 else k
                 self.pose = Pose._trusted(
-                    tuple(float(v) for v in traj.positions[near]),  # type: ignore[arg-type]
-                    tuple(float(v) for v in traj.quaternions[near]),  # type: ignore[arg-type]
+                    tuple(traj.positions[near].tolist()),
+                    tuple(traj.quaternions[near].tolist()),
                 )
                 if k == n - 1:
                     self.velocity = (0.0,) * 6
@@ -351,9 +352,12 @@ def _hermite(
     s3 = s2 * s
     h00, h01 = 2 * s3 - 3 * s2 + 1, 3 * s2 - 2 * s3
     h10, h11 = (s3 - 2 * s2 + s) * dt, (s3 - s2) * dt
+    v0l, v1l = v0.tolist(), v1.tolist()
     angles = tuple(
-        float(h00 * a + h10 * b + h01 * c + h11 * d)
-        for a, b, c, d in zip(q0.tolist(), v0.tolist(), q1.tolist(), v1.tolist(), strict=True)
+        [
+            float(h00 * a + h10 * b + h01 * c + h11 * d)
+            for a, b, c, d in zip(q0.tolist(), v0l, q1.tolist(), v1l, strict=True)
+        ]
     )
-    rates = tuple(float(b + s * (d - b)) for b, d in zip(v0.tolist(), v1.tolist(), strict=True))
+    rates = tuple([float(b + s * (d - b)) for b, d in zip(v0l, v1l, strict=True)])
     return angles, rates

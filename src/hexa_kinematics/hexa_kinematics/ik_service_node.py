@@ -26,6 +26,7 @@ first one is sent.
 from __future__ import annotations
 
 import math
+import struct
 import sys
 import threading
 import time
@@ -55,7 +56,7 @@ from .geometry import JOINT_NAMES, Geometry, default_geometry_path
 from .goal_stream import FRAME, GoalStatusCode, GoalStream, Setpoint, Waypoint
 from .inverse import inverse
 from .jacobian import condition_number
-from .joint_state_cdr import JointStateEncoder
+from .joint_state_cdr import JointStateDecoder, JointStateEncoder
 from .motion import MotionLimits
 from .planner_pool import PlannerPool
 from .pose import Pose
@@ -112,6 +113,24 @@ def _stamp_s(stamp: Any) -> float:
     return float(stamp.sec) + float(stamp.nanosec) * 1e-9
 
 
+_FRAME_CDR = FRAME.encode() + b"\x00"
+#: PoseStamped in plain little-endian CDR, frame_id FRAME: encapsulation, stamp (sec, nanosec),
+#: frame_id (length, bytes), padding to 8, position xyz, orientation xyzw
+_POSE_STAMPED = struct.Struct(f"<4siII{len(_FRAME_CDR)}s{-(12 + len(_FRAME_CDR)) % 8}x7d")
+_STAMP = struct.Struct("<iI")
+
+
+def pose_stamped_cdr(sec: int, nanosec: int, pose: Pose) -> bytes:
+    """CDR bytes of a geometry_msgs/PoseStamped in ``hexa_base`` (what publishing the message
+    built by :func:`pose_to_msg` sends, without rclpy's message conversion)."""
+    p, q = pose.position, pose.quaternion
+    return _POSE_STAMPED.pack(
+        b"\x00\x01\x00\x00", sec, nanosec, len(_FRAME_CDR), _FRAME_CDR,
+        float(p[0]), float(p[1]), float(p[2]),
+        float(q[0]), float(q[1]), float(q[2]), float(q[3]),
+    )  # fmt: skip
+
+
 class IkServiceNode(Node):
     """The ik_service node. ``external_loop=True`` (the all-in-one runner's fused cycle,
     :class:`~hexa_bringup.host_cycle.HostCycle`): no streaming thread and no drive-state
@@ -140,6 +159,7 @@ class IkServiceNode(Node):
         # History 100: a reader stalled for up to 0.2 s (e.g. the recorder) loses nothing.
         self.pub_sp = self.create_publisher(JointState, "/hexa/drive_setpoints", 100)
         self._setpoint_encoder = JointStateEncoder(JOINT_NAMES)  # CDR bytes: the hot path
+        self._state_decoder = JointStateDecoder(JOINT_NAMES)  # drive states: the fast path
         self.pub_status = self.create_publisher(GoalStatus, "/hexa/goal_status", 200)
         self.pub_pose = self.create_publisher(PoseStamped, "/hexa/platform_pose", 100)
         self.pub_markers = self.create_publisher(MarkerArray, "/hexa/markers", 2)
@@ -325,6 +345,11 @@ class IkServiceNode(Node):
             if now < self._next_pose:
                 return
             self._next_pose = max(self._next_pose + self._pose_period, now - self._pose_period)
+        fast = self._state_decoder.decode(data)
+        if fast is not None:  # the common layout: no message objects (the same result)
+            sec, nanosec = _STAMP.unpack_from(data, 4)
+            self._fk_update([float(v) for v in fast[0]], sec, nanosec)
+            return
         try:
             msg = deserialize_message(data, JointState)
         except Exception:  # noqa: BLE001 - not a JointState: counted like a failed FK
@@ -337,6 +362,15 @@ class IkServiceNode(Node):
         try:
             by = dict(zip(msg.name, msg.position, strict=True))
             q = [float(by[n]) for n in JOINT_NAMES]
+        except (KeyError, ValueError) as exc:
+            self.fk_failures += 1
+            self.fk_last_error = f"FK failed: {exc}"
+            return
+        self._fk_update(q, msg.header.stamp.sec, msg.header.stamp.nanosec)
+
+    def _fk_update(self, q: list[float], sec: int, nanosec: int) -> None:
+        """FK of drive angles ``q`` (JOINT_NAMES order), published with that header stamp."""
+        try:
             pose = forward(self.geometry, q, self.fk_pose)
         except (KeyError, ValueError, KinematicsError) as exc:
             self.fk_failures += 1
@@ -358,11 +392,7 @@ class IkServiceNode(Node):
             self.fk_angles = q
         if self._hold_first and self.held_measured == 0 and self.stream.counts["accepted"] == 0:
             self._hold_measured()
-        out = PoseStamped()
-        out.header.stamp = msg.header.stamp
-        out.header.frame_id = FRAME
-        out.pose = pose_to_msg(pose)
-        self.pub_pose.publish(out)
+        self.pub_pose.publish(pose_stamped_cdr(sec, nanosec, pose))
 
     def _hold_measured(self) -> tuple[bool, str]:
         with self.lock:

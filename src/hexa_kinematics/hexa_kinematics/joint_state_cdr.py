@@ -44,7 +44,7 @@ _CDR_LE = b"\x00\x01"
 class JointStateEncoder:
     """CDR bytes of sensor_msgs/JointState for one fixed list of joint names and frame_id."""
 
-    __slots__ = ("_mid", "_end")
+    __slots__ = ("_mid", "_end", "_layouts")
 
     def __init__(self, names: Sequence[str], frame_id: str = "") -> None:
         out = bytearray()
@@ -68,6 +68,24 @@ class JointStateEncoder:
             put(_U32.pack(len(b)) + b)
         self._mid = bytes(out)
         self._end = r  # relative offset after the names
+        #: (len(position), len(velocity), len(effort)) -> the Struct of the whole message
+        self._layouts: dict[tuple[int, int, int], struct.Struct] = {}
+
+    def _layout(self, key: tuple[int, int, int]) -> struct.Struct:
+        """One ``struct`` format for the message with arrays of these lengths (zero padding as
+        ``x``): encoding is then a single pack call."""
+        fmt = ["<4siI", f"{len(self._mid)}s"]
+        r = self._end
+        for n in key:
+            pad = -r % 4
+            fmt.append(f"{pad}xI")
+            r += pad + 4
+            if n:
+                pad = -r % 8
+                fmt.append(f"{pad}x{n}d")
+                r += pad + 8 * n
+        layout = self._layouts[key] = struct.Struct("".join(fmt))
+        return layout
 
     def encode(
         self,
@@ -78,18 +96,12 @@ class JointStateEncoder:
     ) -> bytes:
         """The message with header stamp ``stamp_ns`` (ns since the epoch) and the arrays."""
         sec, nsec = divmod(int(stamp_ns), 1_000_000_000)
-        parts = [_HEADER.pack(b"\x00\x01\x00\x00", sec, nsec), self._mid]
-        r = self._end
-        for values in (position, velocity, effort):
-            pad = -r % 4
-            n = len(values)
-            parts.append(b"\x00" * pad + _U32.pack(n))
-            r += pad + 4
-            if n:
-                pad = -r % 8
-                parts.append(b"\x00" * pad + struct.pack(f"<{n}d", *values))
-                r += pad + 8 * n
-        return b"".join(parts)
+        key = (len(position), len(velocity), len(effort))
+        layout = self._layouts.get(key) or self._layout(key)
+        return layout.pack(
+            b"\x00\x01\x00\x00", sec, nsec, self._mid,
+            key[0], *position, key[1], *velocity, key[2], *effort,
+        )  # fmt: skip
 
 
 class JointStateDecoder:
