@@ -85,7 +85,8 @@ class BridgeRunner:
         self.late_states_skipped = 0
         #: frames read but not decoded because a backlog had built up (read() keeps the newest)
         self.rx_backlog_dropped = 0
-        self.rx_before_start = 0  #: frames found waiting at start (outside cycle), not decoded
+        self.rx_before_start = 0  #: frames found waiting at the first read (outside cycle)
+        self._fresh = False
         self.rx_backlog_events = 0  #: reads that dropped a backlog
         self.rx_backlog_max = 0  #: the largest number of frames one read found waiting
         self.late_state_age = late_state_cycles / core.config.cycle_hz if late_state_cycles else 0.0
@@ -106,7 +107,7 @@ class BridgeRunner:
         self.scheduling = "not started"  # until the new thread says
         if not threads:
             self.scheduling = "outside cycle"
-            self._discard_waiting()
+            self._fresh = True  # the first read() discards what queued up before it
             return
         self._notifier = can.Notifier(self.bus, [self._on_message], timeout=0.05)
         self._thread = threading.Thread(target=self._loop, name="hil_bridge_cycle", daemon=True)
@@ -144,7 +145,8 @@ class BridgeRunner:
         self.write(now)
 
     def _discard_waiting(self, limit: int = 100_000) -> None:
-        """Frames that queued up before activation are stale: passed to ``on_frame`` (a
+        """Frames that queued up before the outside cycle's first read (from before activation,
+        and while the rest of the process started) are stale: passed to ``on_frame`` (a
         recording stays whole) and counted in :attr:`rx_before_start`, not decoded."""
         recv, on_frame = self.bus.recv, self.on_frame
         for _ in range(limit):
@@ -164,6 +166,9 @@ class BridgeRunner:
         :attr:`rx_backlog_dropped` (still passed to ``on_frame``, so a recording stays whole).
         A backlog larger than ``max_backlog`` shrinks by that much every cycle.
         """
+        if self._fresh:
+            self._fresh = False
+            self._discard_waiting()
         if self.raw_io:
             return self._read_raw(max_frames, max_backlog)
         recv = self.bus.recv

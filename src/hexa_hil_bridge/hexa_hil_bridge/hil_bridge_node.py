@@ -408,6 +408,7 @@ class HilBridgeNode(LifecycleNode):
         values["late_states_skipped"] = r.late_states_skipped if r else 0
         values["rx_backlog_dropped"] = r.rx_backlog_dropped if r else 0
         values["rx_backlog_max"] = r.rx_backlog_max if r else 0
+        values["rx_before_start"] = r.rx_before_start if r else 0
         rec = self.recorder
         if rec is not None:
             values["recording_file"] = str(rec.writer.current_file)

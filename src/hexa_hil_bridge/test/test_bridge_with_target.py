@@ -322,6 +322,7 @@ def test_a_backlog_is_dropped_and_counted_not_drained_in_one_cycle() -> None:
     )  # fmt: skip
     runner.start(threads=False)
     try:
+        assert runner.read() == 0  # the first read discards what queued up before it
         for _ in range(150):  # 150 cycles of 6 feedback frames (+ status, effort)
             sim.step()
         time.sleep(0.05)
@@ -342,3 +343,31 @@ def test_a_backlog_is_dropped_and_counted_not_drained_in_one_cycle() -> None:
     assert runner.rx_backlog_dropped == len(seen) - core.stats.rx_frames
     assert core.stats.rx_frames <= 32 * len(reads) and core.stats.rx_malformed == 0
     assert core.stats.states_published >= 3  # complete sets among the newest frames
+
+
+def test_frames_queued_before_the_first_outside_read_are_discarded_not_counted() -> None:
+    """The target talks before the host cycle starts (the rest of the process is still coming
+    up): those frames are stale, passed to on_frame, counted in rx_before_start, and do not
+    show as a backlog the cycle fell behind on."""
+    ch = f"hexa_bridge_fresh_{os.getpid()}_{next(_channels)}"
+    bus_host = can.Bus(interface="virtual", channel=ch)
+    bus_target = can.Bus(interface="virtual", channel=ch)
+    sim = TargetSim(bus_target, TargetConfig())
+    core = BridgeCore(BridgeConfig())
+    seen: list[int] = []
+    runner = BridgeRunner(bus_host, core, on_frame=lambda m, rx: seen.append(1) if rx else None)
+    runner.start(threads=False)
+    try:
+        for _ in range(100):
+            sim.step()
+        time.sleep(0.05)
+        assert runner.read() == 0
+        sim.step()
+        time.sleep(0.01)
+        assert runner.read() >= 6
+    finally:
+        runner.stop()
+        bus_host.shutdown()
+        bus_target.shutdown()
+    assert runner.rx_before_start >= 600 and runner.rx_backlog_dropped == 0
+    assert len(seen) == runner.rx_before_start + core.stats.rx_frames

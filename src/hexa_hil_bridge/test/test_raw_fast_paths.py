@@ -196,6 +196,7 @@ def test_the_raw_read_keeps_the_backlog_bounds() -> None:
     assert runner.raw_io
     runner.start(threads=False)
     try:
+        assert runner.read() == 0  # the first read discards what queued up before it
         for _ in range(150):
             sim.step()
         time.sleep(0.05)
