@@ -34,6 +34,7 @@ import can
 from . import __version__
 from . import protocol as p
 from .can_record import CanRecorder, dbc_sha256
+from .ipc_bus import _EXTENDED, _FD, _REMOTE
 from .ipc_bus import INTERFACE as IPC_INTERFACE
 from .ipc_bus import register as register_ipc
 from .mcap_writer import RecorderError
@@ -56,29 +57,36 @@ class CanTap:
 
     def run(self, duration: float = 0.0) -> None:
         end = time.monotonic() + duration if duration > 0 else None
-        recv, add, host_ids = self.bus.recv, self.recorder.add, p.HOST_IDS
+        raw = getattr(self.bus, "recv_raw", None)
         while not self._stop.is_set():
             if end is not None and time.monotonic() >= end:
                 break
-            msg = recv(0.1)
-            if msg is None:
+            if raw is not None:  # hexa_ipc: every waiting frame at once, no can.Message
+                for stamp, arb, data, is_error, flags, _dlc in raw(4096, 0.1):
+                    self._add(arb, data, stamp, is_error, bool(flags & _EXTENDED),
+                              bool(flags & _REMOTE), bool(flags & _FD))  # fmt: skip
                 continue
-            is_tx = msg.arbitration_id in host_ids and not msg.is_error_frame
-            add(
-                msg.arbitration_id,
-                bytes(msg.data),
-                msg.timestamp,
-                is_rx=not is_tx,
-                is_extended=msg.is_extended_id,
-                is_rtr=msg.is_remote_frame,
-                is_error=msg.is_error_frame,
-                is_fd=msg.is_fd,
-            )
-            self.frames += 1
-            self.tx_frames += is_tx
-            if self.first is None:
-                self.first = msg.timestamp
-            self.last = msg.timestamp
+            msg = self.bus.recv(0.1)
+            if msg is not None:
+                self._add(
+                    msg.arbitration_id, bytes(msg.data), msg.timestamp, msg.is_error_frame,
+                    msg.is_extended_id, msg.is_remote_frame, msg.is_fd,
+                )  # fmt: skip
+
+    def _add(
+        self, arb: int, data: bytes, stamp: float, is_error: bool, is_extended: bool,
+        is_rtr: bool, is_fd: bool,
+    ) -> None:  # fmt: skip
+        is_tx = arb in p.HOST_IDS and not is_error
+        self.recorder.add(
+            arb, data, stamp, is_rx=not is_tx, is_extended=is_extended, is_rtr=is_rtr,
+            is_error=is_error, is_fd=is_fd,
+        )  # fmt: skip
+        self.frames += 1
+        self.tx_frames += is_tx
+        if self.first is None:
+            self.first = stamp
+        self.last = stamp
 
     def summary(self) -> str:
         span = (self.last - self.first) if self.first is not None and self.last else 0.0

@@ -224,11 +224,12 @@ class IpcBus(can.BusABC):
             is_rx=True,
         )
 
-    def recv_raw(self, limit: int = 256) -> list[RawFrame]:
-        """Every frame waiting now (no wait), oldest first, at most ``limit`` (the rest stay
-        queued for the next call): the frames ``recv(0.0)`` would return one by one, as
-        :data:`RawFrame` tuples. Filters set on the bus apply as in ``recv``."""
-        self._take(0)
+    def recv_raw(self, limit: int = 256, timeout: float = 0.0) -> list[RawFrame]:
+        """Every frame waiting now, oldest first, at most ``limit`` (the rest stay queued for
+        the next call): the frames ``recv(0.0)`` would return one by one, as :data:`RawFrame`
+        tuples. Filters set on the bus apply as in ``recv``. With nothing queued, it waits up
+        to ``timeout`` s for frames to arrive (0: no wait)."""
+        self._take(0 if self._pending or timeout <= 0 else math.ceil(timeout * 1000.0))
         pending = self._pending
         n = min(limit, len(pending))
         if n == len(pending):

@@ -90,3 +90,38 @@ def test_a_bad_path_or_bus_is_refused_with_the_reason(
     assert "cannot open hexa_ipc a/b: hexa_ipc channel must be a plain name" in err
     assert main(["--duration", "-1"]) == 2
     assert "must be >= 0" in capsys.readouterr().err
+
+
+def test_the_tap_on_a_python_can_bus_takes_the_message_path(tmp_path: Path) -> None:
+    """A bus without the raw API (python-can virtual here, SocketCAN on a machine): the same
+    records, flags included."""
+    import threading
+
+    from hexa_hil_bridge.can_record import CanRecorder
+    from hexa_hil_bridge.can_tap import CanTap
+
+    channel = f"tapv{os.getpid()}"
+    tx, rx = can.Bus(interface="virtual", channel=channel), can.Bus(interface="virtual",
+                                                                    channel=channel)  # fmt: skip
+    rec = CanRecorder(tmp_path, {"node": "test"}, stem="v")
+    tap = CanTap(rx, rec)
+    thread = threading.Thread(target=tap.run, args=(5.0,))
+    thread.start()
+    try:
+        tx.send(can.Message(arbitration_id=p.ID_HEARTBEAT, data=b"\x01\x02\x03",
+                            is_extended_id=False))  # fmt: skip
+        tx.send(can.Message(arbitration_id=0x1ABCDE, data=b"\x09", is_extended_id=True))
+        time.sleep(0.3)
+    finally:
+        tap.stop()
+        thread.join(5.0)
+        rec.close()
+        tx.shutdown()
+        rx.shutdown()
+    assert tap.frames == 2 and tap.tx_frames == 1
+    with AnyReader(sorted(tmp_path.glob("v_*.mcap"))) as r:
+        got = [r.deserialize(raw, c.msgtype) for c, _t, raw in r.messages()]
+    assert [(m.id, m.is_extended, m.is_rx) for m in got] == [
+        (p.ID_HEARTBEAT, False, False),
+        (0x1ABCDE, True, True),
+    ]
