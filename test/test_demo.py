@@ -1,4 +1,4 @@
-"""``make demo``'s program end to end: the whole HIL loop in one process, checked against bounds.
+"""``make demo``'s program end to end: the whole HIL loop (four processes), checked against bounds.
 
 Runs ``python -m hexa_bringup.demo`` (what ``make demo`` runs) on its own ROS domain, then checks
 its summary (tracking RMS <= 0.5 mrad per drive, platform pose error <= 0.2 mm / 0.02 deg, the
@@ -62,10 +62,9 @@ def test_every_goal_does_what_it_should(demo_run) -> None:
 
 
 def test_drives_follow_within_the_bounds(demo_run) -> None:
-    # Real time on this project's 2-core machines, with the host cycle (one thread for bridge,
-    # controller and setpoints) and target_sim at SCHED_FIFO keeping its cycle: 11 of 11 runs
-    # within the bounds on 2026-12-15 (RMS 0.11-0.13 mrad, 0.010 mm, 0.0065-0.0084 deg;
-    # docs/performance.md, "Session 4").
+    # Real time on this project's 2-core machines: the control process (one host cycle for
+    # bridge, controller and setpoints), the C target in its own process at SCHED_FIFO, the CAN
+    # tap and the recorder in theirs (docs/performance.md, "Session 6": every run's figures).
     out, run = demo_run
     s = json.loads((out / "demo_summary.json").read_text())
     why = {k: s.get(k) for k in ("errors", "controller_left_enabled", "host_cycle", "target_sim")}
@@ -96,9 +95,14 @@ def test_plots_and_bags_are_written(demo_run) -> None:
                   "/hexa/controller/requests"):  # fmt: skip
         assert counts.get(topic, 0) > 0, (topic, counts)
     with AnyReader([can_bag]) as r:
-        n = sum(1 for _ in r.messages())
+        n = {"/hexa/can/rx": 0, "/hexa/can/tx": 0}
+        for c, _, _raw in r.messages():
+            n[c.topic] += 1
     s = json.loads((out / "demo_summary.json").read_text())
-    # Every frame the bridge counted is in its CAN bag; the bag also has the frames of the last
-    # moments between the bridge's counters being read and its shutdown.
-    counted = s["can"]["tx_frames"] + s["can"]["rx_frames"]
-    assert counted <= n <= counted * 1.05 + 100
+    # The CAN bag is the tap's (its own process, on the bus from before the target starts until
+    # after it stops): every frame the target sent (less any a full peer queue lost, counted
+    # by the target), and every frame the bridge counted sending, plus its last DISABLE frames.
+    tg = s["target_sim"]
+    assert abs(n["/hexa/can/rx"] - tg["frames_sent"]) <= tg["bus_dropped"], (n, tg)
+    assert s["can"]["tx_frames"] <= n["/hexa/can/tx"] <= s["can"]["tx_frames"] + 50, (n, s["can"])
+    assert n["/hexa/can/tx"] >= tg["frames_received"] - tg["bus_dropped"], (n, tg)

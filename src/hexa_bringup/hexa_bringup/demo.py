@@ -1,27 +1,31 @@
 """``demo``: the full HIL loop on the simulated target, in real time, with a scenario.
 
-``make demo`` runs it. One process (the all-in-one :class:`~hexa_bringup.all_in_one.Suite`):
-ik_service, controller, hil_bridge (recording its CAN frames), recorder (every topic) and
-target_sim on a python-can virtual bus, plus the demo's own driver node, which does what a
-user's node would do over DDS: enables the controller (``/hexa/controller/enable``), publishes the
-scenario's goals (:mod:`hexa_bringup.scenario`: home, a 2 cm circle with tilt, a tilt sweep, a
-360° yaw turn, an unreachable goal that must be rejected, home) and listens to
-``/hexa/goal_status`` and ``/diagnostics`` (and counts ``/hexa/drive_states``). The tracking
-figures come from the recorded bag afterwards (setpoints and drive states with their stamps).
+``make demo`` runs it. Four processes, as a real rig is built: the control process (the
+all-in-one :class:`~hexa_bringup.all_in_one.Suite`: ik_service, controller, hil_bridge on one
+host cycle, plus the demo's driver node), target_sim (the C firmware, SCHED_FIFO 60 where
+permitted), ``can_tap`` (writes the CAN bag) and the topic recorder, on a ``hexa_ipc`` bus. The
+driver does what a user's node would do over DDS: enables the controller
+(``/hexa/controller/enable``), publishes the scenario's goals (:mod:`hexa_bringup.scenario`:
+home, a 2 cm circle with tilt, a tilt sweep, a 360° yaw turn, an unreachable goal that must be
+rejected, home) and listens to ``/hexa/goal_status`` and ``/diagnostics``. The tracking figures
+come from the recorded bag afterwards (setpoints and drive states with their stamps); how each
+process kept its cycle from the host cycle's counters, the target's ``--stats-file`` and
+``/proc`` (:func:`keeping_up`).
 
 Options (also as environment variables, which ``make demo`` passes on):
-``--interface``/``CAN_INTERFACE`` (``virtual``; ``socketcan`` runs target_sim as a separate
-process on ``--channel``/``CAN_CHANNEL``, default ``vcan0``; ``hexa_ipc`` does the same over
-:mod:`hexa_hil_bridge.ipc_bus`, between processes without vcan or root, channel ``hexa_demo``)
-and ``--target``/``TARGET`` (``sim``; ``none`` = a real board on the bus, no target_sim).
+``--interface``/``CAN_INTERFACE`` (``hexa_ipc``: :mod:`hexa_hil_bridge.ipc_bus`, no vcan or root,
+channel ``hexa_demo_<pid>``; ``socketcan``: the same processes on ``--channel``/``CAN_CHANNEL``,
+default ``vcan0``; ``virtual``: the Python target in the control process and the bridge
+recording the CAN bag, the layout before session 6, for comparison) and ``--target``/``TARGET``
+(``sim``; ``none`` = a real board on the bus, no target_sim).
 
 Output in ``--out`` (``out/``): ``demo_summary.json`` (every number of the printed summary),
 ``demo_drives.png`` (commanded vs measured per drive, tracking error), ``demo_pose_error.png``
-(platform pose error over time), ``demo_loop_period.png`` (loop period histograms) and the bag
-directory ``demo_bag/`` (``demo_topics_0.mcap`` from the recorder, ``demo_can_0.mcap`` from the
-bridge). Tracking error = commanded drive position (the setpoint stream, interpolated at the
-feedback's timestamp) minus measured position; pose error = FK of the commanded drives vs FK of
-the measured ones.
+(platform pose error over time), ``demo_loop_period.png`` (loop period histograms),
+``demo_target_stats.json`` and the bag directory ``demo_bag/`` (``demo_topics_0.mcap`` from the
+recorder, ``demo_can_0.mcap`` from the tap, or the bridge with ``virtual``). Tracking error =
+commanded drive position (the setpoint stream, interpolated at the feedback's timestamp) minus
+measured position; pose error = FK of the commanded drives vs FK of the measured ones.
 """
 
 from __future__ import annotations
