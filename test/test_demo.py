@@ -101,8 +101,9 @@ def test_plots_and_bags_are_written(demo_run) -> None:
     s = json.loads((out / "demo_summary.json").read_text())
     # The CAN bag is the tap's (its own process, on the bus from before the target starts until
     # after it stops): every frame the target sent (less any a full peer queue lost, counted
-    # by the target), and every frame the bridge counted sending, plus its last DISABLE frames.
+    # by the target), and every frame the bridge sent: those it had counted when the summary
+    # read its counters, and those of the last moments up to its DISABLE, which the target got.
     tg = s["target_sim"]
     assert abs(n["/hexa/can/rx"] - tg["frames_sent"]) <= tg["bus_dropped"], (n, tg)
-    assert s["can"]["tx_frames"] <= n["/hexa/can/tx"] <= s["can"]["tx_frames"] + 50, (n, s["can"])
-    assert n["/hexa/can/tx"] >= tg["frames_received"] - tg["bus_dropped"], (n, tg)
+    assert s["can"]["tx_frames"] <= n["/hexa/can/tx"], (n, s["can"])
+    assert abs(n["/hexa/can/tx"] - tg["frames_received"]) <= 10, (n, tg)
