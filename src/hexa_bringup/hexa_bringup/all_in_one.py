@@ -11,7 +11,8 @@ The nodes are the same classes their own executables run (``ik_service``, ``cont
 that reaches other processes (``hexa_ipc``, the default, or SocketCAN) it runs as a process of
 its own, the C firmware's executable at SCHED_FIFO 60 where permitted, started and stopped with
 the suite, as a real board is its own computer. A python-can ``virtual`` bus only connects buses
-of one process, so there the Python target runs here, on a thread of its own (the runner then
+of one process, so there the target runs here, on a thread of its own (the C firmware through
+ctypes) (the runner then
 uses :class:`~hexa_hil_bridge.fast_virtual.FastVirtualBus`: the same bus without a deepcopy per
 frame). Leave ``target_sim`` out of ``--nodes`` to drive a target started elsewhere (a real
 board on ``--interface socketcan --channel can0``).
@@ -155,7 +156,7 @@ class Suite:
                     config.firmware, command_timeout=self.target_command_timeout
                 )
                 config = dataclasses.replace(config, firmware=fw)
-            self.sim = TargetSim(self._target_bus, config)
+            self.sim = TargetSim(self._target_bus, config, impl="c")  # ctypes: GIL released
             self.sim.start(priority=REALTIME_PRIORITY)  # the simulated DSP keeps its cycle
         if "hil_bridge" in self.names:
             from hexa_hil_bridge.hil_bridge_node import HilBridgeNode, _autostart

@@ -6,8 +6,8 @@ python-can ``virtual`` bus: :class:`~hexa_kinematics.goal_stream.GoalStream` (ik
 :class:`~hexa_hil_bridge.bridge_core.BridgeCore` (hil_bridge) and the simulated C2000 target,
 stepped at the control rate on a simulated clock. The target is the C firmware and plant
 (``firmware_c/``) through ctypes, :class:`~hexa_hil_bridge.c_target.CFirmware`, one
-``step()`` per cycle (:class:`CTargetSim`); ``impl="python"`` runs the Python firmware
-(:class:`~hexa_hil_bridge.target_sim.TargetSim`) instead, the C one's test oracle, which gives
+``step()`` per cycle (:class:`~hexa_hil_bridge.target_sim.TargetSim` with ``impl="c"``);
+``impl="python"`` runs the Python firmware instead, the C one's test oracle, which gives
 the same frames bit for bit. One cycle at time ``t``:
 
 1. the target runs its cycle (applies the last commands, advances the plant, sends feedback);
@@ -42,10 +42,9 @@ from hexa_controller.config import ControllerConfig
 from hexa_controller.supervisor import Commands, Controller, ControllerState, DriveStates, Setpoints
 from hexa_hil_bridge import protocol as p
 from hexa_hil_bridge.bridge_core import JOINT_NAMES, BridgeCore, DriveState
-from hexa_hil_bridge.c_target import CFirmware
 from hexa_hil_bridge.can_record import CANFRAME_TYPE, TOPIC_RX, TOPIC_TX, canframe_cdr
 from hexa_hil_bridge.mcap_writer import McapBagWriter
-from hexa_hil_bridge.target_sim import TargetConfig, TargetSim
+from hexa_hil_bridge.target_sim import IMPLS, TargetConfig, TargetSim
 from hexa_kinematics import Geometry
 from hexa_kinematics.goal_stream import GoalEvent, GoalStream, Waypoint
 from hexa_kinematics.motion import MotionLimits
@@ -56,8 +55,6 @@ from .scenario import Step
 #: Simulated time of cycle 0 (s since the epoch, as stamps): a fixed origin keeps bags identical.
 T_ORIGIN = 1_000_000.0
 REQUESTS_TOPIC = "/hexa/controller/requests"
-#: the target implementations: the C firmware (default) or the Python one (the test oracle)
-IMPLS = ("c", "python")
 
 TOPIC_TYPES: dict[str, str] = {
     "/hexa/goal_pose": "geometry_msgs/msg/PoseStamped",
@@ -130,45 +127,6 @@ class CycleLog:
         return CycleLog([], [], [], [], [])
 
 
-class CTargetSim:
-    """The C firmware on a python-can bus in lockstep: :meth:`TargetSim.step` without a cycle
-    time (every frame received so far, then one cycle, its frames sent), on
-    :class:`~hexa_hil_bridge.c_target.CFirmware`.
-
-    Only what a private ``virtual`` bus needs: it carries no error frames and its state is
-    always ACTIVE, so the bus-state poll of TargetSim (error counters 0/0, no bus-off) is the
-    firmware's initial state and is left out.
-    """
-
-    def __init__(self, bus: can.BusABC, config: TargetConfig | None = None) -> None:
-        self.bus = bus
-        self.config = config if config is not None else TargetConfig()
-        self.firmware = CFirmware(self.config)  # initial positions: the config's, else home
-        self.plant = self.firmware.plant
-        self.frames_received = 0
-        self.frames_sent = 0
-
-    def step(self) -> None:
-        fw, bus = self.firmware, self.bus
-        while (msg := bus.recv(0.0)) is not None:
-            if msg.is_error_frame:
-                continue
-            self.frames_received += 1
-            fw.receive(
-                msg.arbitration_id,
-                bytes(msg.data),
-                is_extended_id=msg.is_extended_id,
-                is_remote_frame=msg.is_remote_frame,
-            )
-        for arbitration_id, data in fw.step():
-            bus.send(can.Message(arbitration_id=arbitration_id, data=data, is_extended_id=False))
-            self.frames_sent += 1
-
-    def run_steps(self, n: int) -> None:
-        for _ in range(n):
-            self.step()
-
-
 class LockstepRig:
     """The whole loop on a simulated clock (see the module). ``impl``: the target's firmware,
     ``"c"`` (the C firmware through ctypes, default) or ``"python"`` (TargetSim, the oracle)."""
@@ -194,11 +152,7 @@ class LockstepRig:
         ch = f"hexa_lockstep_{os.getpid()}_{next(_channels)}"
         self.bus_host = can.Bus(interface="virtual", channel=ch, receive_own_messages=False)
         self.bus_target = can.Bus(interface="virtual", channel=ch, receive_own_messages=False)
-        self.sim: CTargetSim | TargetSim = (
-            CTargetSim(self.bus_target, target or TargetConfig())
-            if impl == "c"
-            else TargetSim(self.bus_target, target or TargetConfig())
-        )
+        self.sim = TargetSim(self.bus_target, target or TargetConfig(), impl=impl)
         self.bridge = BridgeCore()
         self.bridge.activate()
         self.ctrl = Controller(self.controller_config)

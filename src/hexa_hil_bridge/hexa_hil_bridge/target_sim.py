@@ -26,8 +26,9 @@
 
 Console script ``target_sim`` (``ros2 run hexa_hil_bridge target_sim``): see :func:`main`. On
 SocketCAN and ``hexa_ipc`` it runs the C firmware's executable (``firmware_c/``,
-:mod:`hexa_hil_bridge.c_target`), as a real board runs its own C; ``--impl python`` (or another
-python-can interface) runs this module's loop on the Python firmware, the C one's test oracle.
+:mod:`hexa_hil_bridge.c_target`), as a real board runs its own C; on another python-can
+interface this module's loop with the C firmware through ctypes; ``--impl python`` this loop on
+the Python firmware, the C one's test oracle.
 Configuration: ``config/target_sim.yaml`` (plain YAML, not ROS parameters; this is not a node).
 """
 
@@ -162,8 +163,17 @@ class PeriodStats:
         )
 
 
+#: the firmware implementations: the C firmware (ctypes) or the Python one (the test oracle)
+IMPLS = ("c", "python")
+
+
 class TargetSim:
-    """Firmware + plant on a python-can bus. The bus stays owned by the caller (not closed)."""
+    """Firmware + plant on a python-can bus. The bus stays owned by the caller (not closed).
+
+    ``impl``: ``"c"``, the C firmware and plant through ctypes
+    (:class:`~hexa_hil_bridge.c_target.CFirmware`, which releases the GIL while it steps), or
+    ``"python"`` (:class:`~hexa_hil_bridge.firmware.Firmware`, its test oracle; the default of
+    this class, whose tests pin the Python behaviour)."""
 
     def __init__(
         self,
@@ -172,7 +182,11 @@ class TargetSim:
         *,
         send_timeout: float = 0.0005,
         catch_up_cycles: int = CATCH_UP_CYCLES,
+        impl: str = "python",
     ) -> None:
+        if impl not in IMPLS:
+            raise TargetConfigError(f"impl must be one of {IMPLS}, got {impl!r}")
+        self.impl = impl
         self.catch_up_cycles = self.check_catch_up_cycles(catch_up_cycles)
         self.bus = bus
         self.config = config if config is not None else TargetConfig()
@@ -181,11 +195,18 @@ class TargetSim:
         watchdog = min(c.firmware.command_timeout, c.firmware.heartbeat_timeout)
         #: cycles the loop catches up at most: catch_up_cycles, and half the shorter watchdog
         self.catch_up_limit = min(catch_up_cycles, int(0.5 * watchdog / self.period))
-        q0 = None
-        if c.initial_positions_deg is not None:
-            q0 = [math.radians(x) for x in c.initial_positions_deg]
-        self.plant = Plant(c.plant, self.period, q0)
-        self.firmware = Firmware(self.plant, c.firmware, dataclasses.replace(c.faults))
+        self.firmware: Any
+        if impl == "c":
+            from .c_target import CFirmware  # imports this module: not at the top
+
+            self.firmware = CFirmware(c)  # initial positions: the config's, else home
+            self.plant: Any = self.firmware.plant
+        else:
+            q0 = None
+            if c.initial_positions_deg is not None:
+                q0 = [math.radians(x) for x in c.initial_positions_deg]
+            self.plant = Plant(c.plant, self.period, q0)
+            self.firmware = Firmware(self.plant, c.firmware, dataclasses.replace(c.faults))
         self.send_timeout = send_timeout
         self.frames_received = 0
         self.frames_sent = 0
@@ -294,7 +315,10 @@ class TargetSim:
     def set_faults(self, **changes: Any) -> None:
         """Change fault-injection knobs at run time (validated; thread-safe)."""
         with self._lock:
-            self.firmware.faults = dataclasses.replace(self.firmware.faults, **changes)
+            if self.impl == "c":
+                self.firmware.set_faults(**changes)
+            else:
+                self.firmware.faults = dataclasses.replace(self.firmware.faults, **changes)
 
     def reboot(self) -> None:
         """Restart the target's firmware now (thread-safe)."""
@@ -419,8 +443,8 @@ def _parser() -> argparse.ArgumentParser:
     ap.add_argument("--interface", default="socketcan", help="python-can interface (socketcan)")
     ap.add_argument(
         "--impl", choices=IMPLS, default="c",
-        help="c (default): the C firmware's executable, on socketcan and hexa_ipc; python: the "
-        "Python firmware (the test oracle), on any python-can interface",
+        help="c (default): the C firmware (its executable on socketcan and hexa_ipc, through "
+        "ctypes on other interfaces); python: the Python firmware (the test oracle)",
     )  # fmt: skip
     ap.add_argument("--channel", default="vcan0", help="CAN channel (vcan0)")
     ap.add_argument("--bitrate", type=int, default=None, help="bitrate, if the interface sets it")
@@ -481,7 +505,6 @@ def _config_from_args(args: argparse.Namespace) -> TargetConfig:
         raise TargetConfigError(str(exc)) from None
 
 
-IMPLS = ("c", "python")
 C_INTERFACES = ("socketcan", IPC_INTERFACE)  #: what the C executable's HAL speaks
 
 
@@ -546,9 +569,6 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f"target_sim: the C target: {exc}", file=sys.stderr)
             return 2
         return _run_c(cmd, replace_process=argv is None)
-    if args.impl == "c":
-        print(f"target_sim: the C target speaks {' and '.join(C_INTERFACES)}; running the Python "
-              f"firmware on {args.interface}", file=sys.stderr)  # fmt: skip
     kwargs: dict[str, Any] = {"interface": args.interface, "channel": args.channel}
     if args.bitrate is not None:
         kwargs["bitrate"] = args.bitrate
@@ -565,7 +585,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         done.set()
 
     previous = {s: signal.signal(s, _on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
-    sim = TargetSim(bus, config, catch_up_cycles=args.catch_up_cycles)
+    # Other interfaces: this loop, with the C firmware through ctypes (or the Python one).
+    try:
+        sim = TargetSim(bus, config, catch_up_cycles=args.catch_up_cycles, impl=args.impl)
+    except ValueError as exc:  # e.g. a config beyond the C firmware's fixed capacities
+        bus.shutdown()
+        print(f"target_sim: configuration error: {exc}", file=sys.stderr)
+        return 2
     try:
         sim.start(priority=args.realtime_priority)
         end = time.monotonic() + args.duration if args.duration > 0 else math.inf

@@ -1,4 +1,4 @@
-"""hexa_ipc: a python-can bus across processes over Unix seqpacket connections (no root, no vcan)."""
+"""hexa_ipc: a python-can bus between processes on Unix seqpacket sockets (no root, no vcan)."""
 
 from __future__ import annotations
 

@@ -436,3 +436,43 @@ def test_main_runs_the_c_target_on_hexa_ipc_and_the_python_one_on_request(
     s = json.loads(stats.read_text())
     assert 100 <= s["cycles"] <= 130 and s["state"] == "IDLE" and s["frames_sent"] > 0, s
     assert s["bus_dropped"] == 0
+
+
+def test_the_c_firmware_in_target_sim_sends_what_the_python_one_sends() -> None:
+    """TargetSim(impl="c") (ctypes) against the oracle: the same host, the same frames out,
+    every cycle, through enabling and a move."""
+    runs = []
+    for impl in ("c", "python"):
+        ch = channel()
+        target_bus = can.Bus(interface="virtual", channel=ch)
+        host_bus = can.Bus(interface="virtual", channel=ch)
+        spy = can.Bus(interface="virtual", channel=ch)
+        try:
+            sim = TargetSim(target_bus, TargetConfig(), impl=impl)
+            host = TinyHost(host_bus, kp=40.0, kd=1.5)
+            frames = []
+            for k in range(600):
+                if k == 300:
+                    host.target = [q + 0.05 for q in sim.plant.q]
+                sim.step()
+                host.cycle_once()
+                while (m := spy.recv(0.0)) is not None:
+                    if m.arbitration_id in p.TARGET_IDS:
+                        frames.append((m.arbitration_id, bytes(m.data)))
+            runs.append((frames, list(sim.plant.q), sim.firmware.state))
+        finally:
+            for bus in (target_bus, host_bus, spy):
+                bus.shutdown()
+    (c_frames, c_q, c_state), (py_frames, py_q, py_state) = runs
+    assert c_state == py_state == p.State.ENABLED
+    assert len(c_frames) > 3000 and c_frames == py_frames
+    assert c_q == py_q
+
+
+def test_an_unknown_impl_is_refused() -> None:
+    bus = can.Bus(interface="virtual", channel=channel())
+    try:
+        with pytest.raises(TargetConfigError, match="impl must be one of"):
+            TargetSim(bus, TargetConfig(), impl="fortran")
+    finally:
+        bus.shutdown()
