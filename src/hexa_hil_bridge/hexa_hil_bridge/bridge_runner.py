@@ -15,7 +15,9 @@ every frame waiting on the bus) and :meth:`write` (one cycle of the core) itself
 
 A bus with a raw API (``recv_raw``, ``send_raw``, ``raw_message``: the ``hexa_ipc`` bus) is read
 and written through it, with no ``can.Message`` per frame (``on_frame`` still gets messages,
-built only then); any other python-can bus goes through ``recv``/``send``.
+built only then), a cycle's frames at once where it has ``send_raw_many``; any other python-can
+bus goes through ``recv``/``send``. Without ``on_frame``, a read decodes its frames under one
+take of the lock and hands the complete sets to ``on_state`` after it.
 """
 
 from __future__ import annotations
@@ -69,6 +71,12 @@ class BridgeRunner:
         self.scheduling = "not started"
         self.bus = bus
         self.raw_io = has_raw_api(bus)  #: read and write through the bus's raw API
+        #: the bus's ``send_raw_many`` (a cycle's frames at once), if it has one and raw_io
+        self._send_many: Callable[[list[tuple[int, bytes]]], list[int]] | None = (
+            getattr(bus, "send_raw_many", None)
+            if self.raw_io and callable(getattr(type(bus), "send_raw_many", None))
+            else None
+        )
         self.core = core
         self.on_state = on_state
         self.on_frame = on_frame
@@ -207,7 +215,41 @@ class BridgeRunner:
                 for raw in frames[:excess]:
                     on_frame(bus.raw_message(raw), True)  # type: ignore[attr-defined]
             frames = frames[excess:]
-        core, lock, on_state = self.core, self.lock, self.on_state
+        if self.on_frame is not None:
+            return self._decode_raw_each(frames)
+        # No frame callback: the frames are decoded under one take of the lock, and the complete
+        # feedback sets are handed on after it (on_state publishes: not under the core's lock).
+        core, on_state = self.core, self.on_state
+        on_core_frame = core.on_frame
+        monotonic = time.monotonic
+        states: list[tuple[DriveState, float]] = []
+        with self.lock:
+            for raw in frames:
+                try:
+                    state = on_core_frame(raw[1], raw[2], monotonic(), is_error=raw[3])
+                except Exception as exc:  # noqa: BLE001 - a bad frame must never kill the cycle
+                    self.handler_errors += 1
+                    self.last_handler_error = exc
+                    continue
+                if state is not None:
+                    states.append((state, raw[0]))
+        if states and on_state is not None:
+            late = self.late_state_age
+            for state, stamp in states:
+                if late and time.time() - stamp > late:
+                    self.late_states_skipped += 1
+                    continue
+                try:
+                    on_state(state, stamp)
+                except Exception as exc:  # noqa: BLE001
+                    self.handler_errors += 1
+                    self.last_handler_error = exc
+        return len(frames)
+
+    def _decode_raw_each(self, frames: list[tuple[float, int, bytes, bool, int, int]]) -> int:
+        """:meth:`_read_raw`'s frames with an ``on_frame`` callback: frame by frame, the callback
+        first, as :meth:`_on_message` does."""
+        bus, core, lock, on_state = self.bus, self.core, self.lock, self.on_state
         monotonic = time.monotonic
         late = self.late_state_age
         for raw in frames:
@@ -241,6 +283,10 @@ class BridgeRunner:
 
     def _send(self, frames: list[tuple[int, bytes]]) -> None:
         if self.raw_io:
+            many = self._send_many
+            if many is not None and len(frames) > 1:
+                self.tx_errors += self._send_raw_many(many, frames)
+                return
             send_raw = self.bus.send_raw  # type: ignore[attr-defined]
             for arb, data in frames:
                 try:
@@ -263,6 +309,21 @@ class BridgeRunner:
             if self.on_frame is not None:
                 msg.timestamp = time.time()
                 self.on_frame(msg, False)
+
+    def _send_raw_many(
+        self, many: Callable[[list[tuple[int, bytes]]], list[int]], frames: list[tuple[int, bytes]]
+    ) -> int:
+        """``frames`` through the bus's ``send_raw_many``; returns how many failed."""
+        failed = many(frames)
+        on_frame = self.on_frame
+        if on_frame is not None:
+            skip = set(failed)
+            for i, (arb, data) in enumerate(frames):
+                if i not in skip:
+                    msg = can.Message(arbitration_id=arb, data=data, is_extended_id=False)
+                    msg.timestamp = time.time()
+                    on_frame(msg, False)
+        return len(failed)
 
     def _on_message(self, msg: can.Message) -> None:
         try:

@@ -21,12 +21,20 @@ node with a full queue would, and :attr:`IpcBus.dropped` counts it.
 
 Besides python-can's ``recv``/``send``, :meth:`IpcBus.recv_raw` and :meth:`IpcBus.send_raw` move
 frames as plain tuples (no ``can.Message`` per frame, no ``BusABC.recv`` wrapper): the host
-cycle's fast path. Both APIs share one queue and may be mixed.
+cycle's fast path. Both APIs share one queue and may be mixed. :meth:`IpcBus.send_raw_many`
+sends a cycle's frames at once.
+
+System calls: on Linux a connection is read with ``recvmmsg`` (through ctypes), which takes
+every packet waiting in one call; a call that returns fewer packets than asked for means the
+queue is empty, so no extra call ends in EAGAIN. Elsewhere (or with ``HEXA_IPC_MMSG=0``) one
+``recv`` per packet, until EAGAIN. The frames are the same either way. (``sendmmsg`` was tried
+for the sending side: no faster than a ``send`` per packet for a cycle's two or three frames.)
 """
 
 from __future__ import annotations
 
 import collections
+import ctypes
 import errno
 import itertools
 import math
@@ -35,8 +43,10 @@ import os
 import select
 import socket
 import struct
+import sys
 import tempfile
 import time
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -57,6 +67,77 @@ _STAMP_KEY = operator.itemgetter(0)
 #: a received frame as :meth:`IpcBus.recv_raw` gives it:
 #: (timestamp, arbitration_id, data, is_error, flags, dlc); flags as in the packet
 RawFrame = tuple[float, int, bytes, bool, int, int]
+
+_SLOT = _HEAD.size + 64  #: bytes read per packet (the largest: a CAN FD frame)
+_MMSG_VLEN = 64  #: packets one recvmmsg/sendmmsg call moves at most
+_AGAIN = (errno.EAGAIN, errno.EWOULDBLOCK, errno.EINTR)
+
+
+class _Iovec(ctypes.Structure):
+    _fields_ = [("iov_base", ctypes.c_void_p), ("iov_len", ctypes.c_size_t)]
+
+
+class _Msghdr(ctypes.Structure):
+    _fields_ = [
+        ("msg_name", ctypes.c_void_p),
+        ("msg_namelen", ctypes.c_uint32),
+        ("msg_iov", ctypes.POINTER(_Iovec)),
+        ("msg_iovlen", ctypes.c_size_t),
+        ("msg_control", ctypes.c_void_p),
+        ("msg_controllen", ctypes.c_size_t),
+        ("msg_flags", ctypes.c_int),
+    ]
+
+
+class _Mmsghdr(ctypes.Structure):
+    _fields_ = [("msg_hdr", _Msghdr), ("msg_len", ctypes.c_uint)]
+
+
+def _mmsg_call() -> Any:
+    """libc's recvmmsg through ctypes, or None (not Linux, not found, switched off)."""
+    if not sys.platform.startswith("linux") or os.environ.get("HEXA_IPC_MMSG", "1") == "0":
+        return None
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        recv = libc.recvmmsg
+    except (OSError, AttributeError):
+        return None
+    recv.argtypes = [ctypes.c_int, ctypes.c_void_p, ctypes.c_uint, ctypes.c_int, ctypes.c_void_p]
+    recv.restype = ctypes.c_int
+    return recv
+
+
+_MMSG = _mmsg_call()
+
+
+class _MmsgBuffers:
+    """``_MMSG_VLEN`` receive slots of ``_SLOT`` bytes with their headers, for one bus (the bus
+    is read by one thread at a time, as python-can buses are)."""
+
+    def __init__(self) -> None:
+        assert _MMSG is not None
+        self.recvmmsg = _MMSG
+        self.buf = ctypes.create_string_buffer(_MMSG_VLEN * _SLOT)
+        self.view = memoryview(self.buf).cast("B")
+        self.iovs = (_Iovec * _MMSG_VLEN)()
+        self.hdrs = (_Mmsghdr * _MMSG_VLEN)()
+        base = ctypes.addressof(self.buf)
+        for i in range(_MMSG_VLEN):
+            self.iovs[i].iov_base = base + i * _SLOT
+            self.iovs[i].iov_len = _SLOT
+            self.hdrs[i].msg_hdr.msg_iov = ctypes.pointer(self.iovs[i])
+            self.hdrs[i].msg_hdr.msg_iovlen = 1
+        self.lens = memoryview(self.hdrs).cast("B")  #: the headers' bytes (msg_len of each)
+        pad = _Mmsghdr.msg_len.offset
+        tail = ctypes.sizeof(_Mmsghdr) - pad - 4
+        #: per packet count k: the Struct of the first k msg_len values in ``lens``
+        self.len_structs = [
+            struct.Struct("=" + f"{pad}xI{tail}x" * k) for k in range(_MMSG_VLEN + 1)
+        ]
+
+
+#: per data length n: the whole packet (header and data) as one Struct
+_PACKETS = tuple(struct.Struct(f"<dIBBB{n}s") for n in range(65))
 
 
 def channel_dir(channel: str) -> Path:
@@ -90,6 +171,8 @@ class IpcBus(can.BusABC):
         self._out: dict[str, socket.socket] = {}  #: peer path -> connection
         self._refused: set[str] = set()  #: stale socket files (their process has gone)
         self._peers_at = 0.0
+        #: recvmmsg/sendmmsg buffers (None: one recv/send per packet, see the module docstring)
+        self._mm = _MmsgBuffers() if _MMSG is not None else None
         super().__init__(channel=channel, **kwargs)
 
     @property
@@ -152,6 +235,33 @@ class IpcBus(can.BusABC):
         n = len(data)
         self._send_frame(_HEAD.pack(time.time(), arbitration_id, 0, n, n) + data)
 
+    def send_raw_many(self, frames: Sequence[tuple[int, bytes]]) -> list[int]:
+        """:meth:`send_raw` of each ``(arbitration_id, data)``, in order, each packet stamped
+        with its own ``time.time()``, with one peer refresh for all. Returns the indices of the
+        frames that failed with a send error (``send_raw`` would have raised
+        ``CanOperationError``; that peer misses the frame, the others still get it). A peer
+        without room loses the frame (:attr:`dropped`), one that has gone is dropped."""
+        pack, now = _HEAD.pack, time.time
+        packets = [pack(now(), arb, 0, len(data), len(data)) + data for arb, data in frames]
+        self._refresh()
+        failed: set[int] = set()
+        for path, conn in list(self._out.items()):
+            send = conn.send
+            for i, frame in enumerate(packets):
+                try:
+                    send(frame)
+                except BlockingIOError:
+                    self.dropped += 1
+                except (BrokenPipeError, ConnectionResetError, ConnectionRefusedError):
+                    self._close_out(path)  # the peer has gone; the file goes with its shutdown
+                    break
+                except OSError as exc:
+                    if exc.errno in (errno.ENOBUFS, errno.EAGAIN):
+                        self.dropped += 1
+                    else:
+                        failed.add(i)
+        return sorted(failed)
+
     def _send_frame(self, frame: bytes) -> None:
         self._refresh()
         for path, conn in list(self._out.items()):
@@ -186,8 +296,15 @@ class IpcBus(can.BusABC):
                 self._inbound[conn.fileno()] = conn
                 self._poll.register(conn.fileno(), select.POLLIN)
                 ready.append(conn.fileno())
+        mm = self._mm
         for fd in ready:
             conn = self._inbound[fd]
+            if mm is not None:
+                if not self._take_mmsg(fd, mm, batch):  # the peer closed its end
+                    self._poll.unregister(fd)
+                    del self._inbound[fd]
+                    conn.close()
+                continue
             while True:
                 try:
                     frame = conn.recv(_HEAD.size + 64)
@@ -205,6 +322,32 @@ class IpcBus(can.BusABC):
         if len(batch) > 1:
             batch.sort(key=_STAMP_KEY)
         self._pending.extend(batch)
+
+    @staticmethod
+    def _take_mmsg(fd: int, mm: _MmsgBuffers, batch: list[RawFrame]) -> bool:
+        """Every packet waiting on connection ``fd`` into ``batch`` (the frames ``recv`` would
+        give, one ``recvmmsg`` per ``_MMSG_VLEN`` packets); False once the peer has closed."""
+        recvmmsg, hdrs, view = mm.recvmmsg, mm.hdrs, mm.view
+        head, packets, append = _HEAD.size, _PACKETS, batch.append
+        while True:
+            got = recvmmsg(fd, hdrs, _MMSG_VLEN, socket.MSG_DONTWAIT, None)
+            if got < 0:
+                return ctypes.get_errno() in _AGAIN  # else (reset, ...): as a closed peer
+            off = 0
+            for size in mm.len_structs[got].unpack_from(mm.lens):
+                if not size:  # the peer closed its end (the rest of the slots are EOF too)
+                    return False
+                n = view[off + head - 1] if size >= head else 0
+                if size >= head + n:  # the packet as it should be: one unpack
+                    stamp, arb, flags, dlc, n, data = packets[n].unpack_from(view, off)
+                else:  # cut short: what recv's path does with it (raises if no header)
+                    frame = bytes(view[off : off + size])
+                    stamp, arb, flags, dlc, n = _HEAD.unpack_from(frame)
+                    data = frame[head : head + n]
+                append((stamp, arb, data, bool(flags & _ERROR), flags, dlc))
+                off += _SLOT
+            if got < _MMSG_VLEN:  # a short count: nothing more was waiting
+                return True
 
     def raw_message(self, raw: RawFrame) -> can.Message:
         """The ``can.Message`` of a frame from :meth:`recv_raw` (what ``recv`` returns)."""
