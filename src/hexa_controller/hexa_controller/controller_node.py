@@ -46,7 +46,7 @@ from hexa_kinematics.realtime import make_current_thread_realtime
 from hexa_kinematics.ros_main import run_node
 
 from .config import ControllerConfig, ControllerConfigError
-from .supervisor import Commands, Controller, ControllerState, DriveStates, Setpoints
+from .supervisor import Commands, Controller, ControllerState
 
 JOINT_NAMES = ("drive_a1", "drive_b1", "drive_a2", "drive_b2", "drive_a3", "drive_b3")
 
@@ -309,17 +309,26 @@ class ControllerNode(Node):
     def _cycle(self, now: float, dt: float) -> list[float]:
         with self.lock:
             sp, st = self._setpoint, self._state
-            setpoints = None if sp is None else Setpoints(sp[0], sp[1], None, now - sp[2], sp[3])
-            states = None
-            if st is not None:
+            # The core's values entry point: no Setpoints/DriveStates objects per cycle.
+            if sp is None:
+                sp_pos = sp_vel = sp_stamp = None
+                sp_age = 0.0
+            else:
+                sp_pos, sp_vel, sp_age, sp_stamp = sp[0], sp[1], now - sp[2], sp[3]
+            if st is None:
+                cmd = self.core.update_values(
+                    sp_pos, sp_vel, None, sp_age, sp_stamp, None, None, 0.0, None, dt
+                )
+            else:
                 age = now - st[2]
                 if st[3] is not None:
                     stamp_age = time.time() - st[3]
                     self.stamp_ages.append(stamp_age)
                     if self._age_from_stamp and stamp_age > age:
                         age = stamp_age
-                states = DriveStates(st[0], st[1], age, st[3])
-            cmd = self.core.update(setpoints, states, dt)
+                cmd = self.core.update_values(
+                    sp_pos, sp_vel, None, sp_age, sp_stamp, st[0], st[1], age, st[3], dt
+                )
             self.last = cmd
         if cmd.state != ControllerState.ENABLED and any(e != 0.0 for e in cmd.efforts):
             self.nonzero_while_disabled += 1  # the core guarantees zeros; count, never hide

@@ -223,31 +223,65 @@ class Controller:
         self, setpoints: Setpoints | None, states: DriveStates | None, dt: float
     ) -> Commands:
         """One control cycle (``dt`` s since the last call; setpoints/states may be None)."""
+        sp = setpoints
+        st = states
+        return self.update_values(
+            None if sp is None else sp.positions,
+            None if sp is None else sp.velocities,
+            None if sp is None else sp.accelerations,
+            0.0 if sp is None else sp.age,
+            None if sp is None else sp.stamp,
+            None if st is None else st.positions,
+            None if st is None else st.velocities,
+            0.0 if st is None else st.age,
+            None if st is None else st.stamp,
+            dt,
+        )
+
+    def update_values(
+        self,
+        sp_positions: Sequence[float] | None,
+        sp_velocities: Sequence[float] | None,
+        sp_accelerations: Sequence[float] | None,
+        sp_age: float,
+        sp_stamp: float | None,
+        positions: Sequence[float] | None,
+        velocities: Sequence[float] | None,
+        age: float,
+        stamp: float | None,
+        dt: float,
+    ) -> Commands:
+        """:meth:`update` with the fields of :class:`Setpoints` and :class:`DriveStates` as
+        arguments, without building those objects (the node's cycle): ``sp_positions`` None
+        means no setpoints (the other ``sp_`` values are then ignored), ``positions`` None no
+        drive states (``velocities``, ``age`` and ``stamp`` ignored)."""
         if not (math.isfinite(dt) and dt > 0.0):
             raise ValueError(f"dt must be a positive number of seconds, got {dt!r}")
         c = self.config
         self.time += dt
         self.cycles += 1
+        have_states = positions is not None
+        have_sp = sp_positions is not None
         q = qd = None
-        if states is not None:
-            q = _vec("states.positions", states.positions)
-            qd = _vec("states.velocities", states.velocities)
+        if have_states:
+            q = _vec("states.positions", positions)
+            qd = _vec("states.velocities", velocities)
         sp = spv = spa = None
-        sp_age = math.inf
-        if setpoints is not None:
-            sp = _vec("setpoints.positions", setpoints.positions)
-            spv = _vec("setpoints.velocities", setpoints.velocities)
-            spa = _vec("setpoints.accelerations", setpoints.accelerations)
-            sp_age = setpoints.age
+        if have_sp:
+            sp = _vec("setpoints.positions", sp_positions)
+            spv = _vec("setpoints.velocities", sp_velocities)
+            spa = _vec("setpoints.accelerations", sp_accelerations)
+        else:
+            sp_age, sp_stamp = math.inf, None
         # ---- causes present in these inputs
         nonfinite: list[str] = []
-        if states is not None and not (_finite(q) and _finite(qd) and math.isfinite(states.age)):
+        if have_states and not (_finite(q) and _finite(qd) and math.isfinite(age)):
             nonfinite.append("states")
-        if setpoints is not None and not (
+        if have_sp and not (
             _finite(sp) and _finite(spv) and _finite(spa) and not math.isnan(sp_age)
         ):
             nonfinite.append("setpoints")
-        fresh = states is not None and not nonfinite and states.age <= c.feedback_max_age
+        fresh = have_states and not nonfinite and age <= c.feedback_max_age
         self._stale = 0 if fresh else self._stale + 1
         present = FaultCause.NONE
         if nonfinite:
@@ -318,27 +352,26 @@ class Controller:
         if q is None or qd is None:
             q, qd = self._last_q, (0.0,) * NUM_AXES
         assert q is not None and qd is not None
-        if c.latency_compensation and fresh and states is not None and states.age > 0.0:
-            q = tuple(a + v * states.age for a, v in zip(q, qd, strict=True))
+        if c.latency_compensation and fresh and age > 0.0:
+            q = tuple(a + v * age for a, v in zip(q, qd, strict=True))
         shift = 0.0  # s: from the setpoint's time to the feedback's (align_setpoint)
         if sp_fresh:
-            assert sp is not None and setpoints is not None
+            assert sp is not None
             target = sp
             vel = spv if spv is not None else _ZERO
             if c.latency_compensation and sp_age > 0.0 and spv is not None:
                 target = tuple(a + v * sp_age for a, v in zip(sp, spv, strict=True))
-            acc = spa if spa is not None else self._estimated_acceleration(setpoints.stamp, vel)
+            acc = spa if spa is not None else self._estimated_acceleration(sp_stamp, vel)
             holding = False
             if (
                 c.align_setpoint
                 and not c.latency_compensation
                 and fresh
-                and setpoints.stamp is not None
-                and states is not None
-                and states.stamp is not None
+                and sp_stamp is not None
+                and stamp is not None
             ):
                 lim = c.setpoint_max_age
-                shift = max(-lim, min(lim, states.stamp - setpoints.stamp))
+                shift = max(-lim, min(lim, stamp - sp_stamp))
         else:
             target, vel, acc, holding = self._hold, _ZERO, _ZERO, True
             self._sp_prev, self._sp_acc = None, _ZERO
