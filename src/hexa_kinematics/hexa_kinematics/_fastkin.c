@@ -13,6 +13,7 @@
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
 #include <math.h>
+#include <string.h>
 
 /* Layout of the constants tuple built by inverse._c_constants(). */
 enum {
@@ -99,7 +100,10 @@ static int angles_ok(const double *k, const double *q)
     static const int order[6] = {1, 4, 3, 0, 5, 2};
     double total = 0.0;
     for (int i = 0; i < 6; i++) {
-        double d = fmod(q[order[(i + 1) % 6]] - q[order[i]], TAU);
+        double d = q[order[(i + 1) % 6]] - q[order[i]];
+        if (!(fabs(d) < TAU)) { /* fmod is exact and the identity below TAU: skip its cost */
+            d = fmod(d, TAU);
+        }
         if (d < 0.0) {
             d += TAU;
         }
@@ -117,6 +121,56 @@ static int angles_ok(const double *k, const double *q)
         }
     }
     return 1;
+}
+
+/* IK of one pose with a unit quaternion, unwrapped next to ref; 1 if every check holds. The
+ * scalar and the batch entry points share it, so the batch equals inverse() bit for bit. */
+static int ik_one(const double *k, const double *p, const double *qu, const double *ref,
+                  double *out)
+{
+    const double qx = qu[0], qy = qu[1], qz = qu[2], qw = qu[3];
+    const double r00 = 1.0 - 2.0 * (qy * qy + qz * qz), r10 = 2.0 * (qx * qy + qw * qz);
+    const double r20 = 2.0 * (qx * qz - qw * qy), r01 = 2.0 * (qx * qy - qw * qz);
+    const double r11 = 1.0 - 2.0 * (qx * qx + qz * qz), r21 = 2.0 * (qy * qz + qw * qx);
+    const double n0 = 2.0 * (qx * qz + qw * qy), n1 = 2.0 * (qy * qz - qw * qx);
+    const double n2 = 1.0 - 2.0 * (qx * qx + qy * qy);
+    const double R = k[K_R], rod = k[K_ROD], cone_min = k[K_CONE_MIN];
+    for (int i = 0; i < 3; i++) {
+        const double cx = k[K_V1X + 2 * i], cy = k[K_V1Y + 2 * i];
+        const double x = p[0] + r00 * cx + r01 * cy;
+        const double y = p[1] + r10 * cx + r11 * cy;
+        const double z = p[2] + r20 * cx + r21 * cy;
+        const double d2 = x * x + y * y;
+        if (!(z > 0.0 && z < rod) || !(d2 >= 1e-24)) {
+            return 0;
+        }
+        const double d = sqrt(d2);
+        const double cg = (R * R + d2 - rod * rod + z * z) / (2.0 * R * d);
+        if (!(cg > -1.0 && cg < 1.0)) {
+            return 0;
+        }
+        const double sg = sqrt(1.0 - cg * cg);
+        const double ca = x * cg - y * sg, sa = y * cg + x * sg;
+        const double cb = x * cg + y * sg, sb = y * cg - x * sg;
+        const double kk = R / d;
+        const double base_dot = x * n0 + y * n1 + z * n2;
+        if (z < cone_min || base_dot - kk * (ca * n0 + sa * n1) < cone_min ||
+            base_dot - kk * (cb * n0 + sb * n1) < cone_min) {
+            return 0;
+        }
+        double qa = atan2(sa, ca), qb = atan2(sb, cb);
+        double dq = ref[2 * i] - qa;
+        if (!(dq >= -PI_ && dq < PI_)) {
+            qa += TAU * nearbyint(dq / TAU);
+        }
+        dq = ref[2 * i + 1] - qb;
+        if (!(dq >= -PI_ && dq < PI_)) {
+            qb += TAU * nearbyint(dq / TAU);
+        }
+        out[2 * i] = qa;
+        out[2 * i + 1] = qb;
+    }
+    return angles_ok(k, out);
 }
 
 /* inverse(constants, position, quaternion, reference) -> 6 angles, or None */
@@ -140,52 +194,119 @@ static PyObject *fk_inverse(PyObject *self, PyObject *const *args, Py_ssize_t na
             Py_RETURN_NONE;
         }
     }
-    const double qx = qu[0], qy = qu[1], qz = qu[2], qw = qu[3];
-    const double r00 = 1.0 - 2.0 * (qy * qy + qz * qz), r10 = 2.0 * (qx * qy + qw * qz);
-    const double r20 = 2.0 * (qx * qz - qw * qy), r01 = 2.0 * (qx * qy - qw * qz);
-    const double r11 = 1.0 - 2.0 * (qx * qx + qz * qz), r21 = 2.0 * (qy * qz + qw * qx);
-    const double n0 = 2.0 * (qx * qz + qw * qy), n1 = 2.0 * (qy * qz - qw * qx);
-    const double n2 = 1.0 - 2.0 * (qx * qx + qy * qy);
-    const double R = k[K_R], rod = k[K_ROD], cone_min = k[K_CONE_MIN];
-    for (int i = 0; i < 3; i++) {
-        const double cx = k[K_V1X + 2 * i], cy = k[K_V1Y + 2 * i];
-        const double x = p[0] + r00 * cx + r01 * cy;
-        const double y = p[1] + r10 * cx + r11 * cy;
-        const double z = p[2] + r20 * cx + r21 * cy;
-        const double d2 = x * x + y * y;
-        if (!(z > 0.0 && z < rod) || !(d2 >= 1e-24)) {
-            Py_RETURN_NONE;
-        }
-        const double d = sqrt(d2);
-        const double cg = (R * R + d2 - rod * rod + z * z) / (2.0 * R * d);
-        if (!(cg > -1.0 && cg < 1.0)) {
-            Py_RETURN_NONE;
-        }
-        const double sg = sqrt(1.0 - cg * cg);
-        const double ca = x * cg - y * sg, sa = y * cg + x * sg;
-        const double cb = x * cg + y * sg, sb = y * cg - x * sg;
-        const double kk = R / d;
-        const double base_dot = x * n0 + y * n1 + z * n2;
-        if (z < cone_min || base_dot - kk * (ca * n0 + sa * n1) < cone_min ||
-            base_dot - kk * (cb * n0 + sb * n1) < cone_min) {
-            Py_RETURN_NONE;
-        }
-        double qa = atan2(sa, ca), qb = atan2(sb, cb);
-        double dq = ref[2 * i] - qa;
-        if (!(dq >= -PI_ && dq < PI_)) {
-            qa += TAU * nearbyint(dq / TAU);
-        }
-        dq = ref[2 * i + 1] - qb;
-        if (!(dq >= -PI_ && dq < PI_)) {
-            qb += TAU * nearbyint(dq / TAU);
-        }
-        out[2 * i] = qa;
-        out[2 * i + 1] = qb;
-    }
-    if (!angles_ok(k, out)) {
+    if (!ik_one(k, p, qu, ref, out)) {
         Py_RETURN_NONE;
     }
     return float_tuple(out, 6);
+}
+
+/* Buffer of n * width doubles (C-contiguous, float64); writable if asked. 0 on success. */
+static int get_doubles(PyObject *o, Py_buffer *b, Py_ssize_t n, Py_ssize_t width, int writable,
+                       const char *name)
+{
+    if (PyObject_GetBuffer(o, b, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT |
+                                     (writable ? PyBUF_WRITABLE : 0)) < 0) {
+        return -1;
+    }
+    if (b->itemsize != 8 || b->format == NULL || strcmp(b->format, "d") != 0 ||
+        b->len != n * width * 8) {
+        PyBuffer_Release(b);
+        PyErr_Format(PyExc_ValueError, "_fastkin.inverse_batch: %s must be %zd x %zd float64",
+                     name, n, width);
+        return -1;
+    }
+    return 0;
+}
+
+/* inverse_batch(constants, P (n,3), Q (n,4), ref (6,) or (n,6), out (n,6), valid (n,) uint8)
+ * Row by row as inverse() on Pose(P[k], Q[k]): the quaternion is normalised as Pose does (and a
+ * norm further than 1e-2 from 1, or a non-finite position, marks the row invalid). Invalid rows
+ * get NaN angles. Returns the number of valid rows. */
+static PyObject *fk_inverse_batch(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    (void)self;
+    double k[K_COUNT];
+    if (nargs != 6) {
+        PyErr_SetString(PyExc_TypeError, "inverse_batch(constants, P, Q, ref, out, valid)");
+        return NULL;
+    }
+    if (read_constants(args[0], k) < 0) {
+        return NULL;
+    }
+    Py_buffer bp, bq, br, bo, bv;
+    if (PyObject_GetBuffer(args[1], &bp, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT) < 0) {
+        return NULL;
+    }
+    const Py_ssize_t n = bp.len / 24;
+    PyBuffer_Release(&bp);
+    if (get_doubles(args[1], &bp, n, 3, 0, "P") < 0) {
+        return NULL;
+    }
+    if (get_doubles(args[2], &bq, n, 4, 0, "Q") < 0) {
+        PyBuffer_Release(&bp);
+        return NULL;
+    }
+    if (PyObject_GetBuffer(args[3], &br, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT) < 0) {
+        PyBuffer_Release(&bp);
+        PyBuffer_Release(&bq);
+        return NULL;
+    }
+    const Py_ssize_t ref_rows = (br.len == 48) ? 1 : n;
+    PyBuffer_Release(&br);
+    if (get_doubles(args[3], &br, ref_rows, 6, 0, "ref") < 0) {
+        PyBuffer_Release(&bp);
+        PyBuffer_Release(&bq);
+        return NULL;
+    }
+    if (get_doubles(args[4], &bo, n, 6, 1, "out") < 0) {
+        PyBuffer_Release(&bp);
+        PyBuffer_Release(&bq);
+        PyBuffer_Release(&br);
+        return NULL;
+    }
+    int bad = PyObject_GetBuffer(args[5], &bv, PyBUF_C_CONTIGUOUS | PyBUF_WRITABLE) < 0;
+    if (!bad && bv.len != n) {
+        PyBuffer_Release(&bv);
+        PyErr_SetString(PyExc_ValueError, "_fastkin.inverse_batch: valid must be n bytes");
+        bad = 1;
+    }
+    if (bad) {
+        PyBuffer_Release(&bp);
+        PyBuffer_Release(&bq);
+        PyBuffer_Release(&br);
+        PyBuffer_Release(&bo);
+        return NULL;
+    }
+    const double *P = bp.buf, *Q = bq.buf, *ref = br.buf;
+    double *out = bo.buf;
+    unsigned char *valid = bv.buf;
+    Py_ssize_t count = 0;
+    Py_BEGIN_ALLOW_THREADS
+    for (Py_ssize_t r = 0; r < n; r++) {
+        const double *p = P + 3 * r, *q = Q + 4 * r;
+        double *o = out + 6 * r;
+        const double x = q[0], y = q[1], z = q[2], w = q[3];
+        const double nrm = sqrt(x * x + y * y + z * z + w * w);
+        int ok = isfinite(p[0] + p[1] + p[2]) && fabs(nrm - 1.0) <= 1e-2;
+        if (ok) {
+            const double qn[4] = {x / nrm, y / nrm, z / nrm, w / nrm};  /* as Pose does */
+            ok = ik_one(k, p, qn, ref_rows == 1 ? ref : ref + 6 * r, o);
+        }
+        if (!ok) {
+            for (int c = 0; c < 6; c++) {
+                o[c] = NAN;
+            }
+        }
+        valid[r] = (unsigned char)ok;
+        count += ok;
+    }
+    Py_END_ALLOW_THREADS
+    PyBuffer_Release(&bp);
+    PyBuffer_Release(&bq);
+    PyBuffer_Release(&br);
+    PyBuffer_Release(&bo);
+    PyBuffer_Release(&bv);
+    return PyLong_FromSsize_t(count);
 }
 
 /* Quaternion (x, y, z, w), w >= 0, of the rotation with columns (x, y, z axes). */
@@ -343,6 +464,8 @@ static PyObject *fk_forward(PyObject *self, PyObject *const *args, Py_ssize_t na
 static PyMethodDef methods[] = {
     {"inverse", (PyCFunction)(void (*)(void))fk_inverse, METH_FASTCALL,
      "inverse(constants, position, quaternion, reference) -> 6 angles, or None if any check fails"},
+    {"inverse_batch", (PyCFunction)(void (*)(void))fk_inverse_batch, METH_FASTCALL,
+     "inverse_batch(constants, P, Q, ref, out, valid) -> number of valid rows (fills out, valid)"},
     {"forward", (PyCFunction)(void (*)(void))fk_forward, METH_FASTCALL,
      "forward(constants, angles, seed_position, seed_quaternion) -> 7-tuple pose, or None"},
     {NULL, NULL, 0, NULL},

@@ -2,6 +2,9 @@
 
 from collections.abc import Sequence
 
+import numpy as np
+import numpy.typing as npt
+
 def inverse(
     constants: tuple[float, ...],
     position: Sequence[float],
@@ -14,3 +17,11 @@ def forward(
     seed_position: Sequence[float],
     seed_quaternion: Sequence[float],
 ) -> tuple[float, float, float, float, float, float, float] | None: ...
+def inverse_batch(
+    constants: tuple[float, ...],
+    positions: npt.NDArray[np.float64],
+    quaternions: npt.NDArray[np.float64],
+    reference: npt.NDArray[np.float64],
+    out: npt.NDArray[np.float64],
+    valid: npt.NDArray[np.uint8],
+) -> int: ...

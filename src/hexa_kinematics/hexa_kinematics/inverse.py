@@ -308,10 +308,23 @@ def inverse_batch(
             raise ValueError("reference must be finite")
     angles = np.empty((n, 6), dtype=np.float64)
     valid = np.empty(n, dtype=np.bool_)
-    for s in range(0, n, chunk):
-        e = min(n, s + chunk)
-        r = ref if ref.ndim == 1 else ref[s:e]
-        angles[s:e], valid[s:e] = _inverse_chunk(geometry, P[s:e], Q[s:e], r)
+    if _fast is not None:
+        # One C loop over the rows, the same code as inverse(): no temporaries, no copies of
+        # contiguous float64 input, NaN written for invalid rows, GIL released.
+        _fast.inverse_batch(
+            c_constants(geometry),
+            np.ascontiguousarray(P),
+            np.ascontiguousarray(Q),
+            np.ascontiguousarray(ref),
+            angles,
+            valid.view(np.uint8),
+        )
+    else:
+        for s in range(0, n, chunk):
+            e = min(n, s + chunk)
+            r = ref if ref.ndim == 1 else ref[s:e]
+            angles[s:e], valid[s:e] = _inverse_chunk(geometry, P[s:e], Q[s:e], r)
+        angles[~valid] = np.nan
     if continuous and n > 1:
         idx = np.flatnonzero(valid)
         if idx.size > 1:
@@ -320,7 +333,6 @@ def inverse_batch(
             step -= TAU * np.round(step / TAU)
             seq[1:] = seq[0] + np.cumsum(step, axis=0)
             angles[idx] = seq
-    angles[~valid] = np.nan
     return angles, valid
 
 

@@ -259,3 +259,34 @@ def test_batch_never_writes_to_its_inputs(geometry: hk.Geometry) -> None:
         assert np.array_equal(P, P0) and np.array_equal(Q, Q0)
     ro = np.broadcast_to(np.array([[0.0, 0.0, 0.0, 1.0]]), (3, 4))  # read-only view
     assert hk.inverse_batch(geometry, np.tile([0.0, 0.0, h], (3, 1)), ro)[1].all()
+
+
+def test_batch_equals_per_pose_with_references(geometry: hk.Geometry) -> None:
+    """Issue 15: batch rows equal inverse() on the same pose and reference (bit for bit with the
+    compiled path, which shares one C routine); unreachable rows are invalid and NaN."""
+    import importlib
+
+    compiled = importlib.import_module("hexa_kinematics.inverse").COMPILED
+    rng = np.random.default_rng(15)
+    n = 4000
+    P = np.column_stack(
+        [rng.uniform(-0.07, 0.07, n), rng.uniform(-0.07, 0.07, n), rng.uniform(0.1, 0.3, n)]
+    )
+    Q = rng.normal(size=(n, 4)) * [0.06, 0.06, 1.0, 1.0]
+    Q /= np.linalg.norm(Q, axis=1, keepdims=True)
+    refs = np.array(geometry.home_angles) + rng.uniform(-20.0, 20.0, (n, 6))
+    for ref in (None, refs):
+        q, ok = hk.inverse_batch(geometry, P, Q, ref)
+        assert 0.05 < ok.mean() < 0.95
+        for k in range(n):
+            r = None if ref is None else tuple(ref[k])
+            try:
+                s = np.array(hk.inverse(geometry, hk.Pose(tuple(P[k]), tuple(Q[k])), r))
+            except hk.UnreachableError:
+                assert not ok[k] and np.isnan(q[k]).all(), k
+                continue
+            assert ok[k], k
+            if compiled:
+                assert np.array_equal(s, q[k]), k
+            else:
+                assert np.abs(s - q[k]).max() < 1e-12, k
