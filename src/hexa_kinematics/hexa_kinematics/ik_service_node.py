@@ -66,7 +66,7 @@ PARAMETERS: dict[str, tuple[Any, str]] = {
     "geometry_file": ("", "geometry YAML (empty: the package's config/geometry.yaml)"),
     "control_rate": (500.0, "Hz: rate of /hexa/drive_setpoints (10..2000)"),
     "fk_max_jump": (0.01, "m: an FK estimate further than this from the last one is a branch jump"),
-    "marker_rate": (10.0, "Hz: rate of /hexa/markers (0: off)"),
+    "marker_rate": (10.0, "Hz: rate of /hexa/markers while subscribed (0: off)"),
     "platform_pose_rate": (0.0, "Hz: most /hexa/platform_pose per second (0: one per drive state)"),
     "diagnostics_period": (1.0, "s: period of /diagnostics"),
     "linear_velocity": (0.05, "m/s: platform speed limit"),
@@ -413,6 +413,8 @@ class IkServiceNode(Node):
 
     # ------------------------------------------------------------------ markers, diagnostics
     def _markers(self) -> None:
+        if self.pub_markers.get_subscription_count() == 0:
+            return  # nobody looks: no GIL time spent on building them (control shares it)
         g = self.geometry
         with self.lock:
             angles = (
