@@ -101,22 +101,34 @@ static int listed(char list[][HEXA_HAL_PATH], int n, const char *path)
     return -1;
 }
 
-/* The socket files now in the directory (without our own), at most HEXA_HAL_MAX_PEERS. */
-static int scan(const hexa_hal_t *hal, char found[][HEXA_HAL_PATH])
+/* The socket files now in the directory, without our own and without the known stale ones
+ * (those are marked in refused_seen instead, so they never crowd out a live peer), at most
+ * HEXA_HAL_MAX_PEERS. */
+static int scan(hexa_hal_t *hal, char found[][HEXA_HAL_PATH])
 {
     DIR *d = opendir(hal->dir);
     struct dirent *e;
-    int n = 0;
+    char path[HEXA_HAL_PATH];
+    int n = 0, k;
 
+    for (k = 0; k < hal->n_refused; k++) {
+        hal->refused_seen[k] = 0;
+    }
     if (d == NULL) {
         return 0;
     }
     while ((e = readdir(d)) != NULL && n < HEXA_HAL_MAX_PEERS) {
-        if (ends_with(e->d_name, ".sock")
-            && snprintf(found[n], HEXA_HAL_PATH, "%s/%s", hal->dir, e->d_name) < HEXA_HAL_PATH
-            && strcmp(found[n], hal->own) != 0) {
-            n++;
+        if (!ends_with(e->d_name, ".sock")
+            || snprintf(path, sizeof path, "%s/%s", hal->dir, e->d_name) >= (int)sizeof path
+            || strcmp(path, hal->own) == 0) {
+            continue;
         }
+        k = listed(hal->refused, hal->n_refused, path);
+        if (k >= 0) {
+            hal->refused_seen[k] = 1;
+            continue;
+        }
+        strcpy(found[n++], path);
     }
     (void)closedir(d);
     return n;
@@ -142,8 +154,7 @@ static void refresh(hexa_hal_t *hal)
         struct sockaddr_un to;
         int fd, size = SNDBUF;
 
-        if (listed(hal->out_path, hal->n_out, found[i]) >= 0
-            || listed(hal->refused, hal->n_refused, found[i]) >= 0) {
+        if (listed(hal->out_path, hal->n_out, found[i]) >= 0) {
             continue;
         }
         memset(&to, 0, sizeof to);
@@ -154,21 +165,25 @@ static void refresh(hexa_hal_t *hal)
             continue;
         }
         (void)setsockopt(fd, SOL_SOCKET, SO_SNDBUF, &size, sizeof size);
+        set_nonblocking(fd); /* a peer whose backlog is full must not stall the cycle */
         if (connect(fd, (struct sockaddr *)&to, sizeof to) != 0) {
-            (void)close(fd); /* refused: its process has gone */
-            if (hal->n_refused < HEXA_HAL_MAX_PEERS) {
+            int busy = errno == EAGAIN || errno == EWOULDBLOCK;
+
+            (void)close(fd);
+            if (!busy && hal->n_refused < HEXA_HAL_MAX_PEERS) { /* refused: its process has gone */
+                hal->refused_seen[hal->n_refused] = 1;
                 strcpy(hal->refused[hal->n_refused++], found[i]);
             }
-            continue;
+            continue; /* busy: try again at the next refresh */
         }
-        set_nonblocking(fd);
         hal->out_fd[hal->n_out] = fd;
         strcpy(hal->out_path[hal->n_out++], found[i]);
     }
     for (i = hal->n_refused - 1; i >= 0; i--) { /* forget stale files that are gone */
-        if (listed(found, n, hal->refused[i]) < 0) {
+        if (!hal->refused_seen[i]) {
             hal->n_refused--;
             strcpy(hal->refused[i], hal->refused[hal->n_refused]);
+            hal->refused_seen[i] = hal->refused_seen[hal->n_refused];
         }
     }
 }
@@ -309,6 +324,7 @@ static void ipc_close(hexa_hal_t *hal)
         hal->fd = -1;
         if (hal->own[0] != '\0') {
             (void)unlink(hal->own);
+            (void)rmdir(hal->dir); /* the last bus of the channel takes its directory along */
         }
     }
 }
@@ -374,32 +390,39 @@ int hexa_hal_ipc_open(hexa_hal_t *hal, const char *channel, char *err, size_t er
         (void)snprintf(err, errlen, "hexa_ipc: socket: %s", strerror(errno));
         return -1;
     }
-    for (n = 0; n < 100; n++) { /* <pid>-<n>.sock; a stale file of a dead process: next n */
+    /* <pid>-<n>.sock, bound as <pid>-<n>.new (a name peers ignore), listening, then renamed:
+     * a peer never finds the file before it accepts connections. Taken names: next n. */
+    for (n = 0; n < 100; n++) {
         memset(&addr, 0, sizeof addr);
         addr.sun_family = AF_UNIX;
         if (snprintf(hal->own, sizeof hal->own, "%s/%ld-%d.sock", hal->dir, (long)getpid(), n)
-            >= (int)sizeof addr.sun_path) {
+                >= (int)sizeof addr.sun_path
+            || snprintf(addr.sun_path, sizeof addr.sun_path, "%s/%ld-%d.new", hal->dir,
+                        (long)getpid(), n) >= (int)sizeof addr.sun_path) {
             (void)snprintf(err, errlen, "hexa_ipc: socket path too long: %s", hal->own);
             hal->own[0] = '\0';
             ipc_close(hal);
             return -1;
         }
-        strcpy(addr.sun_path, hal->own);
+        if (access(hal->own, F_OK) == 0) {
+            continue;
+        }
         if (bind(hal->fd, (struct sockaddr *)&addr, sizeof addr) == 0) {
             break;
         }
         if (errno != EADDRINUSE) {
-            (void)snprintf(err, errlen, "hexa_ipc: bind %s: %s", hal->own, strerror(errno));
+            (void)snprintf(err, errlen, "hexa_ipc: bind %s: %s", addr.sun_path, strerror(errno));
             hal->own[0] = '\0';
             ipc_close(hal);
             return -1;
         }
     }
-    if (n == 100 || listen(hal->fd, 64) != 0) {
+    if (n == 100 || listen(hal->fd, 64) != 0 || rename(addr.sun_path, hal->own) != 0) {
         (void)snprintf(err, errlen, "hexa_ipc: cannot listen in %s", hal->dir);
-        if (n == 100) {
-            hal->own[0] = '\0';
+        if (n < 100) {
+            (void)unlink(addr.sun_path);
         }
+        hal->own[0] = '\0';
         ipc_close(hal);
         return -1;
     }

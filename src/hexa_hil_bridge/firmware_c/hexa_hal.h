@@ -40,6 +40,7 @@ typedef struct hexa_hal {
     int out_fd[HEXA_HAL_MAX_PEERS];
     int n_out;
     char refused[HEXA_HAL_MAX_PEERS][HEXA_HAL_PATH];
+    int refused_seen[HEXA_HAL_MAX_PEERS]; /* scratch: still in the directory at this scan */
     int n_refused;
     int in_fd[HEXA_HAL_MAX_PEERS];
     int n_in;

@@ -530,6 +530,12 @@ int main(int argc, char **argv)
                    ? cfg.firmware.command_timeout : cfg.firmware.heartbeat_timeout;
     v = (long)(0.5 * watchdog / app.period);
     app.catch_up_limit = catch_up < v ? catch_up : v;
+    /* handlers first: a SIGINT while the port opens must still close it (no stale file) */
+    memset(&sa, 0, sizeof sa);
+    sa.sa_handler = on_signal;
+    (void)sigemptyset(&sa.sa_mask);
+    (void)sigaction(SIGINT, &sa, NULL);
+    (void)sigaction(SIGTERM, &sa, NULL);
     if (strcmp(interface, "socketcan") == 0) {
         rc = hexa_hal_socketcan_open(&app.hal, channel, err, sizeof err);
     } else if (strcmp(interface, "hexa_ipc") == 0) {
@@ -542,11 +548,6 @@ int main(int argc, char **argv)
         fprintf(stderr, "hexa_target: cannot open %s %s: %s\n", interface, channel, err);
         return 2;
     }
-    memset(&sa, 0, sizeof sa);
-    sa.sa_handler = on_signal;
-    (void)sigemptyset(&sa.sa_mask);
-    (void)sigaction(SIGINT, &sa, NULL);
-    (void)sigaction(SIGTERM, &sa, NULL);
     realtime((int)priority);
     run(duration);
     app.hal.close(&app.hal);

@@ -69,7 +69,7 @@ _STAMP_KEY = operator.itemgetter(0)
 RawFrame = tuple[float, int, bytes, bool, int, int]
 
 _SLOT = _HEAD.size + 64  #: bytes read per packet (the largest: a CAN FD frame)
-_MMSG_VLEN = 64  #: packets one recvmmsg/sendmmsg call moves at most
+_MMSG_VLEN = 64  #: packets one recvmmsg call moves at most
 _AGAIN = (errno.EAGAIN, errno.EWOULDBLOCK, errno.EINTR)
 
 
@@ -155,11 +155,21 @@ class IpcBus(can.BusABC):
         self, channel: str = "hexa", receive_own_messages: bool = False, **kwargs: Any
     ) -> None:
         self.directory = channel_dir(str(channel))
-        self.directory.mkdir(mode=0o700, parents=True, exist_ok=True)
         self.path = self.directory / f"{os.getpid()}-{next(_counter)}.sock"
         self._listener = socket.socket(socket.AF_UNIX, socket.SOCK_SEQPACKET)
-        self._listener.bind(str(self.path))
+        # Bound under a name peers ignore, listening, then renamed: a peer never finds the
+        # file before it accepts connections (it would take it for a stale one).
+        staging = self.path.with_suffix(".new")
+        for attempt in range(3):  # the last bus leaving removes the directory (shutdown)
+            self.directory.mkdir(mode=0o700, parents=True, exist_ok=True)
+            try:
+                self._listener.bind(str(staging))
+                break
+            except FileNotFoundError:
+                if attempt == 2:
+                    raise
         self._listener.listen(64)
+        os.rename(staging, self.path)
         self._listener.setblocking(False)
         self._poll = select.poll()
         self._poll.register(self._listener.fileno(), select.POLLIN)
@@ -171,7 +181,7 @@ class IpcBus(can.BusABC):
         self._out: dict[str, socket.socket] = {}  #: peer path -> connection
         self._refused: set[str] = set()  #: stale socket files (their process has gone)
         self._peers_at = 0.0
-        #: recvmmsg/sendmmsg buffers (None: one recv/send per packet, see the module docstring)
+        #: recvmmsg buffers (None: one recv per packet, see the module docstring)
         self._mm = _MmsgBuffers() if _MMSG is not None else None
         super().__init__(channel=channel, **kwargs)
 
@@ -199,14 +209,17 @@ class IpcBus(can.BusABC):
                 self._close_out(path)
         for path in found - self._out.keys() - self._refused:
             conn = socket.socket(socket.AF_UNIX, socket.SOCK_SEQPACKET)
+            conn.setblocking(False)  # a peer whose backlog is full must not stall this cycle
             try:
                 conn.setsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF, _SNDBUF)
                 conn.connect(path)
+            except BlockingIOError:  # its backlog is full: try again at the next refresh
+                conn.close()
+                continue
             except OSError:  # refused (its process has gone), or vanished meanwhile
                 conn.close()
                 self._refused.add(path)
                 continue
-            conn.setblocking(False)
             self._out[path] = conn
         self._refused &= found
 
@@ -243,8 +256,18 @@ class IpcBus(can.BusABC):
         without room loses the frame (:attr:`dropped`), one that has gone is dropped."""
         pack, now = _HEAD.pack, time.time
         packets = [pack(now(), arb, 0, len(data), len(data)) + data for arb, data in frames]
+        return sorted(self._send_packets(packets))
+
+    def _send_frame(self, frame: bytes) -> None:
+        failed = self._send_packets([frame])
+        if failed:
+            path, exc = failed[0]
+            raise can.CanOperationError(f"hexa_ipc send to {path}: {exc}") from exc
+
+    def _send_packets(self, packets: list[bytes]) -> dict[int, tuple[str, OSError]]:
+        """Every packet to every peer; the send errors by packet index (peer, error)."""
         self._refresh()
-        failed: set[int] = set()
+        failed: dict[int, tuple[str, OSError]] = {}
         for path, conn in list(self._out.items()):
             send = conn.send
             for i, frame in enumerate(packets):
@@ -259,23 +282,8 @@ class IpcBus(can.BusABC):
                     if exc.errno in (errno.ENOBUFS, errno.EAGAIN):
                         self.dropped += 1
                     else:
-                        failed.add(i)
-        return sorted(failed)
-
-    def _send_frame(self, frame: bytes) -> None:
-        self._refresh()
-        for path, conn in list(self._out.items()):
-            try:
-                conn.send(frame)
-            except BlockingIOError:
-                self.dropped += 1
-            except (BrokenPipeError, ConnectionResetError, ConnectionRefusedError):
-                self._close_out(path)  # the peer has gone; the file goes with its shutdown
-            except OSError as exc:
-                if exc.errno in (errno.ENOBUFS, errno.EAGAIN):
-                    self.dropped += 1
-                else:
-                    raise can.CanOperationError(f"hexa_ipc send to {path}: {exc}") from exc
+                        failed.setdefault(i, (path, exc))
+        return failed
 
     def _take(self, wait_ms: int) -> None:
         """Accept new connections and read every packet waiting, in timestamp order."""
@@ -405,6 +413,10 @@ class IpcBus(can.BusABC):
         try:
             self.path.unlink()
         except FileNotFoundError:
+            pass
+        try:
+            self.directory.rmdir()  # the last bus of the channel takes its directory along
+        except OSError:
             pass
 
 
