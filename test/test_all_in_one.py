@@ -61,3 +61,30 @@ def test_all_in_one_records_and_stops_on_sigint(tmp_path: Path) -> None:
     assert min(delays) >= 0, min(delays)
     assert sum(1 for d in delays if d > 0) > 0.99 * len(delays)
     assert sorted(delays)[len(delays) // 2] < 50_000_000, "median delivery over 50 ms"
+
+
+def test_a_target_process_that_fails_to_start_fails_the_suite(tmp_path: Path) -> None:
+    """The target is a process of its own on hexa_ipc: when it exits at once (here a bad
+    --rate), Suite.start says so instead of running on without a target."""
+    script = (
+        "import sys\n"
+        "from hexa_bringup.all_in_one import Suite, SuiteError\n"
+        "s = Suite(['hil_bridge', 'target_sim'], interface='hexa_ipc', channel='bad_target',\n"
+        "          target_args=['--rate', '-1'])\n"
+        "try:\n"
+        "    s.start()\n"
+        "except SuiteError as exc:\n"
+        "    print('SuiteError:', exc)\n"
+        "    sys.exit(3)\n"
+        "finally:\n"
+        "    s.stop()\n"
+    )
+    env = dict(os.environ, ROS_DOMAIN_ID=str(20 + os.getpid() % 70),
+               ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_LOG_DIR=str(tmp_path / "log"),
+               XDG_RUNTIME_DIR=str(tmp_path))  # fmt: skip
+    proc = subprocess.run(
+        [sys.executable, "-c", script], capture_output=True, text=True, timeout=60, env=env
+    )
+    assert proc.returncode == 3, proc.stdout + proc.stderr
+    assert "target_sim exited with status 2" in proc.stdout, proc.stdout
+    assert "rate_hz" in proc.stderr or "rate" in proc.stderr, proc.stderr

@@ -76,6 +76,7 @@ class Suite:
         channel: str = "hexa",
         params: dict[str, dict[str, Any]] | None = None,
         target_command_timeout: float | None = None,
+        target_args: Sequence[str] = (),
         ros_args: Sequence[str] | None = None,
         executor_per_node: bool = True,
         host_cycle: bool = True,
@@ -96,6 +97,7 @@ class Suite:
         self.interface, self.channel = interface, channel
         self.params = params or {}
         self.target_command_timeout = target_command_timeout
+        self.target_args = list(target_args)  #: more target_sim options (its own process only)
         self.ros_args = list(ros_args or [])
         self.nodes: dict[str, Any] = {}
         self.sim: Any = None  #: the in-process TargetSim (virtual bus only)
@@ -213,6 +215,7 @@ class Suite:
             except HostCycleError as exc:
                 raise SuiteError(str(exc)) from exc
             self.host_cycle.start()
+        self._check_target_process()  # it had the nodes' start-up to fail (e.g. a bad config)
         self._settle_process()
 
     def _start_target_process(self) -> None:
@@ -231,7 +234,27 @@ class Suite:
             config = Path(self._target_dir.name) / "target_sim.yaml"
             config.write_text(f"firmware:\n  command_timeout: {self.target_command_timeout!r}\n")
             cmd += ["--config", str(config)]
-        self.target_proc = subprocess.Popen(cmd)
+        # A session of its own: a Ctrl-C reaches this process only, which sends the host's
+        # DISABLE before it stops the target.
+        self.target_proc = subprocess.Popen([*cmd, *self.target_args], start_new_session=True)
+
+    def _check_target_process(self, timeout: float = 5.0) -> None:
+        """Wait until the bridge hears the target process (at most ``timeout``); SuiteError if
+        the process exits first (e.g. a bad configuration)."""
+        import time
+
+        proc = self.target_proc
+        if proc is None:
+            return
+        bridge = self.nodes.get("hil_bridge")
+        end = time.monotonic() + timeout
+        while proc.poll() is None and time.monotonic() < end:
+            core = getattr(bridge, "core", None)
+            if core is None or core.stats.rx_frames > 0:
+                return
+            time.sleep(0.02)
+        if proc.poll() is not None:
+            raise SuiteError(f"target_sim exited with status {proc.returncode} (its output above)")
 
     def _stop_target_process(self) -> None:
         import signal
@@ -240,8 +263,11 @@ class Suite:
         proc, self.target_proc = self.target_proc, None
         if proc is None:
             return
-        if proc.poll() is None:
-            proc.send_signal(signal.SIGINT)
+        if proc.poll() is not None:
+            print(f"all_in_one: target_sim had exited with status {proc.returncode}",
+                  file=sys.stderr)  # fmt: skip
+        else:
+            proc.send_signal(signal.SIGTERM)  # the C target's clean stop; Python's, if starting
             try:
                 proc.wait(timeout=5.0)
             except subprocess.TimeoutExpired:

@@ -22,7 +22,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import subprocess
 import sys
 import threading
 import time
@@ -90,19 +89,14 @@ def run(seconds: float) -> dict[str, Any]:
     register()
     channel = f"hexa_bench_{os.getpid()}"
     ref = reference_loop(3.0)
-    target = subprocess.Popen(
-        [sys.executable, "-m", "hexa_hil_bridge.target_sim", "--interface", "hexa_ipc",
-         "--channel", channel],
-        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-    )  # fmt: skip
     steps = {s.phase: s for s in demo_scenario()}
     params: dict[str, dict[str, Any]] = {
         "ik_service": {**DEMO_IK_OVERRIDES, "platform_pose_rate": 50.0},
         "controller": {"feedback_max_age": 0.02, "feedback_stale_cycles": 15},
         "hil_bridge": {"silent_cycles": 25},
     }
-    suite = Suite(
-        ["ik_service", "controller", "hil_bridge"],
+    suite = Suite(  # target_sim: the C target as its own process, as in the demo
+        ["ik_service", "controller", "hil_bridge", "target_sim"],
         interface="hexa_ipc",
         channel=channel,
         params=params,
@@ -127,8 +121,6 @@ def run(seconds: float) -> dict[str, Any]:
     finally:
         suite.request_stop()
         suite.stop()
-        target.terminate()
-        target.communicate(timeout=10)
     arr = np.asarray(profile, dtype=np.float64) / 1e3  # µs, one row per cycle
     total = arr.sum(axis=1) if arr.size else np.zeros(0)
     result: dict[str, Any] = {

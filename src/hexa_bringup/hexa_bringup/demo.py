@@ -49,10 +49,6 @@ from .all_in_one import Suite, SuiteError
 from .lockstep import DEMO_IK_OVERRIDES, REQUESTS_TOPIC
 from .scenario import Step, demo_scenario
 
-#: SCHED_FIFO of the C target process where permitted (above the host cycle's 50: the simulated
-#: DSP keeps its cycle; at ~5 % of a core it cannot starve the host on two cores)
-TARGET_PRIORITY = 60
-
 DEMO_TOPICS = [
     "/hexa/goal_pose",
     "/hexa/goal_path",
@@ -166,7 +162,6 @@ class Demo:
         self.phases: list[dict[str, Any]] = []
         self.rejected_reason: str | None = None
         self.errors: list[str] = []
-        self.target_proc: subprocess.Popen[str] | None = None
         self.recorder_proc: subprocess.Popen[str] | None = None
         self.tap_proc: subprocess.Popen[str] | None = None
         self.tap_in_process = True
@@ -174,9 +169,10 @@ class Demo:
         self.cpu = ProcessCpu()
 
     def _spawn(self, name: str, args: list[str]) -> subprocess.Popen[str]:
+        # A session of its own: a Ctrl-C reaches the demo only, which stops each in its turn.
         proc = subprocess.Popen(
             [sys.executable, "-m", *args], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-            text=True,
+            text=True, start_new_session=True,
         )  # fmt: skip
         self.cpu.add(name, proc.pid)
         return proc
@@ -185,78 +181,47 @@ class Demo:
         if self.bag_dir.exists():
             shutil.rmtree(self.bag_dir)
         self.bag_dir.mkdir(parents=True)
+        self.target_stats_file.unlink(missing_ok=True)  # never report an older run's figures
         nodes = ["ik_service", "controller", "hil_bridge"]
-        # The topic recorder is a process of its own, as `ros2 bag record` would be: it takes
-        # ~2,500 messages/s, which in the suite's interpreter would compete for its GIL.
-        topics = "[" + ",".join(DEMO_TOPICS) + "]"
-        self.recorder_proc = self._spawn(
-            "recorder",
-            ["hexa_hil_bridge.recorder_node", "--ros-args", "-p", f"path:={self.bag_dir}",
-             "-p", "stem:=demo_topics", "-p", f"topics:={topics}"],
-        )  # fmt: skip
+        if self.target == "sim":
+            nodes.append("target_sim")  # the C target: its own process, or ctypes (virtual)
         # On a bus that reaches other processes, the CAN bag is written by a passive tap of its
         # own (another listener on the bus), so the control process does no recording work; it
         # starts first and stops last, so it has every frame of the run.
         self.tap_in_process = self.interface == "virtual"
-        if not self.tap_in_process:
-            self.tap_proc = self._spawn(
-                "can_tap",
-                ["hexa_hil_bridge.can_tap", "--interface", self.interface, "--channel",
-                 self.channel, "--path", str(self.bag_dir), "--stem", "demo_can"],
-            )  # fmt: skip
-            assert self.tap_proc.stdout is not None
-            line = self.tap_proc.stdout.readline()
-            if not line.startswith("can_tap: recording"):
-                rest = self.tap_proc.communicate(timeout=10)[0]
-                raise SuiteError(f"the CAN tap did not start: {line}{rest}".strip())
-        if self.target == "sim" and self.interface == "virtual":
-            nodes.append("target_sim")
-        elif self.target == "sim":
-            self.target_proc = self._spawn(
-                "target_sim",
-                ["hexa_hil_bridge.target_sim", "--impl", "c", "--interface", self.interface,
-                 "--channel", self.channel, "--stats-file", str(self.target_stats_file),
-                 "--realtime-priority", str(TARGET_PRIORITY)],
-            )  # fmt: skip
-        params: dict[str, dict[str, Any]] = {
-            # FK for /hexa/platform_pose at 50 Hz, not at every drive state (500 Hz): in one
-            # interpreter every callback is time the deadline threads wait for the GIL.
-            "ik_service": {**DEMO_IK_OVERRIDES, "platform_pose_rate": 50.0},
-            # Stale feedback: older than 20 ms for 15 cycles, so 50 ms in all, as the bridge's
-            # silent_cycles below (node defaults: 10 ms, 5 cycles). In one CI run the simulated
-            # target, sharing this interpreter, paused for ~30 ms.
-            "controller": {
-                "diagnostics_period": 0.25,
-                "feedback_max_age": 0.02,
-                "feedback_stale_cycles": 15,
-            },
-            "hil_bridge": {
-                "record": self.tap_in_process,
-                "record_path": str(self.bag_dir),
-                "diagnostics_period": 0.5,
-                # Target silent: 25 cycles (50 ms; the node's default is 5 = 10 ms). The
-                # simulated target shares this interpreter and a 2-core virtual machine: once
-                # in 5-10 runs its frames paused for 20-25 ms (no GIL holder to blame was found:
-                # the whole VM, it seems), which at 5 or 10 cycles latched TARGET_SILENT and
-                # stopped the demo. A real board keeps the default.
-                "silent_cycles": 25,
-            },
-        }
-        # The simulated target's command watchdog: 20 ms on the real firmware; here the whole
-        # suite shares one interpreter (GIL) and two cores, so it is relaxed to 100 ms, as in
-        # the system tests. A real board keeps its own.
         suite = Suite(
             nodes,
             interface=self.interface,
             channel=self.channel,
-            params=params,
-            target_command_timeout=0.1,
+            params=self._params(),
+            # The firmware's command watchdog is 20 ms. With the target in this interpreter
+            # (virtual) it is relaxed to 100 ms, as in the system tests; as its own process,
+            # the C target keeps the firmware's 20 ms.
+            target_command_timeout=0.1 if self.interface == "virtual" else None,
+            target_args=["--stats-file", str(self.target_stats_file)],
             host_cycle=self.host_cycle,
         )
         t_start = time.monotonic()
         driver = None
         try:
+            # The topic recorder is a process of its own, as `ros2 bag record` would be: it
+            # takes ~2,500 messages/s, which in the suite's interpreter would compete for its GIL.
+            topics = "[" + ",".join(DEMO_TOPICS) + "]"
+            self.recorder_proc = self._spawn(
+                "recorder",
+                ["hexa_hil_bridge.recorder_node", "--ros-args", "-p", f"path:={self.bag_dir}",
+                 "-p", "stem:=demo_topics", "-p", f"topics:={topics}"],
+            )  # fmt: skip
+            if not self.tap_in_process:
+                self.tap_proc = self._spawn(
+                    "can_tap",
+                    ["hexa_hil_bridge.can_tap", "--interface", self.interface, "--channel",
+                     self.channel, "--path", str(self.bag_dir), "--stem", "demo_can"],
+                )  # fmt: skip
+                _wait_for_line(self.tap_proc, "can_tap: recording", "the CAN tap")
             suite.start()
+            if suite.target_proc is not None:
+                self.cpu.add("target_sim", suite.target_proc.pid)
             driver = make_driver(self.steps)
             suite.add_node(driver)
             worker = threading.Thread(target=self._script, args=(suite, driver), daemon=True)
@@ -280,13 +245,12 @@ class Demo:
                 "target_sim": _target_stats(suite.sim),
                 "cpu_percent": cpu,
             }
+            target_in_process = suite.sim is not None
         finally:
             _stop_process(self.recorder_proc, "recorder")  # closes the bag (SIGINT)
-            suite.stop()
-            if self.target_proc is not None:
-                _stop_process(self.target_proc, "target_sim")
+            suite.stop()  # the host's DISABLE, then the target
             _stop_process(self.tap_proc, "can_tap")
-        if self.target_proc is not None and self.target_stats_file.is_file():
+        if not target_in_process and self.target_stats_file.is_file():
             keeping["target_sim"] = {
                 "process": True,
                 "impl": "C firmware",
@@ -297,6 +261,30 @@ class Demo:
             self._rename_can_bag()
         assert driver is not None
         return {**self._summary(driver, loop, stats, nonzero, wall), **keeping}
+
+    def _params(self) -> dict[str, dict[str, Any]]:
+        return {
+            # FK for /hexa/platform_pose at 50 Hz, not at every drive state (500 Hz): in one
+            # interpreter every callback is time the deadline threads wait for the GIL.
+            "ik_service": {**DEMO_IK_OVERRIDES, "platform_pose_rate": 50.0},
+            # Stale feedback: older than 20 ms for 15 cycles, so 50 ms in all, as the bridge's
+            # silent_cycles below (node defaults: 10 ms, 5 cycles): margin for a whole-VM pause
+            # of a shared 2-core machine (one CI run saw ~30 ms). A real board keeps the defaults.
+            "controller": {
+                "diagnostics_period": 0.25,
+                "feedback_max_age": 0.02,
+                "feedback_stale_cycles": 15,
+            },
+            "hil_bridge": {
+                "record": self.tap_in_process,
+                "record_path": str(self.bag_dir),
+                "diagnostics_period": 0.5,
+                # Target silent: 25 cycles (50 ms; the node's default is 5 = 10 ms): once in
+                # 5-10 runs of session 4 the frames paused for 20-25 ms (the whole VM, it
+                # seemed), which at 5 or 10 cycles latched TARGET_SILENT and stopped the demo.
+                "silent_cycles": 25,
+            },
+        }
 
     # ------------------------------------------------------------------ the script
     def _script(self, suite: Suite, driver: Any) -> None:
@@ -745,6 +733,18 @@ def _stop_process(proc: subprocess.Popen[str] | None, name: str) -> None:
         print(f"demo: {name} did not stop on SIGINT; killed", file=sys.stderr)
     if proc.returncode not in (0, -2):
         print(f"demo: {name} exited with {proc.returncode}:\n{out[-2000:]}", file=sys.stderr)
+
+
+def _wait_for_line(proc: subprocess.Popen[str], start: str, what: str) -> None:
+    """Read ``proc``'s output until a line starts with ``start``; SuiteError if it ends first."""
+    assert proc.stdout is not None
+    seen: list[str] = []
+    for line in proc.stdout:
+        if line.startswith(start):
+            return
+        seen.append(line)
+    proc.wait(timeout=10)
+    raise SuiteError(f"{what} did not start (exit {proc.returncode}): {''.join(seen)}".strip())
 
 
 def _wait(pred: Any, timeout: float, what: str) -> None:
