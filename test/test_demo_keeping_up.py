@@ -23,5 +23,5 @@ def test_a_machine_that_cannot_keep_up_is_named_in_words() -> None:
     assert "host cycle did NOT keep up: 850 of 12000 cycles overran" in words[0]
     assert "4000 received frames dropped from read backlogs (largest 256 waiting" in words[0]
     assert "did NOT keep its cycle" in words[1] and "300 cycles skipped" in words[1]
-    assert "12 frames found the host's queue full" in words[1]
+    assert "12 frames found a peer's queue full" in words[1]
     assert len(words) == 2  # no CPU figures given, no CPU line

@@ -15,8 +15,8 @@ process kept its cycle from the host cycle's counters, the target's ``--stats-fi
 Options (also as environment variables, which ``make demo`` passes on):
 ``--interface``/``CAN_INTERFACE`` (``hexa_ipc``: :mod:`hexa_hil_bridge.ipc_bus`, no vcan or root,
 channel ``hexa_demo_<pid>``; ``socketcan``: the same processes on ``--channel``/``CAN_CHANNEL``,
-default ``vcan0``; ``virtual``: the Python target in the control process and the bridge
-recording the CAN bag, the layout before session 6, for comparison) and ``--target``/``TARGET``
+default ``vcan0``; ``virtual``: the target (the C firmware through ctypes) in the control
+process and the bridge recording the CAN bag, for comparison) and ``--target``/``TARGET``
 (``sim``; ``none`` = a real board on the bus, no target_sim).
 
 Output in ``--out`` (``out/``): ``demo_summary.json`` (every number of the printed summary),
@@ -44,6 +44,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from hexa_hil_bridge.bridge_runner import READ_MAX_FRAMES
 
 from .all_in_one import Suite, SuiteError
 from .lockstep import DEMO_IK_OVERRIDES, REQUESTS_TOPIC
@@ -626,7 +628,8 @@ def keeping_up(k: dict[str, Any]) -> list[str]:
             f"host cycle {verdict}: {hc['overruns']} of {cycles} cycles overran ({share:.2f} %)"
             + (
                 f"; {hc['rx_backlog_dropped']} received frames dropped from read backlogs "
-                f"(largest {hc['rx_backlog_max']} waiting; at most 32 are decoded per cycle)"
+                f"(largest {hc['rx_backlog_max']} waiting; at most {READ_MAX_FRAMES} are decoded "
+                "per cycle)"
                 if hc["rx_backlog_dropped"]
                 else ""
             )
@@ -643,7 +646,12 @@ def keeping_up(k: dict[str, Any]) -> list[str]:
         words.append(
             f"target ({where}) {verdict}: lateness p99 {tg['lateness_p99_ms']} ms, max "
             f"{tg['lateness_max_ms']} ms, {tg['missed']} cycles skipped, {tg['caught_up']} "
-            "caught up" + (f", {lost} frames found the host's queue full" if lost else "")
+            "caught up"
+            + (
+                f", {lost} frames found a peer's queue full (the host's or the tap's)"
+                if lost
+                else ""
+            )
         )
     cpu = k.get("cpu_percent") or {}
     if cpu:

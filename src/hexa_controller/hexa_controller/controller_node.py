@@ -315,20 +315,19 @@ class ControllerNode(Node):
                 sp_age = 0.0
             else:
                 sp_pos, sp_vel, sp_age, sp_stamp = sp[0], sp[1], now - sp[2], sp[3]
-            if st is None:
-                cmd = self.core.update_values(
-                    sp_pos, sp_vel, None, sp_age, sp_stamp, None, None, 0.0, None, dt
-                )
-            else:
+            q = qd = st_stamp = None
+            age = 0.0
+            if st is not None:
+                q, qd, st_stamp = st[0], st[1], st[3]
                 age = now - st[2]
-                if st[3] is not None:
-                    stamp_age = time.time() - st[3]
+                if st_stamp is not None:
+                    stamp_age = time.time() - st_stamp
                     self.stamp_ages.append(stamp_age)
                     if self._age_from_stamp and stamp_age > age:
                         age = stamp_age
-                cmd = self.core.update_values(
-                    sp_pos, sp_vel, None, sp_age, sp_stamp, st[0], st[1], age, st[3], dt
-                )
+            cmd = self.core.update_values(
+                sp_pos, sp_vel, None, sp_age, sp_stamp, q, qd, age, st_stamp, dt
+            )
             self.last = cmd
         if cmd.state != ControllerState.ENABLED and any(e != 0.0 for e in cmd.efforts):
             self.nonzero_while_disabled += 1  # the core guarantees zeros; count, never hide

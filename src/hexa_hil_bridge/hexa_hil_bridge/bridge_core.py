@@ -253,26 +253,9 @@ class BridgeCore:
             link.last_counter[arbitration_id] = counter
             link.last_rx = stamp
             self._silent = 0
-            # _feedback(axis, flags, counts, velocity, stamp), inline (6 frames every cycle)
-            st.rx_feedback += 1
-            positions = link.positions
-            before = positions[axis]
-            last_t = link.last_fb_time[axis]
-            q = p.counts_to_rad(link.unwrap[axis].update((hi << 16) | lo))
-            if last_t is not None:
-                cfg = self.config
-                if abs(q - before) > cfg.max_drive_speed * max(stamp - last_t, 2.0 / cfg.cycle_hz):
-                    st.rx_implausible += 1
-                    self._malformed(stamp, "implausible position step")
-            link.last_fb_time[axis] = stamp
-            positions[axis] = q
-            link.velocities[axis] = vel * _FB_SCALE
-            link.flags[axis] = _AXIS_FLAGS[b0 >> 4]
-            fresh = link.fresh
-            fresh.add(axis)
-            if len(fresh) == 6:
-                return self._complete_set(stamp)
-            return None
+            return self._feedback(
+                axis, _AXIS_FLAGS[b0 >> 4], (hi << 16) | lo, vel * _FB_SCALE, stamp
+            )
         if arbitration_id in p.HOST_IDS:
             st.rx_host_ids += 1  # our own frames echoed, or a second host: ignore, count
             return None

@@ -186,6 +186,8 @@ class BridgeRunner:
             if msg is None:
                 break
             frames.append(msg)
+        if len(frames) > self.rx_backlog_max:
+            self.rx_backlog_max = len(frames)
         excess = len(frames) - max_frames
         if excess > 0:
             self._count_backlog(excess, len(frames))
@@ -201,12 +203,13 @@ class BridgeRunner:
     def _count_backlog(self, excess: int, taken: int) -> None:
         self.rx_backlog_dropped += excess
         self.rx_backlog_events += 1
-        self.rx_backlog_max = max(self.rx_backlog_max, taken)
 
     def _read_raw(self, max_frames: int, max_backlog: int) -> int:
         """:meth:`read` through the bus's raw API: the same bounds, counters and callbacks."""
         bus = self.bus
         frames = bus.recv_raw(max_backlog)  # type: ignore[attr-defined]
+        if len(frames) > self.rx_backlog_max:
+            self.rx_backlog_max = len(frames)
         excess = len(frames) - max_frames
         if excess > 0:
             self._count_backlog(excess, len(frames))
@@ -215,8 +218,11 @@ class BridgeRunner:
                 for raw in frames[:excess]:
                     on_frame(bus.raw_message(raw), True)  # type: ignore[attr-defined]
             frames = frames[excess:]
-        if self.on_frame is not None:
-            return self._decode_raw_each(frames)
+        if self.on_frame is not None:  # frame by frame, the callback first (a recording)
+            raw_message = bus.raw_message  # type: ignore[attr-defined]
+            for raw in frames:
+                self._on_message(raw_message(raw))
+            return len(frames)
         # No frame callback: the frames are decoded under one take of the lock, and the complete
         # feedback sets are handed on after it (on_state publishes: not under the core's lock).
         core, on_state = self.core, self.on_state
@@ -246,30 +252,6 @@ class BridgeRunner:
                     self.last_handler_error = exc
         return len(frames)
 
-    def _decode_raw_each(self, frames: list[tuple[float, int, bytes, bool, int, int]]) -> int:
-        """:meth:`_read_raw`'s frames with an ``on_frame`` callback: frame by frame, the callback
-        first, as :meth:`_on_message` does."""
-        bus, core, lock, on_state = self.bus, self.core, self.lock, self.on_state
-        monotonic = time.monotonic
-        late = self.late_state_age
-        for raw in frames:
-            # as _on_message, unrolled for the raw tuple
-            try:
-                if self.on_frame is not None:
-                    self.on_frame(bus.raw_message(raw), True)  # type: ignore[attr-defined]
-                with lock:
-                    state = core.on_frame(raw[1], raw[2], monotonic(), is_error=raw[3])
-                if state is not None and on_state is not None:
-                    stamp = raw[0]
-                    if late and time.time() - stamp > late:
-                        self.late_states_skipped += 1
-                        continue
-                    on_state(state, stamp)
-            except Exception as exc:  # noqa: BLE001 - a bad frame must never kill the cycle
-                self.handler_errors += 1
-                self.last_handler_error = exc
-        return len(frames)
-
     def write(self, now: float) -> None:
         """One cycle of the core at ``now``: send its frames, pass on the bus state."""
         with self.lock:
@@ -283,9 +265,14 @@ class BridgeRunner:
 
     def _send(self, frames: list[tuple[int, bytes]]) -> None:
         if self.raw_io:
-            many = self._send_many
-            if many is not None and len(frames) > 1:
-                self.tx_errors += self._send_raw_many(many, frames)
+            if self._send_many is not None:
+                failed = set(self._send_many(frames))
+                self.tx_errors += len(failed)
+                if self.on_frame is not None:
+                    for i, (arb, data) in enumerate(frames):
+                        if i not in failed:
+                            self._tx_frame(can.Message(arbitration_id=arb, data=data,
+                                                       is_extended_id=False))  # fmt: skip
                 return
             send_raw = self.bus.send_raw  # type: ignore[attr-defined]
             for arb, data in frames:
@@ -295,9 +282,7 @@ class BridgeRunner:
                     self.tx_errors += 1
                     continue
                 if self.on_frame is not None:
-                    msg = can.Message(arbitration_id=arb, data=data, is_extended_id=False)
-                    msg.timestamp = time.time()
-                    self.on_frame(msg, False)
+                    self._tx_frame(can.Message(arbitration_id=arb, data=data, is_extended_id=False))
             return
         for arb, data in frames:
             msg = can.Message(arbitration_id=arb, data=data, is_extended_id=False)
@@ -307,23 +292,12 @@ class BridgeRunner:
                 self.tx_errors += 1
                 continue
             if self.on_frame is not None:
-                msg.timestamp = time.time()
-                self.on_frame(msg, False)
+                self._tx_frame(msg)
 
-    def _send_raw_many(
-        self, many: Callable[[list[tuple[int, bytes]]], list[int]], frames: list[tuple[int, bytes]]
-    ) -> int:
-        """``frames`` through the bus's ``send_raw_many``; returns how many failed."""
-        failed = many(frames)
-        on_frame = self.on_frame
-        if on_frame is not None:
-            skip = set(failed)
-            for i, (arb, data) in enumerate(frames):
-                if i not in skip:
-                    msg = can.Message(arbitration_id=arb, data=data, is_extended_id=False)
-                    msg.timestamp = time.time()
-                    on_frame(msg, False)
-        return len(failed)
+    def _tx_frame(self, msg: can.Message) -> None:
+        """A frame just sent, to ``on_frame`` (stamped now)."""
+        msg.timestamp = time.time()
+        self.on_frame(msg, False)  # type: ignore[misc]
 
     def _on_message(self, msg: can.Message) -> None:
         try:

@@ -62,16 +62,31 @@ class CanTap:
             if end is not None and time.monotonic() >= end:
                 break
             if raw is not None:  # hexa_ipc: every waiting frame at once, no can.Message
-                for stamp, arb, data, is_error, flags, _dlc in raw(4096, 0.1):
-                    self._add(arb, data, stamp, is_error, bool(flags & _EXTENDED),
-                              bool(flags & _REMOTE), bool(flags & _FD))  # fmt: skip
+                self._add_raw(raw(4096, 0.1))
                 continue
             msg = self.bus.recv(0.1)
             if msg is not None:
-                self._add(
-                    msg.arbitration_id, bytes(msg.data), msg.timestamp, msg.is_error_frame,
-                    msg.is_extended_id, msg.is_remote_frame, msg.is_fd,
-                )  # fmt: skip
+                self._add_message(msg)
+        self._drain(raw)
+
+    def _drain(self, raw: Any) -> None:
+        """What is still queued when the run ends (the senders may stop after the tap)."""
+        if raw is not None:
+            self._add_raw(raw(1 << 20, 0.0))
+            return
+        while (msg := self.bus.recv(0.0)) is not None:
+            self._add_message(msg)
+
+    def _add_raw(self, frames: list[Any]) -> None:
+        for stamp, arb, data, is_error, flags, _dlc in frames:
+            self._add(arb, data, stamp, is_error, bool(flags & _EXTENDED),
+                      bool(flags & _REMOTE), bool(flags & _FD))  # fmt: skip
+
+    def _add_message(self, msg: can.Message) -> None:
+        self._add(
+            msg.arbitration_id, bytes(msg.data), msg.timestamp, msg.is_error_frame,
+            msg.is_extended_id, msg.is_remote_frame, msg.is_fd,
+        )  # fmt: skip
 
     def _add(
         self, arb: int, data: bytes, stamp: float, is_error: bool, is_extended: bool,

@@ -215,6 +215,7 @@ class TargetSim:
         self.error_frames = 0
         self.error: BaseException | None = None  # what ended the real-time thread, if anything
         self.stats = PeriodStats()
+        self._cycles = 0  #: steps run (fw.cycle is a ctypes call with the C firmware)
         self._lock = threading.Lock()
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
@@ -278,7 +279,8 @@ class TargetSim:
                     is_extended_id=msg.is_extended_id,
                     is_remote_frame=msg.is_remote_frame,
                 )
-            if fw.cycle % 20 == 0:
+            self._cycles += 1
+            if self._cycles % 20 == 1:  # the bus state every 20 cycles (as from cycle 0)
                 self._poll_bus_state()
             for arbitration_id, data in fw.step():
                 out = can.Message(arbitration_id=arbitration_id, data=data, is_extended_id=False)
@@ -407,7 +409,8 @@ class TargetSim:
             "frames_sent": self.frames_sent,
             "frames_received": self.frames_received,
             "send_errors": self.send_errors,
-            #: frames a peer of a hexa_ipc bus had no room for (None on other buses)
+            #: frames a peer of a hexa_ipc bus (the host, the tap) had no room for (None on
+            #: other buses)
             "bus_dropped": getattr(self.bus, "dropped", None),
             "state": self.firmware.state.name,
         }
