@@ -29,6 +29,21 @@ from .motion import Trajectory
 __all__ = ["PlannerPool"]
 
 
+WORKER_NICE = 19  #: the worker's niceness: it yields the CPU to every other thread of the machine
+
+
+def _lower_priority() -> None:
+    """In the worker: the lowest CPU share. On two cores a planning worker at normal priority
+    preempted the control process's normal threads while one of them held the GIL, and the
+    SCHED_FIFO host cycle then waited for it (a 26-48 ms stall at the yaw goal of the demo)."""
+    import os
+
+    try:
+        os.nice(WORKER_NICE - os.nice(0))
+    except OSError:  # not permitted (or not POSIX): plan at the priority we have
+        pass
+
+
 def _warm() -> bool:
     from . import motion, timed_path  # noqa: F401 - the imports are the warm-up
 
@@ -49,7 +64,11 @@ class PlannerPool:
 
     @staticmethod
     def _start() -> ProcessPoolExecutor:
-        pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"))
+        pool = ProcessPoolExecutor(
+            max_workers=1,
+            mp_context=multiprocessing.get_context("spawn"),
+            initializer=_lower_priority,
+        )
         pool.submit(_warm)  # start the worker and its imports now, not at the first goal
         return pool
 
