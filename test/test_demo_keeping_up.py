@@ -17,11 +17,15 @@ def test_a_machine_that_keeps_up_is_said_to() -> None:
 
 
 def test_a_machine_that_cannot_keep_up_is_named_in_words() -> None:
-    host = {**HOST, "overruns": 850, "rx_backlog_dropped": 4000, "rx_backlog_max": 256}
+    host = {**HOST, "overruns": 850, "rx_backlog_dropped": 4000, "rx_backlog_max": 256,
+            "rx_backlog_dropped_in_scenario": 3700}  # fmt: skip
     target = {**TARGET, "missed": 300, "lateness_p99_ms": 9.0, "bus_dropped": 12}
     words = keeping_up({"host_cycle": host, "target_sim": target})
     assert "host cycle did NOT keep up: 850 of 12000 cycles overran" in words[0]
-    assert "4000 received frames dropped from read backlogs (largest 256 waiting" in words[0]
+    assert (
+        "4000 received frames dropped from read backlogs (3700 of them during the scenario)"
+        " (largest 256 waiting" in words[0]
+    )
     assert "did NOT keep its cycle" in words[1] and "300 cycles skipped" in words[1]
     assert "12 frames found a peer's queue full" in words[1]
     assert len(words) == 2  # no CPU figures given, no CPU line

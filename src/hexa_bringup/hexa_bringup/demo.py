@@ -167,6 +167,7 @@ class Demo:
         self.recorder_proc: subprocess.Popen[str] | None = None
         self.tap_proc: subprocess.Popen[str] | None = None
         self.tap_in_process = True
+        self.backlog_at_enable = 0  #: frames dropped from read backlogs before the scenario
         self.target_stats_file = out / "demo_target_stats.json"
         self.cpu = ProcessCpu()
 
@@ -243,7 +244,9 @@ class Demo:
             stats = vars(bridge.core.stats).copy() if bridge.core is not None else {}
             nonzero = int(ctrl.nonzero_while_disabled)
             keeping: dict[str, Any] = {  # how each process kept its cycle
-                "host_cycle": _host_cycle_stats(suite.host_cycle, bridge.runner),
+                "host_cycle": _host_cycle_stats(
+                    suite.host_cycle, bridge.runner, self.backlog_at_enable
+                ),
                 "target_sim": _target_stats(suite.sim),
                 "cpu_percent": cpu,
             }
@@ -340,6 +343,8 @@ class Demo:
             )
             self._say(t0, "start", f"controller ENABLED, target {'ENABLED' if bridge_ok else '?'}")
             time.sleep(0.3)
+            runner = suite.nodes["hil_bridge"].runner
+            self.backlog_at_enable = runner.rx_backlog_dropped if runner is not None else 0
             driver.watch = True
             for step in self.steps:
                 self._run_step(t0, driver, step)
@@ -565,17 +570,20 @@ class Demo:
         plt.close(fig)
 
 
-def _host_cycle_stats(cycle: Any, runner: Any) -> dict[str, Any] | None:
-    """The host cycle's own counters and the bridge's read backlog (None with --separate-loops)."""
+def _host_cycle_stats(cycle: Any, runner: Any, before_scenario: int = 0) -> dict[str, Any] | None:
+    """The host cycle's own counters and the bridge's read backlog (None with --separate-loops);
+    ``before_scenario``: the backlog drops counted when the scenario started (start-up)."""
     if cycle is None:
         return None
+    dropped = runner.rx_backlog_dropped if runner is not None else 0
     return {
         "scheduling": cycle.scheduling,
         "cycles": cycle.cycles,
         "overruns": cycle.overruns,
         "read_errors": cycle.read_errors,
         "write_errors": cycle.write_errors,
-        "rx_backlog_dropped": runner.rx_backlog_dropped if runner is not None else 0,
+        "rx_backlog_dropped": dropped,
+        "rx_backlog_dropped_in_scenario": dropped - before_scenario,
         "rx_backlog_max": runner.rx_backlog_max if runner is not None else 0,
         "late_states_skipped": runner.late_states_skipped if runner is not None else 0,
     }
@@ -628,6 +636,7 @@ def keeping_up(k: dict[str, Any]) -> list[str]:
             f"host cycle {verdict}: {hc['overruns']} of {cycles} cycles overran ({share:.2f} %)"
             + (
                 f"; {hc['rx_backlog_dropped']} received frames dropped from read backlogs "
+                f"({hc.get('rx_backlog_dropped_in_scenario', '?')} of them during the scenario) "
                 f"(largest {hc['rx_backlog_max']} waiting; at most {READ_MAX_FRAMES} are decoded "
                 "per cycle)"
                 if hc["rx_backlog_dropped"]
