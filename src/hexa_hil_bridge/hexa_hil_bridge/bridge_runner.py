@@ -25,6 +25,7 @@ from __future__ import annotations
 import threading
 import time
 from collections.abc import Callable
+from typing import Any
 
 import can
 
@@ -186,38 +187,34 @@ class BridgeRunner:
             if msg is None:
                 break
             frames.append(msg)
-        if len(frames) > self.rx_backlog_max:
-            self.rx_backlog_max = len(frames)
-        excess = len(frames) - max_frames
-        if excess > 0:
-            self._count_backlog(excess, len(frames))
-            on_frame = self.on_frame
-            if on_frame is not None:
-                for msg in frames[:excess]:
-                    on_frame(msg, True)
-            frames = frames[excess:]
+        frames = self._newest(frames, max_frames, lambda m: m)
         for msg in frames:
             self._on_message(msg)
         return len(frames)
 
-    def _count_backlog(self, excess: int, taken: int) -> None:
+    def _newest(
+        self, frames: list[Any], max_frames: int, message: Callable[[Any], Any]
+    ) -> list[Any]:
+        """The newest ``max_frames`` of a read; the older ones are counted as a dropped backlog
+        and passed to ``on_frame`` (as ``message(frame)``), so a recording stays whole."""
+        if len(frames) > self.rx_backlog_max:
+            self.rx_backlog_max = len(frames)
+        excess = len(frames) - max_frames
+        if excess <= 0:
+            return frames
         self.rx_backlog_dropped += excess
         self.rx_backlog_events += 1
+        on_frame = self.on_frame
+        if on_frame is not None:
+            for frame in frames[:excess]:
+                on_frame(message(frame), True)
+        return frames[excess:]
 
     def _read_raw(self, max_frames: int, max_backlog: int) -> int:
         """:meth:`read` through the bus's raw API: the same bounds, counters and callbacks."""
         bus = self.bus
         frames = bus.recv_raw(max_backlog)  # type: ignore[attr-defined]
-        if len(frames) > self.rx_backlog_max:
-            self.rx_backlog_max = len(frames)
-        excess = len(frames) - max_frames
-        if excess > 0:
-            self._count_backlog(excess, len(frames))
-            on_frame = self.on_frame
-            if on_frame is not None:
-                for raw in frames[:excess]:
-                    on_frame(bus.raw_message(raw), True)  # type: ignore[attr-defined]
-            frames = frames[excess:]
+        frames = self._newest(frames, max_frames, bus.raw_message)  # type: ignore[attr-defined]
         if self.on_frame is not None:  # frame by frame, the callback first (a recording)
             raw_message = bus.raw_message  # type: ignore[attr-defined]
             for raw in frames:
