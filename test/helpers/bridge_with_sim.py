@@ -1,5 +1,7 @@
 """Test helper process: the hil_bridge lifecycle node and target_sim on one python-can virtual bus.
 
+The target is the C firmware through ctypes (TargetSim(impl="c")).
+
 A virtual bus only connects buses of one process, so both live here; the test talks to the node
 over DDS from its own process. Exits on SIGINT/SIGTERM, or by itself after --max-seconds.
 """
@@ -41,7 +43,10 @@ def main() -> int:
     config = dataclasses.replace(
         config, firmware=dataclasses.replace(config.firmware, command_timeout=args.command_timeout)
     )
-    sim = TargetSim(target_bus, config)
+    # The C firmware through ctypes: it releases the GIL while it steps, so the bridge's threads
+    # in this one interpreter wait less (the Python one made its feedback tens of ms late on a
+    # loaded CI machine: test_record_roundtrip, test_hil_bridge_dds).
+    sim = TargetSim(target_bus, config, impl="c")
     # above the bridge's cycle thread (SCHED_FIFO 50), as in the all-in-one runner: the simulated
     # DSP keeps its cycle
     sim.start(priority=REALTIME_PRIORITY)
