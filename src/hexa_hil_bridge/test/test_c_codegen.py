@@ -21,6 +21,8 @@ import pytest
 from hexa_hil_bridge import protocol as P
 
 C_DIR = Path(__file__).resolve().parent / "c"
+#: the firmware's byte layer and CRC (hexa_bytes.c), which the vectors check against Python
+FIRMWARE_DIR = Path(__file__).resolve().parents[1] / "firmware_c"
 GCC = shutil.which("gcc")
 CFLAGS = ["-Wall", "-Wextra", "-Wpedantic", "-Werror", "-std=c99", "-O2"]
 
@@ -92,8 +94,9 @@ def _generate(out: Path) -> None:
 def _build_and_run(src_dir: Path, vectors: Path, extra: list[str] | None = None) -> str:
     exe = src_dir / "vectors_main"
     assert GCC is not None
-    cmd = [GCC, *CFLAGS, *(extra or []), "-I", str(src_dir), "-o", str(exe)]
-    cmd += [str(src_dir / "hexa.c"), str(C_DIR / "vectors_main.c")]
+    cmd = [GCC, *CFLAGS, *(extra or []), "-I", str(src_dir), "-I", str(FIRMWARE_DIR)]
+    cmd += ["-o", str(exe), str(src_dir / "hexa.c"), str(FIRMWARE_DIR / "hexa_bytes.c")]
+    cmd += [str(C_DIR / "vectors_main.c")]
     build = subprocess.run(cmd, capture_output=True, text=True)
     assert build.returncode == 0, f"gcc failed:\n{' '.join(cmd)}\n{build.stderr}"
     run = subprocess.run([str(exe), str(vectors)], capture_output=True, text=True, timeout=60)

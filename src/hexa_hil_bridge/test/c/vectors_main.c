@@ -1,7 +1,8 @@
 /*
  * hexa CAN protocol v1: checks the cantools-generated C codec (hexa.h/hexa.c, generated from
  * protocol/hexa.dbc) against test vectors written by the Python fast-path codec, and checks the
- * C CRC-8/AUTOSAR below against the CRC bytes Python put into the host frames.
+ * firmware's CRC-8/AUTOSAR (firmware_c/hexa_bytes.c) against the CRC bytes Python put into the
+ * host frames.
  *
  * Usage: vectors_main VECTORS_FILE
  * Each line of VECTORS_FILE: <id hex> <dlc> <bytes hex> <n> <signal>=<raw int> ... (n pairs);
@@ -10,9 +11,8 @@
  * compare every raw signal value; for host frames (0x080, 0x100, 0x101) recompute the CRC.
  * Prints a summary; exits 0 only if everything matched.
  *
- * hexa_crc8() and hexa_frame_crc() are the starting point for the firmware: they mask to 8 bits
- * everywhere, so they also work where CHAR_BIT is 16 (C28x) and each array element holds one
- * octet in its low 8 bits.
+ * hexa_crc8() and hexa_frame_crc() mask to 8 bits everywhere, so they also work where CHAR_BIT
+ * is 16 (C28x) and each array element holds one octet in its low 8 bits.
  */
 #include <stdint.h>
 #include <stdio.h>
@@ -20,49 +20,7 @@
 #include <string.h>
 
 #include "hexa.h"
-
-/* ---- CRC-8/AUTOSAR: poly 0x2F, init 0xFF, no reflection, xorout 0xFF ------------------- */
-
-static uint16_t hexa_crc8_update(uint16_t crc, uint16_t octet)
-{
-    int bit;
-
-    crc = (uint16_t)((crc ^ (octet & 0xFFu)) & 0xFFu);
-    for (bit = 0; bit < 8; bit++) {
-        if ((crc & 0x80u) != 0u) {
-            crc = (uint16_t)(((crc << 1) ^ 0x2Fu) & 0xFFu);
-        } else {
-            crc = (uint16_t)((crc << 1) & 0xFFu);
-        }
-    }
-    return crc;
-}
-
-/* CRC-8/AUTOSAR of len octets (one octet per element, low 8 bits). */
-static uint16_t hexa_crc8(const uint8_t *data, size_t len)
-{
-    uint16_t crc = 0xFFu;
-    size_t i;
-
-    for (i = 0; i < len; i++) {
-        crc = hexa_crc8_update(crc, data[i]);
-    }
-    return (uint16_t)(crc ^ 0xFFu);
-}
-
-/* CRC byte of a host frame: over (id & 0xFF, id >> 8), then frame bytes 1..dlc-1. */
-static uint16_t hexa_frame_crc(uint16_t id, const uint8_t *frame, size_t dlc)
-{
-    uint16_t crc = 0xFFu;
-    size_t i;
-
-    crc = hexa_crc8_update(crc, (uint16_t)(id & 0xFFu));
-    crc = hexa_crc8_update(crc, (uint16_t)((id >> 8) & 0xFFu));
-    for (i = 1; i < dlc; i++) {
-        crc = hexa_crc8_update(crc, frame[i]);
-    }
-    return (uint16_t)(crc ^ 0xFFu);
-}
+#include "hexa_bytes.h" /* the firmware's CRC (firmware_c/hexa_bytes.c) */
 
 /* ---- per-message glue: X-macro field lists (in DBC order) ---------------------------------- */
 
