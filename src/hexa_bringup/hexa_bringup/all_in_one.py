@@ -237,6 +237,29 @@ class Suite:
         # A session of its own: a Ctrl-C reaches this process only, which sends the host's
         # DISABLE before it stops the target.
         self.target_proc = subprocess.Popen([*cmd, *self.target_args], start_new_session=True)
+        if self.interface == "hexa_ipc":
+            self._wait_for_target_socket()
+
+    def _wait_for_target_socket(self, timeout: float = 10.0) -> None:
+        """Until the target listens on the channel: a bridge that starts before would send its
+        first frames to the other peers only (it looks for new peers every 0.2 s), as a host
+        that talks before the board is powered. The C target keeps the pid of the Python
+        launcher (execv) and names its socket ``<pid>-<n>.sock``."""
+        import time
+
+        from hexa_hil_bridge.ipc_bus import channel_dir
+
+        proc = self.target_proc
+        assert proc is not None
+        directory = channel_dir(self.channel)
+        end = time.monotonic() + timeout
+        while proc.poll() is None and time.monotonic() < end:
+            if any(directory.glob(f"{proc.pid}-*.sock")):
+                return
+            time.sleep(0.005)
+        if proc.poll() is not None:
+            raise SuiteError(f"target_sim exited with status {proc.returncode} (its output above)")
+        raise SuiteError(f"target_sim did not open a socket in {directory} within {timeout:g} s")
 
     def _check_target_process(self, timeout: float = 5.0) -> None:
         """Wait until the bridge hears the target process (at most ``timeout``); SuiteError if
