@@ -392,6 +392,7 @@ static PyObject *fk_forward(PyObject *self, PyObject *const *args, Py_ssize_t na
     /* Newton on |Ci - Cj|^2 = a^2 (same iteration as forward._newton_vertices). */
     double C[3][3];
     int converged = 0;
+    double prev = INFINITY;
     for (int it = 0; it < 40 && !converged; it++) {
         double t[3][3], f[3], A[3], B[3];
         for (int i = 0; i < 3; i++) {
@@ -416,7 +417,8 @@ static PyObject *fk_forward(PyObject *self, PyObject *const *args, Py_ssize_t na
         double d2 = (A[0] * (B[1] * f[2] - f[1] * A[2]) - f[0] * B[1] * B[2]) / det;
         double d3 = (f[0] * A[1] * B[2] - A[0] * A[1] * f[2] - B[0] * B[2] * f[1]) / det;
         double big = fmax(fabs(d1), fmax(fabs(d2), fabs(d3)));
-        if (big < 1e-6) {
+        /* forward.STEP_TOLERANCE, or the rounding floor (forward.NOISE_FLOOR_STEP) */
+        if (big < 1e-12 || (big < 1e-6 && big > 0.5 * prev)) {
             const double d[3] = {d1, d2, d3};
             for (int i = 0; i < 3; i++) {
                 for (int c = 0; c < 3; c++) {
@@ -426,6 +428,7 @@ static PyObject *fk_forward(PyObject *self, PyObject *const *args, Py_ssize_t na
             converged = 1;
             break;
         }
+        prev = big;
         if (big > 0.5) {
             const double sc = 0.5 / big;
             d1 *= sc; d2 *= sc; d3 *= sc;

@@ -25,10 +25,12 @@ from .geometry import Geometry
 from .inverse import _fast, c_constants
 from .pose import Pose, quaternion_from_matrix
 
-#: Newton stops once the largest angle step is below this (rad); one more step would be ~1e-20.
-STEP_TOLERANCE = 1e-10
-#: Residual (m^2) below which a root of |Ci - Cj|^2 - a^2 is accepted.
-RESIDUAL_TOLERANCE = 1e-18
+#: Newton stops once the largest angle step is below this (rad): quadratic convergence leaves
+#: an error of order the step squared, far below double precision.
+STEP_TOLERANCE = 1e-12
+#: Below this step (rad) Newton also stops when a step no longer halves the previous one: it
+#: has reached the rounding floor of the equations (steps of ~1e-15 that do not shrink).
+NOISE_FLOOR_STEP = 1e-6
 
 Pair = tuple[float, float, float, float, float]  # Nx, Ny, ex, ey, r
 
@@ -107,13 +109,13 @@ def _newton(
     a2: float,
     phis: Sequence[float],
     max_iter: int = 40,
-    tol: float = 1e-6,
+    tol: float = STEP_TOLERANCE,
 ) -> tuple[float, float, float] | None:
     """Solve |Ci - Cj|^2 = a^2 for (phi1, phi2, phi3) from a start; ``None`` if it fails.
 
-    Stops after a step smaller than ``tol``: Newton converges quadratically, so the error left
-    after a step ``d`` is of order ``d^2`` (1e-12 rad for the default; the round-trip tests check
-    1e-9 m and rad).
+    Stops after a step smaller than ``tol``, or below :data:`NOISE_FLOOR_STEP` once a step no
+    longer halves (rounding floor). Newton converges quadratically, so the error left after a
+    step ``d`` is of order ``d^2``.
     """
     sol = _newton_vertices(pairs, a2, phis[0], phis[1], phis[2], max_iter, tol)
     return None if sol is None else (sol[0], sol[1], sol[2])
@@ -131,6 +133,7 @@ def _newton_vertices(
     """Newton on (phi1, phi2, phi3); returns (phi1, phi2, phi3, x1, y1, z1, x2, ..., z3)."""
     (n1x, n1y, e1x, e1y, r1), (n2x, n2y, e2x, e2y, r2), (n3x, n3y, e3x, e3y, r3) = pairs
     cos, sin = math.cos, math.sin
+    prev = math.inf
     for _ in range(max_iter):
         c1, s1, c2, s2, c3, s3 = cos(p1), sin(p1), cos(p2), sin(p2), cos(p3), sin(p3)
         rc1, rc2, rc3 = r1 * c1, r2 * c2, r3 * c3
@@ -162,7 +165,7 @@ def _newton_vertices(
         d2 = (a0 * (b1 * f2 - f1 * a2_) - f0 * b1 * b2) / det
         d3 = (f0 * a1 * b2 - a0 * a1 * f2 - b0 * b2 * f1) / det
         big = max(abs(d1), abs(d2), abs(d3))
-        if big < tol:
+        if big < tol or (big < NOISE_FLOOR_STEP and big > 0.5 * prev):
             # Apply the last, tiny step to the vertices to first order (error ~ r d^2).
             return (
                 p1 + d1,
@@ -178,6 +181,7 @@ def _newton_vertices(
                 y3 + d3 * t3y,
                 rs3 + d3 * rc3,
             )
+        prev = big
         if big > 0.5:  # damp huge steps: far from a root the linear model is poor
             k = 0.5 / big
             d1, d2, d3 = d1 * k, d2 * k, d3 * k
@@ -282,7 +286,7 @@ def forward_py(geometry: Geometry, angles: Sequence[float], seed: Pose | None = 
         raise TypeError(f"seed must be a hexa_kinematics.Pose or None, got {type(seed).__name__}")
     a2 = g.platform_side * g.platform_side
     p1, p2, p3 = _phis_from_pose(pairs, g, seed)
-    sol = _newton_vertices(pairs, a2, p1, p2, p3, 40, 1e-6)
+    sol = _newton_vertices(pairs, a2, p1, p2, p3, 40, STEP_TOLERANCE)
     if sol is not None and sol[5] > 0.0 and sol[8] > 0.0 and sol[11] > 0.0:
         return _pose_from_xyz(*sol[3:])
     modes = forward_all(g, q)
@@ -389,7 +393,7 @@ def forward_all(geometry: Geometry, angles: Sequence[float], samples: int = 720)
 
     roots: list[tuple[float, float, float]] = []
     for s in seeds:
-        sol = _newton(pairs, a2, s, tol=1e-11)
+        sol = _newton(pairs, a2, s)
         if sol is None or _residual(pairs, a2, sol) > 1e-14:
             continue
         w = tuple(math.atan2(math.sin(p), math.cos(p)) for p in sol)

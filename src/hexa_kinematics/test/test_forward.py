@@ -11,6 +11,7 @@ from hypothesis import strategies as st
 from scipy.optimize import fsolve
 
 import hexa_kinematics as hk
+from hexa_kinematics.forward import forward_py as fwd_py
 
 from .conftest import random_poses
 
@@ -162,3 +163,21 @@ def test_no_assembly_raises(geometry: hk.Geometry) -> None:
     assert hk.forward_all(geometry, q) == []
     with pytest.raises(hk.UnreachableError, match="assembly"):
         hk.forward(geometry, q)
+
+
+def test_forward_round_trip_to_rounding(geometry: hk.Geometry) -> None:
+    """Issue 15: IK angles back through FK land on the pose to ~1e-15, from the pose itself and
+    from seeds moved by 1e-6 and 1e-3 (a step under 1e-6 once stopped Newton at ~1e-12)."""
+    P, Q = random_poses(geometry, 1000, seed=15)
+    rng = np.random.default_rng(16)
+    worst = 0.0
+    for p, q in zip(P, Q, strict=True):
+        pose = hk.Pose(tuple(p), tuple(q))
+        angles = hk.inverse(geometry, pose)
+        for eps in (0.0, 1e-6, 1e-3):
+            mq = q + rng.normal(0.0, eps, 4)
+            seed = hk.Pose(tuple(p + rng.normal(0.0, eps, 3)), tuple(mq / np.linalg.norm(mq)))
+            for fk in (hk.forward, fwd_py):
+                dt, dr = fk(geometry, angles, seed).distance(pose)
+                worst = max(worst, dt, dr)
+    assert worst < 1e-13, worst
