@@ -15,12 +15,15 @@ setup(
     ],
     # Compiled fast path of inverse()/forward(). Optional: if it does not build, the pure-Python
     # code (the reference implementation) is used. -ffp-contract=off: no fused multiply-add, so
-    # the C results match the Python ones to the last bits on every architecture.
+    # the C results match the Python ones to the last bits on every architecture. -O3
+    # -fno-math-errno -fno-trapping-math: the batch loop vectorises (neither changes a result).
     ext_modules=[
         Extension(
             "hexa_kinematics._fastkin",
             ["hexa_kinematics/_fastkin.c"],
-            extra_compile_args=["-O2", "-ffp-contract=off", "-std=c99"],
+            extra_compile_args=[
+                "-O3", "-fno-math-errno", "-fno-trapping-math", "-ffp-contract=off", "-std=c99"
+            ],
             optional=True,
         )
     ],

@@ -23,6 +23,13 @@ enum {
     K_COUNT = K_LIM0 + 12
 };
 
+/* Inlined into the batch loop even where the compiler would not: only then does it vectorise. */
+#if defined(__GNUC__)
+#define HK_INLINE static inline __attribute__((always_inline))
+#else
+#define HK_INLINE static inline
+#endif
+
 static const double TAU = 6.283185307179586476925286766559;
 static const double PI_ = 3.1415926535897932384626433832795;
 
@@ -123,54 +130,104 @@ static int angles_ok(const double *k, const double *q)
     return 1;
 }
 
-/* IK of one pose with a unit quaternion, unwrapped next to ref; 1 if every check holds. The
- * scalar and the batch entry points share it, so the batch equals inverse() bit for bit. */
-static int ik_one(const double *k, const double *p, const double *qu, const double *ref,
-                  double *out)
+/* atan(u) for 0 <= u <= tan(pi/12): u + u z p(z), z = u^2, p of degree 8 fitted on Chebyshev
+ * nodes (at most 0.55 ulp from the exact value in double arithmetic). */
+HK_INLINE double atan_small(double u)
 {
-    const double qx = qu[0], qy = qu[1], qz = qu[2], qw = qu[3];
+    const double z = u * u;
+    double p = -0.03958876837491404;
+    p = p * z + 0.05716612551480259;
+    p = p * z - 0.06654978069181003;
+    p = p * z + 0.07691821646625781;
+    p = p * z - 0.09090897149292951;
+    p = p * z + 0.11111110945756576;
+    p = p * z - 0.14285714284564965;
+    p = p * z + 0.1999999999999692;
+    p = p * z - 0.3333333333333333;
+    return u + u * z * p;
+}
+
+/* atan2(y, x) within about 1 ulp, without branches or calls, so that a loop over it vectorises.
+ * inverse() and inverse_batch() both use it: they agree bit for bit. x = y = 0 gives NaN (the
+ * IK never asks: its rows have x^2 + y^2 >= 1e-24). */
+HK_INLINE double hk_atan2(double y, double x)
+{
+    static const double TAN_PI_12 = 0.26794919243112270647, SQRT3 = 1.7320508075688772935;
+    static const double PI_6 = 0.52359877559829887308, PI_2 = 1.5707963267948966192;
+    const double ax = fabs(x), ay = fabs(y);
+    const int steep = ay > ax;
+    const double t = (steep ? ax : ay) / (steep ? ay : ax); /* tan of an angle in [0, pi/4] */
+    const int far = t > TAN_PI_12;
+    const double shifted = (SQRT3 * t - 1.0) / (t + SQRT3); /* tan(angle - pi/6) */
+    const double u = far ? shifted : t;
+    double a = atan_small(u) + (far ? PI_6 : 0.0);
+    a = steep ? PI_2 - a : a;
+    a = x < 0.0 ? PI_ - a : a;
+    return y < 0.0 ? -a : a;
+}
+
+/* The six angles of one pose, before unwrapping (in (-pi, pi]), for a unit quaternion; 1 if the
+ * rod, height and cone checks hold. Branch-free, so that the batch loop over it vectorises. */
+HK_INLINE long ik_raw(const double *k, double px, double py, double pz, double qx,
+                          double qy, double qz, double qw, double *raw)
+{
     const double r00 = 1.0 - 2.0 * (qy * qy + qz * qz), r10 = 2.0 * (qx * qy + qw * qz);
     const double r20 = 2.0 * (qx * qz - qw * qy), r01 = 2.0 * (qx * qy - qw * qz);
     const double r11 = 1.0 - 2.0 * (qx * qx + qz * qz), r21 = 2.0 * (qy * qz + qw * qx);
     const double n0 = 2.0 * (qx * qz + qw * qy), n1 = 2.0 * (qy * qz - qw * qx);
     const double n2 = 1.0 - 2.0 * (qx * qx + qy * qy);
     const double R = k[K_R], rod = k[K_ROD], cone_min = k[K_CONE_MIN];
+    long ok = 1;
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC unroll 3
+#endif
     for (int i = 0; i < 3; i++) {
         const double cx = k[K_V1X + 2 * i], cy = k[K_V1Y + 2 * i];
-        const double x = p[0] + r00 * cx + r01 * cy;
-        const double y = p[1] + r10 * cx + r11 * cy;
-        const double z = p[2] + r20 * cx + r21 * cy;
+        const double x = px + r00 * cx + r01 * cy;
+        const double y = py + r10 * cx + r11 * cy;
+        const double z = pz + r20 * cx + r21 * cy;
         const double d2 = x * x + y * y;
-        if (!(z > 0.0 && z < rod) || !(d2 >= 1e-24)) {
-            return 0;
-        }
         const double d = sqrt(d2);
         const double cg = (R * R + d2 - rod * rod + z * z) / (2.0 * R * d);
-        if (!(cg > -1.0 && cg < 1.0)) {
-            return 0;
-        }
-        const double sg = sqrt(1.0 - cg * cg);
+        const double sg = sqrt(1.0 - cg * cg); /* NaN where |cg| >= 1: the row is invalid */
         const double ca = x * cg - y * sg, sa = y * cg + x * sg;
         const double cb = x * cg + y * sg, sb = y * cg - x * sg;
         const double kk = R / d;
         const double base_dot = x * n0 + y * n1 + z * n2;
-        if (z < cone_min || base_dot - kk * (ca * n0 + sa * n1) < cone_min ||
-            base_dot - kk * (cb * n0 + sb * n1) < cone_min) {
-            return 0;
-        }
-        double qa = atan2(sa, ca), qb = atan2(sb, cb);
-        double dq = ref[2 * i] - qa;
+        ok &= (long)(z > 0.0) & (long)(z < rod) & (long)(d2 >= 1e-24);
+        ok &= (long)(cg > -1.0) & (long)(cg < 1.0);
+        ok &= (long)(z >= cone_min) & (long)(base_dot - kk * (ca * n0 + sa * n1) >= cone_min) &
+              (long)(base_dot - kk * (cb * n0 + sb * n1) >= cone_min);
+        raw[2 * i] = hk_atan2(sa, ca);
+        raw[2 * i + 1] = hk_atan2(sb, cb);
+    }
+    return ok;
+}
+
+/* Unwrap six raw angles next to ref into out; 1 if the gap, order and limit checks hold. */
+static int ik_finish(const double *k, const double *raw, long stride, const double *ref,
+                     double *out)
+{
+    for (int i = 0; i < 6; i++) {
+        double a = raw[i * stride];
+        const double dq = ref[i] - a;
         if (!(dq >= -PI_ && dq < PI_)) {
-            qa += TAU * nearbyint(dq / TAU);
+            a += TAU * nearbyint(dq / TAU);
         }
-        dq = ref[2 * i + 1] - qb;
-        if (!(dq >= -PI_ && dq < PI_)) {
-            qb += TAU * nearbyint(dq / TAU);
-        }
-        out[2 * i] = qa;
-        out[2 * i + 1] = qb;
+        out[i] = a;
     }
     return angles_ok(k, out);
+}
+
+/* IK of one pose with a unit quaternion, unwrapped next to ref; 1 if every check holds. */
+static int ik_one(const double *k, const double *p, const double *qu, const double *ref,
+                  double *out)
+{
+    double raw[6];
+    if (!ik_raw(k, p[0], p[1], p[2], qu[0], qu[1], qu[2], qu[3], raw)) {
+        return 0;
+    }
+    return ik_finish(k, raw, 1, ref, out);
 }
 
 /* inverse(constants, position, quaternion, reference) -> 6 angles, or None */
@@ -216,6 +273,84 @@ static int get_doubles(PyObject *o, Py_buffer *b, Py_ssize_t n, Py_ssize_t width
         return -1;
     }
     return 0;
+}
+
+#define BLOCK 128
+
+#if defined(__x86_64__) && defined(__has_attribute)
+#if __has_attribute(target_clones)
+/* AVX2 where the CPU has it (4 poses per instruction), SSE2 elsewhere: the same operations in
+ * the same order either way (no FMA: -ffp-contract=off), so the same bits. */
+#define BATCH_CLONES __attribute__((target_clones("avx2", "default")))
+#endif
+#endif
+#ifndef BATCH_CLONES
+#define BATCH_CLONES
+#endif
+
+/* inverse() of m <= BLOCK rows of P (m,3) and Q (m,4) into out (m,6), unwrapped next to ref
+ * (row j's at ref + j * ref_step), the quaternion normalised as Pose does (a norm further than
+ * 1e-2 from 1, or a non-finite position, marks the row invalid); ok[j] = 1 for a valid row,
+ * whose angles are in out, NaN otherwise. The same operations as ik_one() in the same order,
+ * without branches; a row with two angles two turns or more apart (angles_ok's fmod) is left to
+ * ik_one (ok[j] = -1), so every row gets the same bits as inverse(). */
+BATCH_CLONES
+static void ik_block(const double *restrict k, const double *restrict P,
+                     const double *restrict Q, const double *restrict ref, long ref_step, int m,
+                     double *restrict out, long *restrict ok)
+{
+    static const int order[6] = {1, 4, 3, 0, 5, 2};
+    double px[BLOCK], py[BLOCK], pz[BLOCK], qx[BLOCK], qy[BLOCK], qz[BLOCK], qw[BLOCK];
+    double rf[6][BLOCK], o[6][BLOCK];
+    for (int j = 0; j < m; j++) { /* rows to columns, so that the loop below vectorises */
+        px[j] = P[3 * j];
+        py[j] = P[3 * j + 1];
+        pz[j] = P[3 * j + 2];
+        qx[j] = Q[4 * j];
+        qy[j] = Q[4 * j + 1];
+        qz[j] = Q[4 * j + 2];
+        qw[j] = Q[4 * j + 3];
+        for (int c = 0; c < 6; c++) {
+            rf[c][j] = ref[j * ref_step + c];
+        }
+    }
+    for (int j = 0; j < m; j++) {
+        const double x = qx[j], y = qy[j], z = qz[j], w = qw[j];
+        const double nrm = sqrt(x * x + y * y + z * z + w * w);
+        double a[6], total = 0.0;
+        long good = (long)(fabs(px[j] + py[j] + pz[j]) < INFINITY) &
+                    (long)(fabs(nrm - 1.0) <= 1e-2);
+        long turn = 0;
+        good &= ik_raw(k, px[j], py[j], pz[j], x / nrm, y / nrm, z / nrm, w / nrm, a);
+        for (int c = 0; c < 6; c++) { /* ik_finish's unwrapping */
+            const double dq = rf[c][j] - a[c];
+            const double moved = a[c] + TAU * nearbyint(dq / TAU);
+            a[c] = (dq >= -PI_ && dq < PI_) ? a[c] : moved;
+        }
+        for (int i = 0; i < 6; i++) { /* angles_ok */
+            double d = a[order[(i + 1) % 6]] - a[order[i]];
+            /* fmod(d, TAU) where TAU <= |d| < 2 TAU is d -+ TAU, exactly (Sterbenz) */
+            const double wrapped = d > 0.0 ? d - TAU : d + TAU;
+            turn |= (long)!(fabs(d) < 2.0 * TAU);
+            d = fabs(d) < TAU ? d : wrapped;
+            d = d < 0.0 ? d + TAU : d;
+            good &= (long)!(d < k[K_GAP]);
+            total += d;
+        }
+        good &= (long)!(fabs(total - TAU) > 1e-6);
+        for (int c = 0; c < 6; c++) {
+            good &= (long)(a[c] >= k[K_LIM0 + 2 * c]) & (long)(a[c] <= k[K_LIM0 + 2 * c + 1]);
+        }
+        ok[j] = turn ? -1 : good;
+        for (int c = 0; c < 6; c++) {
+            o[c][j] = good ? a[c] : NAN;
+        }
+    }
+    for (int j = 0; j < m; j++) { /* columns back to rows */
+        for (int c = 0; c < 6; c++) {
+            out[6 * j + c] = o[c][j];
+        }
+    }
 }
 
 /* inverse_batch(constants, P (n,3), Q (n,4), ref (6,) or (n,6), out (n,6), valid (n,) uint8)
@@ -282,23 +417,26 @@ static PyObject *fk_inverse_batch(PyObject *self, PyObject *const *args, Py_ssiz
     unsigned char *valid = bv.buf;
     Py_ssize_t count = 0;
     Py_BEGIN_ALLOW_THREADS
-    for (Py_ssize_t r = 0; r < n; r++) {
-        const double *p = P + 3 * r, *q = Q + 4 * r;
-        double *o = out + 6 * r;
-        const double x = q[0], y = q[1], z = q[2], w = q[3];
-        const double nrm = sqrt(x * x + y * y + z * z + w * w);
-        int ok = isfinite(p[0] + p[1] + p[2]) && fabs(nrm - 1.0) <= 1e-2;
-        if (ok) {
-            const double qn[4] = {x / nrm, y / nrm, z / nrm, w / nrm};  /* as Pose does */
-            ok = ik_one(k, p, qn, ref_rows == 1 ? ref : ref + 6 * r, o);
-        }
-        if (!ok) {
-            for (int c = 0; c < 6; c++) {
-                o[c] = NAN;
+    for (Py_ssize_t r0 = 0; r0 < n; r0 += BLOCK) {
+        const int m = (int)(n - r0 < BLOCK ? n - r0 : BLOCK);
+        long ok[BLOCK];
+        ik_block(k, P + 3 * r0, Q + 4 * r0, ref_rows == 1 ? ref : ref + 6 * r0,
+                 ref_rows == 1 ? 0 : 6, m, out + 6 * r0, ok);
+        for (int j = 0; j < m; j++) {
+            const Py_ssize_t r = r0 + j;
+            if (ok[j] < 0) { /* angles two turns apart: the scalar path, as inverse() */
+                const double *q = Q + 4 * r;
+                const double nrm = sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
+                const double qn[4] = {q[0] / nrm, q[1] / nrm, q[2] / nrm, q[3] / nrm};
+                double *o = out + 6 * r;
+                ok[j] = ik_one(k, P + 3 * r, qn, ref_rows == 1 ? ref : ref + 6 * r, o);
+                for (int c = 0; c < 6 && !ok[j]; c++) {
+                    o[c] = NAN;
+                }
             }
+            valid[r] = (unsigned char)ok[j];
+            count += ok[j];
         }
-        valid[r] = (unsigned char)ok;
-        count += ok;
     }
     Py_END_ALLOW_THREADS
     PyBuffer_Release(&bp);

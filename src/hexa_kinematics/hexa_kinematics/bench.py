@@ -3,11 +3,14 @@
 Prints, for the default geometry, each figure with its goal and a reference measured in the same
 run (ratios, not absolute numbers, are what carries across machines):
 
-- ``inverse_batch`` poses/s, against a per-pose Python loop over :func:`inverse_py`;
+- ``inverse_batch`` poses/s on 100,000 poses (1,000 distinct, repeated), against per-pose Python
+  loops over :func:`inverse_py` (the goal's reference) and over the compiled :func:`inverse`;
 - ``inverse`` microseconds per call (the compiled fast path when built, and the pure-Python
   reference ``inverse_py`` beside it);
 - ``forward`` warm-started microseconds per call, against ``scipy.optimize.fsolve`` on the same
   three equations from the same start;
+- ``forward`` precision: the worst pose error of IK then FK on 1,000 random reachable poses,
+  seeded with the pose itself and with the pose moved by ~1e-3;
 - ``forward_all`` milliseconds per configuration.
 
 Timings are the best of several repeats (the least disturbed by other load on a shared machine).
@@ -98,9 +101,9 @@ def run(quick: bool = False) -> dict[str, Any]:
         "quick": quick,
     }
 
-    # inverse_batch vs a Python loop over inverse()
-    n_batch = 50_000 if quick else 400_000
-    P, Q = _workspace_poses(g, 2000)
+    # inverse_batch vs Python loops over inverse_py() and inverse()
+    n_batch = 20_000 if quick else 100_000
+    P, Q = _workspace_poses(g, 1000)
     reps = n_batch // len(P)
     Pb, Qb = np.tile(P, (reps, 1)), np.tile(Q, (reps, 1))
     t_batch = _best(lambda: inverse_batch(g, Pb, Qb), repeat)
@@ -122,6 +125,7 @@ def run(quick: bool = False) -> dict[str, Any]:
     results["inverse_batch_poses_per_s"] = batch_rate
     results["inverse_loop_poses_per_s"] = loop_rate
     results["inverse_batch_vs_loop"] = batch_rate / loop_rate
+    results["inverse_batch_vs_compiled_loop"] = batch_rate * t_loop / len(poses)
     results["inverse_us"] = t_loop / len(poses) * 1e6
     results["inverse_py_us"] = t_loop_py / len(poses) * 1e6
 
@@ -204,6 +208,21 @@ def run(quick: bool = False) -> dict[str, Any]:
     results["forward_py_vs_fsolve_numpy"] = t_np / t_fwd_py
     results["forward_py_vs_fsolve_python"] = t_py / t_fwd_py
 
+    # forward precision: IK angles of random reachable poses back through FK
+    rng = np.random.default_rng(9)
+    worst_m = worst_rad = 0.0
+    for p, q in zip(P, Q, strict=True):
+        pose = Pose(tuple(p), tuple(q))
+        angles_k = inverse(g, pose)
+        moved_q = q + rng.normal(0.0, 1e-3, 4)
+        moved = Pose(tuple(p + rng.normal(0.0, 1e-3, 3)), tuple(moved_q / np.linalg.norm(moved_q)))
+        for seed in (pose, moved):
+            for fk in (forward, forward_py):
+                dt, dr = fk(g, angles_k, seed).distance(pose)
+                worst_m, worst_rad = max(worst_m, dt), max(worst_rad, dr)
+    results["forward_roundtrip_m"] = worst_m
+    results["forward_roundtrip_rad"] = worst_rad
+
     # forward_all
     cfg = [tuple(inverse(g, Pose(tuple(p), tuple(q)))) for p, q in zip(P[:50], Q[:50], strict=True)]
     if quick:
@@ -221,8 +240,11 @@ def run(quick: bool = False) -> dict[str, Any]:
 
 GOALS = [
     ("inverse_batch_poses_per_s", ">=", 3e6, "inverse_batch poses/s (one core)"),
+    ("inverse_batch_vs_loop", ">=", 100.0, "inverse_batch vs a per-pose loop over inverse_py"),
     ("inverse_us", "<=", 5.0, "inverse us/call"),
     ("forward_us", "<=", 20.0, "forward warm-started us/call"),
+    ("forward_roundtrip_m", "<=", 1e-9, "forward round trip, worst position error (m)"),
+    ("forward_roundtrip_rad", "<=", 1e-9, "forward round trip, worst angle error (rad)"),
     ("forward_vs_fsolve_numpy", ">=", 20.0, "forward speed-up vs fsolve, numpy residual"),
     ("forward_vs_fsolve_python", ">=", 20.0, "forward speed-up vs fsolve, pure-Python residual"),
     ("forward_all_ms", "<=", 2.0, "forward_all ms/configuration"),
@@ -242,7 +264,8 @@ def main(argv: list[str] | None = None) -> int:
     print(
         f"  inverse_batch : {r['inverse_batch_poses_per_s'] / 1e6:8.2f} M poses/s   "
         f"({r['inverse_batch_vs_loop']:.0f}x a per-pose loop over inverse_py at "
-        f"{r['inverse_loop_poses_per_s'] / 1e3:.0f} k poses/s)"
+        f"{r['inverse_loop_poses_per_s'] / 1e3:.0f} k poses/s; "
+        f"{r['inverse_batch_vs_compiled_loop']:.0f}x one over the compiled inverse)"
     )
     print(
         f"  inverse       : {r['inverse_us']:8.2f} us/call   (pure Python {r['inverse_py_us']:.2f})"
@@ -260,6 +283,10 @@ def main(argv: list[str] | None = None) -> int:
         f"    vs fsolve   : {r['forward_vs_fsolve_python']:8.1f}x  this module's pure-Python "
         f"residual ({r['forward_fsolve_python_us']:.0f} us/call; pure Python forward "
         f"{r['forward_py_vs_fsolve_python']:.1f}x)"
+    )
+    print(
+        f"  forward trip  : {r['forward_roundtrip_m']:8.1e} m, {r['forward_roundtrip_rad']:.1e} rad"
+        " worst, IK then FK of 1,000 random poses (seeded with the pose, and moved by 1e-3)"
     )
     print(
         f"  forward_all   : {r['forward_all_ms']:8.3f} ms/configuration "

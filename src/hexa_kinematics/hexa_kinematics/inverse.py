@@ -309,8 +309,9 @@ def inverse_batch(
     angles = np.empty((n, 6), dtype=np.float64)
     valid = np.empty(n, dtype=np.bool_)
     if _fast is not None:
-        # One C loop over the rows, the same code as inverse(): no temporaries, no copies of
-        # contiguous float64 input, NaN written for invalid rows, GIL released.
+        # A vectorised C loop over blocks of rows, the same code as inverse() (the same bits):
+        # no temporaries, no copies of contiguous float64 input, NaN for invalid rows, GIL
+        # released.
         _fast.inverse_batch(
             c_constants(geometry),
             np.ascontiguousarray(P),

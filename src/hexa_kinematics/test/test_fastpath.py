@@ -42,7 +42,8 @@ def test_inverse_fast_equals_python(geometry: hk.Geometry) -> None:
         ok += 1
         got = hk.inverse(geometry, pose, ref)
         assert type(got) is tuple and len(got) == 6
-        assert max(abs(a - b) for a, b in zip(got, expected, strict=True)) < 1e-12
+        # a few ulps of angles up to ~26 rad: the C atan2 (within ~1 ulp) is not libm's
+        assert max(abs(a - b) for a, b in zip(got, expected, strict=True)) < 2e-14
     assert 0.05 * n < ok < 0.95 * n
 
 
