@@ -92,7 +92,16 @@ def test_drive_states_at_the_feedback_rate(client: BridgeClient) -> None:
     client.states.clear()
     client.spin(1.0)
     n = len(client.states)
-    assert 350 <= n <= 560, n  # 500 Hz, less what DDS and a loaded machine drop
+    # The cadence from the states' own stamps (the CAN receive times), not a count per second
+    # of wall time: on a loaded machine this process or the helper lags, and a count then
+    # measures the machine. One state per 2 ms feedback cycle: most gaps are one cycle.
+    assert 100 <= n <= 560, n
+    gaps = sorted(
+        (b.header.stamp.sec - a.header.stamp.sec)
+        + (b.header.stamp.nanosec - a.header.stamp.nanosec) * 1e-9
+        for a, b in zip(client.states, client.states[1:], strict=False)
+    )
+    assert 0.0015 <= gaps[len(gaps) // 2] <= 0.0025, gaps[len(gaps) // 2]
     home = Geometry.default().home_angles
     last = client.states[-1]
     assert list(last.name) == list(JOINT_NAMES)
