@@ -248,11 +248,12 @@ def test_topic_types_are_those_of_the_bags(doc: str) -> None:
 # ---------------------------------------------------------------------- programs
 def _mains() -> dict[str, Callable[[list[str]], Any]]:
     from hexa_bringup import all_in_one, demo, lockstep, regress
-    from hexa_hil_bridge import can_tap, replay_node, target_sim
+    from hexa_hil_bridge import bag_recover, can_tap, replay_node, target_sim
 
     return {
         "target_sim": target_sim.main,
         "can_tap": can_tap.main,
+        "recover": bag_recover.main,
         "replay": replay_node.main,
         "all_in_one": all_in_one.main,
         "demo": demo.main,

@@ -100,3 +100,86 @@ def test_recorder_records_what_was_published(tmp_path: Path) -> None:
         assert counts == {"/hexa/drive_states": N, "/hexa/can/rx": N}
         for conn, _t, raw in bag.messages():
             bag.deserialize(raw, conn.msgtype)
+
+
+def _recorder(tmp_path: Path, env: dict[str, str], log: Path) -> subprocess.Popen[bytes]:
+    with open(log, "w") as out:
+        return subprocess.Popen(
+            [sys.executable, "-m", "hexa_hil_bridge.recorder_node", "--ros-args",
+             "-p", f"path:={tmp_path / 'bag'}", "-p", "stem:=rec",
+             "-p", "topics:=['/hexa/drive_states']"],
+            stdout=out, stderr=subprocess.STDOUT, env=env,
+        )  # fmt: skip
+
+
+def test_a_killed_recording_is_recovered_by_the_next_start(tmp_path: Path) -> None:
+    """Issue 14: SIGKILL mid-run, then the recorder started again with the same folder and stem
+    (as after a crash): the killed bag is recovered in place, with every message published up
+    to a second before the kill, and the new run goes to rec_1.mcap."""
+    import signal
+
+    env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN_ID), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    env["ROS_LOG_DIR"] = str(tmp_path / "ros_log")
+    first = _recorder(tmp_path, env, tmp_path / "first.out")
+    second = None
+    context = rclpy.Context()
+    sent: list[int] = []  # time.time_ns() at each publish (the value is its index)
+    try:
+        rclpy.init(context=context, domain_id=DOMAIN_ID)
+        node = rclpy.create_node("recorder_kill_pub", context=context)
+        js = node.create_publisher(
+            JointState,
+            "/hexa/drive_states",
+            QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE),
+        )
+        end = time.monotonic() + 30
+        while js.get_subscription_count() == 0:
+            assert first.poll() is None and time.monotonic() < end, (
+                tmp_path / "first.out"
+            ).read_text()
+            time.sleep(0.05)
+        time.sleep(0.3)
+        while len(sent) < 1500:  # ~3 s at ~500 Hz
+            m = JointState()
+            m.name, m.position = ["drive_a1"], [float(len(sent))]
+            sent.append(time.time_ns())
+            js.publish(m)
+            time.sleep(0.002)
+        os.kill(first.pid, signal.SIGKILL)
+        first.wait(timeout=10)
+        killed_ns = time.time_ns()
+        second = _recorder(tmp_path, env, tmp_path / "second.out")
+        end = time.monotonic() + 30
+        # started, past its recovery, recording (the killed one's subscription may still be
+        # in the graph until its DDS lease ends, so that says nothing)
+        while not (tmp_path / "bag" / "rec_1.mcap").exists():
+            assert second.poll() is None and time.monotonic() < end, (
+                tmp_path / "second.out"
+            ).read_text()
+            time.sleep(0.05)
+        time.sleep(0.5)
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=context)
+        if first.poll() is None:
+            first.kill()
+        if second is not None:
+            stop(second)
+    out = (tmp_path / "second.out").read_text()
+    killed = tmp_path / "bag" / "rec_0.mcap"
+    assert f"recovered {killed}" in out and "starts at rec_1.mcap" in out, out
+    assert (tmp_path / "bag" / "rec_1.mcap").is_file()
+    with open(killed, "rb") as fh:
+        reader = make_reader(fh, decoder_factories=[DecoderFactory()])
+        assert reader.get_summary() is not None  # indexed now
+        got = [int(msg.position[0]) for *_, msg in reader.iter_decoded_messages()]
+    with AnyReader([killed]) as bag:
+        assert {c.topic: c.msgcount for c in bag.connections} == {"/hexa/drive_states": len(got)}
+    assert got == list(range(len(got)))  # what was recorded, in order, nothing invented
+    lost = len(sent) - len(got)
+    # everything published more than a second (the flush period) before the kill is there
+    must = sum(1 for t in sent if t < killed_ns - 1_200_000_000)
+    assert len(got) >= must, (len(got), must, lost)
+    lost_bytes = out.split("bytes at the end could not be read")[0].rsplit("; ", 1)[-1].strip()
+    print(f"recorder killed: {len(sent)} published, {len(got)} recovered, {lost} lost "
+          f"({lost_bytes} bytes cut)")  # fmt: skip

@@ -29,6 +29,7 @@ setup(
             "hil_bridge = hexa_hil_bridge.hil_bridge_node:main",
             "recorder = hexa_hil_bridge.recorder_node:main",
             "replay = hexa_hil_bridge.replay_node:main",
+            "recover = hexa_hil_bridge.bag_recover:main",
         ]
     },
 )

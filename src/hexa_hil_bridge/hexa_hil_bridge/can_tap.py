@@ -173,6 +173,8 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     for s in (signal.SIGINT, signal.SIGTERM):
         signal.signal(s, _on_signal)
+    for notice in recorder.writer.notices:  # recovered files, existing files kept
+        print(f"can_tap: {notice}", file=sys.stderr)
     print(f"can_tap: recording {a.interface} {a.channel} into {recorder.writer.current_file}",
           flush=True)  # fmt: skip
     try:

@@ -14,6 +14,13 @@ SIGKILL the file reads back (with a reader that tolerates a missing summary) up 
 Rotation: a new file (``<stem>_<index>.mcap``, as rosbag2 names its splits) once the current one
 reaches ``max_bytes`` or has been open ``max_seconds``.
 
+Nothing is overwritten: the first file's index follows the highest ``<stem>_<index>.mcap``
+already in the directory (:attr:`McapBagWriter.notices` says so), and a file is created
+exclusively. An open file holds an exclusive ``flock``, taken before the file appears under its
+name, so that :mod:`~hexa_hil_bridge.bag_recover` never touches a file a live writer holds; at
+the first open, unfinished files nobody holds (a writer killed with SIGKILL) are recovered
+(:attr:`McapBagWriter.recovered`).
+
 Failures (unwritable path, full disk, any I/O error) raise :class:`RecorderError` once; the writer
 then stops (``failed`` is true, later calls do nothing and never raise) so that the caller, a
 control loop, keeps running.
@@ -21,6 +28,7 @@ control loop, keeps running.
 
 from __future__ import annotations
 
+import fcntl
 import os
 import re
 import threading
@@ -43,6 +51,7 @@ __all__ = [
     "find_msg_file",
     "message_definition",
     "qos_profiles_yaml",
+    "rosbag2_metadata_yaml",
 ]
 
 #: The line rosbag2 puts before each dependency of a ``ros2msg`` schema.
@@ -206,6 +215,69 @@ class _Topic:
     channel_id: int = 0  # in the current file
 
 
+def rosbag2_metadata_yaml(
+    file_name: str,
+    topics: Sequence[tuple[str, str, list[dict[str, Any]], int]],
+    first_ns: int,
+    last_ns: int,
+    custom_data: Mapping[str, str],
+) -> str:
+    """The ``serialized_metadata`` of a file's ``rosbag2`` record (rosbag2 metadata v9), for
+    ``topics`` given as (name, ``pkg/msg/Type``, offered QoS profiles, message count)."""
+    count = sum(t[3] for t in topics)
+    duration = max(0, last_ns - first_ns)
+    info = {
+        "version": 9,
+        "storage_identifier": "mcap",
+        "duration": {"nanoseconds": duration},
+        "starting_time": {"nanoseconds_since_epoch": first_ns},
+        "message_count": count,
+        "topics_with_message_count": [
+            {
+                "topic_metadata": {
+                    "name": name,
+                    "type": type_name,
+                    "serialization_format": "cdr",
+                    "offered_qos_profiles": qos,
+                    "type_description_hash": "",
+                },
+                "message_count": n,
+            }
+            for name, type_name, qos, n in topics
+        ],
+        "compression_format": "",
+        "compression_mode": "",
+        "relative_file_paths": [file_name],
+        "files": [
+            {
+                "path": file_name,
+                "starting_time": {"nanoseconds_since_epoch": first_ns},
+                "duration": {"nanoseconds": duration},
+                "message_count": count,
+            }
+        ],
+        "custom_data": dict(custom_data),
+        "ros_distro": "jazzy",
+    }
+    return yaml.safe_dump({"rosbag2_bagfile_information": info}, sort_keys=False)
+
+
+def _create_locked(path: Path) -> IO[bytes]:
+    """``path`` created exclusively, already under an exclusive flock when it appears under its
+    name (made as a hidden temporary name, locked, then hard-linked: a link never replaces)."""
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.new")
+    stream = open(tmp, "xb")  # noqa: SIM115 (the writer owns it)
+    try:
+        fcntl.flock(stream.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        os.link(tmp, path)
+    except BaseException:
+        stream.close()
+        raise
+    finally:
+        tmp.unlink(missing_ok=True)
+    return stream
+
+
 class McapBagWriter:
     """Writes serialized (CDR) messages into rosbag2-compatible MCAP files, with rotation.
 
@@ -251,7 +323,7 @@ class McapBagWriter:
         self.compression = compression
         self.run_metadata = {str(k): str(v) for k, v in (run_metadata or {}).items()}
         self.prefixes = list(prefixes) if prefixes is not None else None
-        self._opener = opener or (lambda path: open(path, "wb"))  # noqa: SIM115
+        self._opener = opener
         self._clock = clock
         self._lock = threading.RLock()
         self._topics: dict[str, _Topic] = {}
@@ -271,6 +343,10 @@ class McapBagWriter:
         self.dropped = 0
         #: the failure that stopped the writer, if any
         self.error: RecorderError | None = None
+        #: what the caller should tell the user (existing files kept, files recovered)
+        self.notices: list[str] = []
+        #: unfinished files found and recovered at the first open (bag_recover reports)
+        self.recovered: list[Any] = []
         self._closed = False
 
     # -- state ----------------------------------------------------------------------------
@@ -432,10 +508,14 @@ class McapBagWriter:
             raise RecorderError(
                 f"cannot create the recording directory {self.directory}: {exc}"
             ) from exc
+        if not self.files:
+            self._first_open()
         path = self._path(self._index)
         self.files.append(path)
         try:
-            self._stream = self._opener(path)
+            self._stream = self._opener(path) if self._opener else _create_locked(path)
+        except FileExistsError as exc:
+            raise RecorderError(f"{path} already exists: it is never overwritten") from exc
         except OSError as exc:
             raise RecorderError(f"cannot open {path} for writing: {exc}") from exc
         writer = Writer(
@@ -454,6 +534,25 @@ class McapBagWriter:
             entry.count = 0
             self._register(entry)
         self._opened_at = self._last_flush = self._clock()
+
+    def _first_open(self) -> None:
+        """Recover what a killed writer left, then start after the existing files of the stem."""
+        from .bag_recover import recover_unfinished  # imports this module
+
+        for report in recover_unfinished(self.directory):
+            self.recovered.append(report)
+            self.notices.append(str(report))
+        taken = [
+            int(m.group(1))
+            for f in self.directory.iterdir()
+            if (m := re.fullmatch(re.escape(self.stem) + r"_(\d+)\.mcap", f.name))
+        ]
+        if taken:
+            self._index = max(taken) + 1
+            self.notices.append(
+                f"{self.directory} already holds {len(taken)} file(s) named {self.stem}_N.mcap: "
+                f"this recording starts at {self._path(self._index).name} (nothing is overwritten)"
+            )
 
     def _register(self, entry: _Topic) -> None:
         assert self._writer is not None
@@ -510,44 +609,13 @@ class McapBagWriter:
 
     def _rosbag2_yaml(self) -> str:
         """The ``serialized_metadata`` of the ``rosbag2`` record (rosbag2 metadata v9)."""
-        path = self.files[-1].name
-        count = sum(t.count for t in self._topics.values())
-        duration = max(0, self._last_ns - self._first_ns)
-        info = {
-            "version": 9,
-            "storage_identifier": "mcap",
-            "duration": {"nanoseconds": duration},
-            "starting_time": {"nanoseconds_since_epoch": self._first_ns},
-            "message_count": count,
-            "topics_with_message_count": [
-                {
-                    "topic_metadata": {
-                        "name": t.name,
-                        "type": t.type_name,
-                        "serialization_format": "cdr",
-                        "offered_qos_profiles": t.qos,
-                        "type_description_hash": "",
-                    },
-                    "message_count": t.count,
-                }
-                for t in self._topics.values()
-            ],
-            "compression_format": "",
-            "compression_mode": "",
-            "relative_file_paths": [path],
-            "files": [
-                {
-                    "path": path,
-                    "starting_time": {"nanoseconds_since_epoch": self._first_ns},
-                    "duration": {"nanoseconds": duration},
-                    "message_count": count,
-                }
-            ],
-            "custom_data": dict(self.run_metadata),
-            "ros_distro": "jazzy",
-        }
-        doc = {"rosbag2_bagfile_information": info}
-        return yaml.safe_dump(doc, sort_keys=False)
+        return rosbag2_metadata_yaml(
+            self.files[-1].name,
+            [(t.name, t.type_name, t.qos, t.count) for t in self._topics.values()],
+            self._first_ns,
+            self._last_ns,
+            self.run_metadata,
+        )
 
     def _finish(self) -> None:
         writer, stream = self._writer, self._stream

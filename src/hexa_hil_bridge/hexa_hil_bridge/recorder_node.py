@@ -125,6 +125,8 @@ class RecorderNode(Node):
         self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self._reported_error = False
         self._guard(self.writer.start)
+        for notice in self.writer.notices:  # recovered files, existing files kept
+            self.get_logger().warning(notice)
         # The live nodes' parameters, read once each appears: parameters:<node> records.
         self.parameter_nodes = [str(n) for n in gp("parameters_of").value if str(n)]
         self.take_period = float(gp("take_period").value)

@@ -20,6 +20,7 @@ from rclpy.serialization import serialize_message
 from rosbags.highlevel import AnyReader
 from sensor_msgs.msg import JointState
 
+from hexa_hil_bridge.bag_recover import RecoverError, is_unfinished, recover, recover_unfinished
 from hexa_hil_bridge.mcap_writer import SEPARATOR, McapBagWriter, RecorderError
 from hexa_msgs_py.msg import CanFrame
 
@@ -196,6 +197,11 @@ def test_sigkill_loses_at_most_one_second(tmp_path: Path) -> None:
             if last and int(last.split()[0]) >= 3000:
                 break
         time.sleep(1.5)
+        # the live writer holds its file: recovery leaves it alone
+        assert is_unfinished(tmp_path / "crash_0.mcap")
+        with pytest.raises(RecoverError, match="live recorder"):
+            recover(tmp_path / "crash_0.mcap")
+        assert recover_unfinished(tmp_path) == []
     finally:
         os.kill(proc.pid, signal.SIGKILL)
         proc.wait(timeout=10)
@@ -219,6 +225,29 @@ def test_sigkill_loses_at_most_one_second(tmp_path: Path) -> None:
     assert len(values) >= 3000
     assert values == [float(i) for i in range(len(values))]
     assert killed_ns - times[-1] <= 1_000_000_000, (killed_ns - times[-1]) / 1e9
+    size = path.stat().st_size
+
+    # Started again in the same folder with the same stem, as after a crash: the killed file is
+    # recovered in place (everything the streaming reader read, now with a summary), and the new
+    # recording goes to the next index.
+    w = McapBagWriter(tmp_path, "crash")
+    w.add_topic("/hexa/drive_states", "sensor_msgs/msg/JointState")
+    w.write("/hexa/drive_states", serialize_message(joint_state(0)), T0)
+    w.close()
+    assert w.files == [tmp_path / "crash_1.mcap"], w.files
+    [report] = w.recovered
+    assert report.messages == len(values) and report.topics == {"/hexa/drive_states": len(values)}
+    assert report.bytes_read + report.bytes_lost == size and report.bytes_lost < 2_000_000
+    assert any("nothing is overwritten" in n for n in w.notices), w.notices
+    assert not is_unfinished(path)
+    with open(path, "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        summary = reader.get_summary()
+        assert summary is not None and summary.statistics.message_count == len(values)
+        assert [m.position[0] for *_, m in reader.iter_decoded_messages()] == values
+    with AnyReader([path]) as r:
+        got = [rosbags_deserialize(r, raw, c.msgtype).position[0] for c, _, raw in r.messages()]
+    assert got == values
 
 
 def test_unwritable_path_raises_one_clear_error(tmp_path: Path) -> None:
@@ -273,3 +302,13 @@ def test_extra_metadata_in_the_open_file_and_every_rotated_one(tmp_path: Path) -
     for bad in ("", "hexa", "rosbag2"):
         with pytest.raises(ValueError, match="metadata name"):
             w.add_metadata(bad, {})
+
+
+def test_an_existing_bag_is_never_overwritten(tmp_path: Path) -> None:
+    first = write_bag(tmp_path)
+    before = first.files[0].read_bytes()
+    second = write_bag(tmp_path)
+    assert [f.name for f in second.files] == ["t_1.mcap"]
+    assert first.files[0].read_bytes() == before
+    assert any("t_1.mcap (nothing is overwritten)" in n for n in second.notices), second.notices
+    assert second.recovered == []  # both were finished
