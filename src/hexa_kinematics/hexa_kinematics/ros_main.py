@@ -5,7 +5,11 @@
 - ``EventsExecutor.spin_once`` in a loop: far less Python per event than SingleThreadedExecutor,
   so the deadline threads get the GIL on time (DESIGN.md §4: its ``spin()`` is broken here, its
   ``spin_once`` works; MultiThreadedExecutor stalls).
-- Jazzy's try/finally shutdown; Ctrl-C and SIGTERM end the loop cleanly.
+- Jazzy's try/finally shutdown; Ctrl-C and SIGTERM end the loop cleanly: our own handlers
+  (not rclpy's, which invalidates the context at once, while the nodes' deadline threads still
+  publish and log "publisher's context is invalid") end the spin loop, ``stop(node)`` stops
+  those threads, and only then is the context shut down. A second signal interrupts the
+  shutdown itself (KeyboardInterrupt).
 """
 
 from __future__ import annotations
@@ -39,30 +43,44 @@ def run_node(
     from rclpy.executors import ExternalShutdownException
     from rclpy.experimental import EventsExecutor
 
+    import threading
+
     sys.setswitchinterval(REALTIME_SWITCH_INTERVAL)
-    rclpy.init(args=args)
+    rclpy.init(args=args, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+    stopping = threading.Event()
+
+    def on_signal(signum: int, frame: Any) -> None:
+        if stopping.is_set():
+            raise KeyboardInterrupt  # a second signal: do not wait for the clean stop
+        stopping.set()
+
+    previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
-        node = make_node()
-    except config_errors as exc:
-        print(f"{name}: invalid configuration: {exc}", file=sys.stderr)
-        rclpy.try_shutdown()
-        return 2
-    executor = EventsExecutor()
-    executor.add_node(node)
-    try:
-        if start is not None and not start(node):
-            return 1
-        while rclpy.ok():
-            executor.spin_once(timeout_sec=0.1)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        try:
+            node = make_node()
+        except config_errors as exc:
+            print(f"{name}: invalid configuration: {exc}", file=sys.stderr)
+            rclpy.try_shutdown()
+            return 2
+        executor = EventsExecutor()
+        executor.add_node(node)
+        try:
+            if start is not None and not start(node):
+                return 1
+            while rclpy.ok() and not stopping.is_set():
+                executor.spin_once(timeout_sec=0.1)
+        except (KeyboardInterrupt, ExternalShutdownException):
+            pass
+        finally:
+            if stop is not None:
+                stop(node)  # the deadline threads end while the context is valid
+            executor.shutdown()
+            node.destroy_node()
+            rclpy.try_shutdown()
+        return 0
     finally:
-        if stop is not None:
-            stop(node)
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
 
 
 def stop_process(proc: subprocess.Popen[Any], timeout: float = 10.0) -> None:
