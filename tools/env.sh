@@ -41,8 +41,14 @@ if [[ -f "$HEXA_ROOT/install/setup.bash" ]]; then
     source "$HEXA_ROOT/install/setup.bash"
 fi
 
-# DDS stays on this machine unless the user chose otherwise.
-export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
+# DDS stays on this machine unless HEXA_DDS=network: the Fast DDS profile allows the loopback
+# interface only, and the discovery range SYSTEM_DEFAULT lets it rule (with LOCALHOST, rmw_fastrtps
+# opens send sockets on every interface again). Every hexa entry point does the same itself
+# (hexa_kinematics/dds.py); here it reaches the user's own nodes in this shell too.
+if [[ "${HEXA_DDS:-loopback}" != network && -z "${FASTRTPS_DEFAULT_PROFILES_FILE:-}" ]]; then
+    export FASTRTPS_DEFAULT_PROFILES_FILE="$HEXA_ROOT/src/hexa_kinematics/hexa_kinematics/fastdds_loopback.xml"
+    export ROS_AUTOMATIC_DISCOVERY_RANGE=SYSTEM_DEFAULT
+fi
 export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-73}"
 # rclpy writes one log file per process; keep them out of ~/.ros.
 export ROS_LOG_DIR="${ROS_LOG_DIR:-${TMPDIR:-/tmp}/hexa-ros-log-$(id -u)}"

@@ -8,6 +8,7 @@ setup(
     name=package_name,
     version="0.1.0",
     packages=find_packages(exclude=["test", "test.*"]),
+    package_data={package_name: ["fastdds_loopback.xml"]},
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
@@ -22,7 +23,11 @@ setup(
             "hexa_kinematics._fastkin",
             ["hexa_kinematics/_fastkin.c"],
             extra_compile_args=[
-                "-O3", "-fno-math-errno", "-fno-trapping-math", "-ffp-contract=off", "-std=c99"
+                "-O3",
+                "-fno-math-errno",
+                "-fno-trapping-math",
+                "-ffp-contract=off",
+                "-std=c99",
             ],
             optional=True,
         )

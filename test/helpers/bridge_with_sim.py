@@ -20,6 +20,7 @@ from rclpy.parameter import Parameter
 
 from hexa_hil_bridge.hil_bridge_node import HilBridgeNode
 from hexa_hil_bridge.target_sim import REALTIME_PRIORITY, TargetConfig, TargetSim
+from hexa_kinematics.dds import use_loopback
 
 
 def main() -> int:
@@ -36,6 +37,7 @@ def main() -> int:
     args = ap.parse_args()
 
     sys.setswitchinterval(0.0002)  # as the nodes' main() does
+    use_loopback()
     rclpy.init()
     signal.signal(signal.SIGTERM, lambda *_: rclpy.try_shutdown())
     target_bus = can.Bus(interface="virtual", channel=args.channel)

@@ -71,7 +71,6 @@ def session(
     env = dict(
         os.environ,
         ROS_DOMAIN_ID=str(domain_id),
-        ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
         ROS_LOG_DIR=str(tmp / "ros_log"),
     )
     procs: dict[str, subprocess.Popen] = {}

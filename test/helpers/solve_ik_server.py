@@ -12,6 +12,7 @@ import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
 from hexa_kinematics import Geometry, Pose, UnreachableError, condition_number, inverse
+from hexa_kinematics.dds import use_loopback
 from hexa_msgs_py.srv import SolveIK
 
 SERVICE = "/hexa/solve_ik"
@@ -23,6 +24,7 @@ def main() -> int:
     args = parser.parse_args()
 
     geometry = Geometry.default()
+    use_loopback()
     rclpy.init()
     node = rclpy.create_node("solve_ik_test_server")
 

@@ -122,6 +122,9 @@ class Suite:
         # thread competes for the GIL with many more threads (measured in the demo: 200 µs let
         # the feedback age reach tens of ms and the loop go unstable; 50 µs did not).
         sys.setswitchinterval(SWITCH_INTERVAL)
+        from hexa_kinematics.dds import use_loopback
+
+        use_loopback()  # DDS on this machine only (and the target's), unless HEXA_DDS=network
         if not rclpy.ok():
             # Our own SIGINT/SIGTERM handling (request_stop): rclpy's handler would invalidate
             # the context while the nodes' deadline threads still publish.

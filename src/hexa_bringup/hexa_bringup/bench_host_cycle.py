@@ -215,7 +215,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not 1.0 <= a.seconds <= 600.0:
         print("bench_host_cycle: --seconds must be in 1..600", file=sys.stderr)
         return 2
-    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    from hexa_kinematics.dds import use_loopback
+
+    use_loopback()  # DDS on this machine only
     r = run(a.seconds)
     print_result(r)
     if a.json is not None:

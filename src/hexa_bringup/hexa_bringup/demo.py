@@ -850,7 +850,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     if a.interface == "virtual" and a.target == "none":
         print("demo: TARGET=none needs a real bus (CAN_INTERFACE=socketcan)", file=sys.stderr)
         return 2
-    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    from hexa_kinematics.dds import use_loopback
+
+    use_loopback()  # DDS on this machine only, for the demo's processes too
     a.out.mkdir(parents=True, exist_ok=True)
     demo = Demo(a.out, a.interface, channel, a.target, host_cycle=not a.separate_loops)
     print(

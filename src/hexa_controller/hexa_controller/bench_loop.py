@@ -246,7 +246,9 @@ def main(argv: list[str] | None = None) -> int:
         help="executor of the run (the nodes use EventsExecutor.spin_once)",
     )
     args = ap.parse_args(argv)
-    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    from hexa_kinematics.dds import use_loopback
+
+    use_loopback()  # DDS on this machine only
     rows = []
     ok = True
     for rate in (float(r) for r in args.rates.split(",")):

@@ -147,8 +147,9 @@ def node(tmp_path_factory):  # type: ignore[no-untyped-def]
     from rclpy.parameter import Parameter
 
     from hexa_controller.controller_node import ControllerNode
+    from hexa_kinematics.dds import use_loopback
 
-    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    use_loopback()
     os.environ["ROS_LOG_DIR"] = str(tmp_path_factory.mktemp("ros_log"))
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=20 + (os.getpid() + 17) % 80)

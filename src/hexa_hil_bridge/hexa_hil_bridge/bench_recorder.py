@@ -34,7 +34,7 @@ Three parts (``--parts writer,dds,suite``; all by default):
 Every figure is repeated (``--repeats``) and reported as median [min-max], since the machine is
 shared. ``--json FILE`` writes everything. The command exits 1 when the writer misses its goal
 (on its best repeat, for JointState, CanFrame and the suite mix).
-DDS stays on this machine: ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` and ``--domain-id``
+DDS stays on this machine: the loopback profile (``hexa_kinematics.dds``) and ``--domain-id``
 (default 42).
 """
 
@@ -296,12 +296,11 @@ def bench_writer(n: int, repeats: int, tmp: Path) -> dict[str, Any]:
 
 
 def ros_env(domain_id: int, log_dir: Path) -> dict[str, str]:
-    return dict(
-        os.environ,
-        ROS_DOMAIN_ID=str(domain_id),
-        ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
-        ROS_LOG_DIR=str(log_dir),
-    )
+    from hexa_kinematics.dds import use_loopback
+
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), ROS_LOG_DIR=str(log_dir))
+    use_loopback(env)  # DDS on this machine only
+    return env
 
 
 def start(cmd: list[str], env: dict[str, str], log: Path) -> subprocess.Popen[Any]:

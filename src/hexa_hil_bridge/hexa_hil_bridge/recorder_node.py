@@ -359,7 +359,10 @@ class _Recorded:
 
 
 def main(args: list[str] | None = None) -> int:
+    from hexa_kinematics.dds import use_loopback
+
     sys.setswitchinterval(0.0002)
+    use_loopback()  # DDS on this machine only, unless HEXA_DDS=network
     rclpy.init(args=args, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
     stop = {"now": False}
 

@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
 import time
 from pathlib import Path
@@ -172,7 +171,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--rates", default="500,1000")
     ap.add_argument("--json", type=Path)
     args = ap.parse_args(argv)
-    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    from hexa_kinematics.dds import use_loopback
+
+    use_loopback()  # DDS on this machine only
     sys.setswitchinterval(REALTIME_SWITCH_INTERVAL)  # as the node's main() does
     rows = [run(float(r), args.seconds, args.calls) for r in args.rates.split(",")]
     for r in rows:

@@ -39,13 +39,16 @@ def run_node(
     and returns 2. ``start(node)`` runs once before spinning (False: exit 1); ``stop(node)`` runs
     at shutdown before the node is destroyed.
     """
+    import threading
+
     import rclpy
     from rclpy.executors import ExternalShutdownException
     from rclpy.experimental import EventsExecutor
 
-    import threading
+    from .dds import use_loopback
 
     sys.setswitchinterval(REALTIME_SWITCH_INTERVAL)
+    use_loopback()  # DDS on this machine only, unless HEXA_DDS=network
     rclpy.init(args=args, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
     stopping = threading.Event()
 
