@@ -19,4 +19,6 @@ ik_service:
     drive_velocity: 3.0        # rad/s: limit of every drive
     drive_acceleration: 40.0   # rad/s^2: limit of every drive
     hold_first_feedback: true  # until the first goal, hold the first measured pose, not home
-    plan_in_subprocess: false  # plan goals in a worker process (the all-in-one runner: true)
+    plan_in_subprocess: true   # plan goals in a worker process (not this process's GIL)
+    goal_queue_size: 16        # goals waiting to be planned; a goal finding it full: "busy"
+    max_path_poses: 20000      # poses in one path/trajectory goal, at most

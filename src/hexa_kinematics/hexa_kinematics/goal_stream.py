@@ -212,19 +212,21 @@ class GoalStream:
     def path_goal(
         self,
         now: float,
-        waypoints: Sequence[Waypoint],
+        waypoints: Sequence[Waypoint] | Callable[[], Sequence[Waypoint]],
         *,
         frame_id: str = "",
         path_stamp: float = 0.0,
         stamp: Any = None,
     ) -> list[GoalEvent]:
-        """A path goal received at ``now`` (``path_stamp``: its header stamp in s, 0 = unset)."""
+        """A path goal received at ``now`` (``path_stamp``: its header stamp in s, 0 = unset).
+        ``waypoints`` may be a (picklable) function that returns them, called where the goal is
+        planned (the worker process with PlannerPool)."""
         return self._waypoint_goal("path", now, waypoints, frame_id, path_stamp, stamp)
 
     def trajectory_goal(
         self,
         now: float,
-        waypoints: Sequence[Waypoint],
+        waypoints: Sequence[Waypoint] | Callable[[], Sequence[Waypoint]],
         *,
         frame_id: str = "",
         path_stamp: float = 0.0,
@@ -238,55 +240,39 @@ class GoalStream:
         self,
         kind: str,
         now: float,
-        waypoints: Sequence[Waypoint],
+        waypoints: Sequence[Waypoint] | Callable[[], Sequence[Waypoint]],
         frame_id: str,
         path_stamp: float,
         stamp: Any,
     ) -> list[GoalEvent]:
-        timed = kind == "trajectory"
-
         def plan() -> Trajectory:
-            check_frame(frame_id)
-            if not waypoints:
-                raise ValueError(f"the {kind} has no poses")
-            targets: list[tuple[Pose, float | None]] = []
-            for i, wp in enumerate(waypoints):
-                check_frame(wp.frame_id)
-                try:
-                    pose = Pose(wp.position, wp.orientation)
-                except ValueError as exc:
-                    raise ValueError(f"{kind} pose {i}: {exc}") from None
-                t = float(wp.stamp)
-                if t == 0.0 and timed:
-                    raise ValueError(
-                        f"trajectory pose {i}: has no time (stamp 0); every pose of a trajectory "
-                        "needs its time (use /hexa/goal_path for as-fast-as-allowed waypoints)"
-                    )
-                arrival = None if t == 0.0 else (t - path_stamp if path_stamp > 0.0 else t)
-                if arrival is not None and not (math.isfinite(arrival) and arrival >= 0.0):
-                    raise ValueError(f"{kind} pose {i}: arrival time {arrival} s is in the past")
-                targets.append((pose, arrival))
             start, angles, twist = self._start_state(now)
-            for i, (pose, _) in enumerate(targets):
-                self._check_reachable(pose, angles, f"{kind} pose {i}")
+            # Checking and planning in one call of the planner: with PlannerPool all of it (the
+            # decoding too, when ``waypoints`` is a function) runs in the worker process.
             return self.planner(
-                plan_timed_path if timed else plan_path,
-                self.geometry,
-                start,
-                targets,  # timed: every arrival is a float
-                self.limits,
-                dt=self.dt,
-                start_angles=angles,
-                start_twist=twist,
-            )
+                plan_waypoints, kind, self.geometry, self.limits, self.dt, waypoints, frame_id,
+                path_stamp, start, angles, twist,
+            )  # fmt: skip
 
         return self._handle(kind, now, stamp, plan)
+
+    def reject(self, kind: str, stamp: Any, reason: str) -> list[GoalEvent]:
+        """A goal of ``kind`` refused before planning (e.g. a full queue): its REJECTED event,
+        with an id from the same counter as every other goal."""
+        goal_id = self._next_id(kind)
+        self.counts["rejected"] += 1
+        self.last_reject = reason
+        return [GoalEvent(goal_id, stamp, GoalStatusCode.REJECTED, reason)]
+
+    def _next_id(self, kind: str) -> str:
+        with self.lock:  # goals may come from two threads (the node's callbacks and planner)
+            self.goal_counter += 1
+            return f"{kind}-{self.goal_counter}"
 
     def _handle(
         self, kind: str, now: float, stamp: Any, plan: Callable[[], Trajectory]
     ) -> list[GoalEvent]:
-        self.goal_counter += 1
-        goal_id = f"{kind}-{self.goal_counter}"
+        goal_id = self._next_id(kind)
         try:
             traj = plan()
         except Exception as exc:  # noqa: BLE001 - any bad goal is rejected, never raised
@@ -322,11 +308,7 @@ class GoalStream:
         return events
 
     def _check_reachable(self, pose: Pose, angles: tuple[float, ...], what: str) -> None:
-        """The goal pose itself first: its own error is clearer than one along the way."""
-        try:
-            inverse(self.geometry, pose, angles)
-        except KinematicsError as exc:
-            raise ValueError(f"{what} is unreachable: {exc}") from None
+        _check_reachable(self.geometry, pose, angles, what)
 
     def _start_state(self, now: float) -> tuple[Pose, tuple[float, ...], Any]:
         """Where a new motion starts: the setpoint the stream sends next, with its twist."""
@@ -337,6 +319,59 @@ class GoalStream:
             k = min(len(traj.times) - 1, max(0, int(round((now - self.t0) / traj.dt)) + 1))
             pose, twist = traj.state_at(float(traj.times[k]))
             return pose, tuple(float(v) for v in traj.angles[k]), twist
+
+
+def _check_reachable(g: Geometry, pose: Pose, angles: tuple[float, ...], what: str) -> None:
+    """The goal pose itself first: its own error is clearer than one along the way."""
+    try:
+        inverse(g, pose, angles)
+    except KinematicsError as exc:
+        raise ValueError(f"{what} is unreachable: {exc}") from None
+
+
+def plan_waypoints(
+    kind: str,
+    geometry: Geometry,
+    limits: MotionLimits,
+    dt: float,
+    waypoints: Sequence[Waypoint] | Callable[[], Sequence[Waypoint]],
+    frame_id: str,
+    path_stamp: float,
+    start: Pose,
+    angles: tuple[float, ...],
+    twist: Any,
+) -> Trajectory:
+    """Check a path (``kind`` "path") or timed path ("trajectory") goal and plan it from the
+    start state; ValueError names the pose and the rule. ``waypoints`` may be a function that
+    returns them (decoded where this runs)."""
+    timed = kind == "trajectory"
+    check_frame(frame_id)
+    if callable(waypoints):
+        waypoints = waypoints()
+    if not waypoints:
+        raise ValueError(f"the {kind} has no poses")
+    targets: list[tuple[Pose, float | None]] = []
+    for i, wp in enumerate(waypoints):
+        check_frame(wp.frame_id)
+        try:
+            pose = Pose(wp.position, wp.orientation)
+        except ValueError as exc:
+            raise ValueError(f"{kind} pose {i}: {exc}") from None
+        t = float(wp.stamp)
+        if t == 0.0 and timed:
+            raise ValueError(
+                f"trajectory pose {i}: has no time (stamp 0); every pose of a trajectory "
+                "needs its time (use /hexa/goal_path for as-fast-as-allowed waypoints)"
+            )
+        arrival = None if t == 0.0 else (t - path_stamp if path_stamp > 0.0 else t)
+        if arrival is not None and not (math.isfinite(arrival) and arrival >= 0.0):
+            raise ValueError(f"{kind} pose {i}: arrival time {arrival} s is in the past")
+        targets.append((pose, arrival))
+    for i, (pose, _) in enumerate(targets):
+        _check_reachable(geometry, pose, angles, f"{kind} pose {i}")
+    planner: Callable[..., Trajectory] = plan_timed_path if timed else plan_path
+    # timed: every arrival is a float (checked above)
+    return planner(geometry, start, targets, limits, dt=dt, start_angles=angles, start_twist=twist)
 
 
 def _call(function: Callable[..., Trajectory], *args: Any, **kwargs: Any) -> Trajectory:

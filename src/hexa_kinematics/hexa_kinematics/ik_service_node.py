@@ -25,17 +25,21 @@ first one is sent.
 
 from __future__ import annotations
 
+import functools
 import math
+import queue
 import struct
 import sys
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import fields
 from pathlib import Path as FsPath
 from typing import Any
 
 import numpy as np
 from actionlib_msgs.msg import GoalStatus
+from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Point, PoseStamped
 from geometry_msgs.msg import Pose as PoseMsg
@@ -53,11 +57,12 @@ from .deadline import run_at_rate
 from .errors import KinematicsError
 from .forward import forward, forward_all
 from .geometry import JOINT_NAMES, Geometry, default_geometry_path
-from .goal_stream import FRAME, GoalStatusCode, GoalStream, Setpoint, Waypoint
+from .goal_stream import FRAME, GoalStatusCode, GoalStream, Setpoint
 from .inverse import inverse
 from .jacobian import condition_number
 from .joint_state_cdr import JointStateDecoder, JointStateEncoder
 from .motion import MotionLimits
+from .path_cdr import PathCdrError, decode_waypoints, path_header, path_pose_count
 from .planner_pool import PlannerPool
 from .pose import Pose
 from .ros_main import run_node
@@ -84,9 +89,19 @@ PARAMETERS: dict[str, tuple[Any, str]] = {
         "does it again while idle)",
     ),
     "plan_in_subprocess": (
-        False,
+        True,
         "plan goals in a worker process (planner_pool): planning then does not share this "
-        "process's GIL with its deadline threads (the all-in-one runner turns it on)",
+        "process's GIL with the 500 Hz setpoint stream (false: in this process's goal thread)",
+    ),
+    "goal_queue_size": (
+        16,
+        "goals waiting to be planned, at most (1-1000); a goal that finds the queue full is "
+        "REJECTED at once with 'busy'",
+    ),
+    "max_path_poses": (
+        20000,
+        "poses in one path or trajectory goal, at most (1-1000000); a longer one is REJECTED "
+        "at once",
     ),
 }
 
@@ -107,10 +122,6 @@ def pose_to_msg(pose: Pose) -> PoseMsg:
     q = pose.quaternion
     m.orientation.x, m.orientation.y, m.orientation.z, m.orientation.w = (float(v) for v in q)
     return m
-
-
-def _stamp_s(stamp: Any) -> float:
-    return float(stamp.sec) + float(stamp.nanosec) * 1e-9
 
 
 _FRAME_CDR = FRAME.encode() + b"\x00"
@@ -160,7 +171,8 @@ class IkServiceNode(Node):
         self.pub_sp = self.create_publisher(JointState, "/hexa/drive_setpoints", 100)
         self._setpoint_encoder = JointStateEncoder(JOINT_NAMES)  # CDR bytes: the hot path
         self._state_decoder = JointStateDecoder(JOINT_NAMES)  # drive states: the fast path
-        self.pub_status = self.create_publisher(GoalStatus, "/hexa/goal_status", 200)
+        # History 1000: a client that reads slowly still gets every status of a goal flood.
+        self.pub_status = self.create_publisher(GoalStatus, "/hexa/goal_status", 1000)
         self.pub_pose = self.create_publisher(PoseStamped, "/hexa/platform_pose", 100)
         self.pub_markers = self.create_publisher(MarkerArray, "/hexa/markers", 2)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
@@ -170,9 +182,12 @@ class IkServiceNode(Node):
         self._hold_first = bool(self.get_parameter("hold_first_feedback").value)
         self.held_measured = 0  #: times the held pose was set from the measured drives
         # Deep queues: a burst of goals must not be dropped before it is answered.
-        self.create_subscription(PoseStamped, "/hexa/goal_pose", self._on_goal_pose, 200)
-        self.create_subscription(Path, "/hexa/goal_path", self._on_goal_path, 20)
-        self.create_subscription(Path, "/hexa/goal_trajectory", self._on_goal_trajectory, 20)
+        # Paths raw: their bytes are decoded on the goal thread (path_cdr), not here.
+        self.create_subscription(PoseStamped, "/hexa/goal_pose", self._on_goal_pose, 1000)
+        self.create_subscription(Path, "/hexa/goal_path", self._on_goal_path, 100, raw=True)
+        self.create_subscription(
+            Path, "/hexa/goal_trajectory", self._on_goal_trajectory, 100, raw=True
+        )
         # Raw: deserialized only for the states that are used (platform_pose_rate).
         if not external_loop:
             self.create_subscription(
@@ -188,6 +203,23 @@ class IkServiceNode(Node):
         if marker_rate > 0:
             self.create_timer(1.0 / marker_rate, self._markers)
         self._stop = threading.Event()
+        # Goals are planned on a thread of their own, in order, from a bounded queue: the
+        # subscriptions only take them in, so a goal is never lost in a full DDS queue while
+        # another is planned, and each one gets a status (a full queue: REJECTED "busy").
+        self.goal_queue_size = int(self.get_parameter("goal_queue_size").value)
+        if not 1 <= self.goal_queue_size <= 1000:
+            raise ConfigError(
+                f"parameter goal_queue_size = {self.goal_queue_size} must be in 1..1000"
+            )
+        self.max_path_poses = int(self.get_parameter("max_path_poses").value)
+        if not 1 <= self.max_path_poses <= 1_000_000:
+            raise ConfigError(
+                f"parameter max_path_poses = {self.max_path_poses} must be in 1..1000000"
+            )
+        self._goals: queue.Queue[Callable[[float], list[Any]]] = queue.Queue(self.goal_queue_size)
+        self.goals_busy = 0  #: goals refused because the queue was full
+        self._goal_thread = threading.Thread(target=self._plan_goals, name="ik_goals", daemon=True)
+        self._goal_thread.start()
         self._last_step: float | None = None
         self._thread: threading.Thread | None = None
         if not external_loop:
@@ -266,47 +298,77 @@ class IkServiceNode(Node):
                 )
             self.pub_status.publish(m)
 
+    def _submit(self, kind: str, stamp: Any, job: Callable[[float], list[Any]]) -> None:
+        """Queue ``job(now) -> events`` for the goal thread; a full queue rejects at once."""
+        try:
+            self._goals.put_nowait(job)
+        except queue.Full:
+            self.goals_busy += 1
+            self._publish_events(
+                self.stream.reject(
+                    kind, stamp,
+                    f"busy: {self.goal_queue_size} goals are waiting to be planned (parameter "
+                    "goal_queue_size); send this one again later",
+                )
+            )  # fmt: skip
+
+    def _plan_goals(self) -> None:
+        while not self._stop.is_set():
+            try:
+                job = self._goals.get(timeout=0.1)
+            except queue.Empty:
+                continue
+            try:
+                # now: planning starts from the setpoint the stream sends next, at this moment
+                self._publish_events(job(time.monotonic()))
+            except Exception as exc:  # noqa: BLE001 - the goal thread must never die
+                if not self._stop.is_set():
+                    self.get_logger().error(f"goal handling failed: {exc!r}")
+
     def _on_goal_pose(self, msg: PoseStamped) -> None:
         p, o = msg.pose.position, msg.pose.orientation
-        events = self.stream.pose_goal(
-            time.monotonic(),
-            (p.x, p.y, p.z),
-            (o.x, o.y, o.z, o.w),
-            frame_id=msg.header.frame_id,
-            stamp=msg.header.stamp,
-        )
-        self._publish_events(events)
+        position, orientation = (p.x, p.y, p.z), (o.x, o.y, o.z, o.w)
+        frame_id, stamp = msg.header.frame_id, msg.header.stamp
+        self._submit(
+            "pose", stamp,
+            lambda now: self.stream.pose_goal(
+                now, position, orientation, frame_id=frame_id, stamp=stamp
+            ),
+        )  # fmt: skip
 
-    def _on_goal_path(self, msg: Path) -> None:
-        self._path_goal(msg, self.stream.path_goal)
+    def _on_goal_path(self, data: bytes) -> None:
+        self._path_goal("path", data, self.stream.path_goal)
 
-    def _on_goal_trajectory(self, msg: Path) -> None:
-        self._path_goal(msg, self.stream.trajectory_goal)
+    def _on_goal_trajectory(self, data: bytes) -> None:
+        self._path_goal("trajectory", data, self.stream.trajectory_goal)
 
-    def _path_goal(self, msg: Path, submit: Any) -> None:
-        now = time.monotonic()
-        waypoints = [
-            Waypoint(
-                (ps.pose.position.x, ps.pose.position.y, ps.pose.position.z),
-                (
-                    ps.pose.orientation.x,
-                    ps.pose.orientation.y,
-                    ps.pose.orientation.z,
-                    ps.pose.orientation.w,
-                ),
-                _stamp_s(ps.header.stamp),
-                ps.header.frame_id,
-            )
-            for ps in msg.poses
-        ]
-        events = submit(
-            now,
-            waypoints,
-            frame_id=msg.header.frame_id,
-            path_stamp=_stamp_s(msg.header.stamp),
-            stamp=msg.header.stamp,
-        )
-        self._publish_events(events)
+    def _path_goal(self, kind: str, data: bytes, plan: Any) -> None:
+        """A Path goal as its CDR bytes: counted here, decoded and planned on the goal thread
+        (rclpy's deserialization took 0.5 s for 10,000 poses, here with the GIL held)."""
+        try:
+            (sec, nanosec, frame_id), n = path_header(data), path_pose_count(data)
+        except PathCdrError as exc:
+            self._publish_events(self.stream.reject(kind, None, f"the {kind} is unreadable: {exc}"))
+            return
+        stamp = Time(sec=sec, nanosec=nanosec)
+        if n > self.max_path_poses:
+            self._publish_events(
+                self.stream.reject(
+                    kind, stamp,
+                    f"the {kind} has {n} poses; at most {self.max_path_poses} are allowed "
+                    "(parameter max_path_poses)",
+                )
+            )  # fmt: skip
+            return
+
+        def job(now: float) -> list[Any]:
+            # decoded, checked and planned where the planner runs (a worker process)
+            return plan(
+                now, functools.partial(decode_waypoints, data), frame_id=frame_id,
+                path_stamp=sec + nanosec * 1e-9, stamp=stamp,
+            )  # fmt: skip
+
+        self._submit(kind, stamp, job)
 
     # ------------------------------------------------------------------ services
     def _srv_ik(self, req: SolveIK.Request, res: SolveIK.Response) -> SolveIK.Response:
@@ -442,6 +504,8 @@ class IkServiceNode(Node):
             "goals_rejected": self.counts["rejected"],
             "goals_reached": self.counts["reached"],
             "goals_preempted": self.counts["preempted"],
+            "goals_waiting": self._goals.qsize(),
+            "goals_busy": self.goals_busy,
             "held_measured": self.held_measured,
             "last_rejection": self.stream.last_reject,
             "fk_failures": self.fk_failures,
@@ -458,6 +522,7 @@ class IkServiceNode(Node):
         self._stop.set()
         if self._thread is not None:
             self._thread.join(timeout=2.0)
+        self._goal_thread.join(timeout=5.0)  # a goal being planned ends first
         if self.planner_pool is not None:
             self.planner_pool.close()
 
