@@ -75,7 +75,7 @@ class BridgeConfig:
     malformed_limit: int = 20  #: malformed frames within one second -> MALFORMED_BURST
     max_effort: float = 30.0  #: N·m; a larger commanded effort is rejected (not clamped)
     #: rad/s; a position step between two feedback frames faster than this is implausible (a
-    #: corrupted frame: target frames carry no CRC) and counts as malformed
+    #: corrupted frame: target frames carry no CRC): dropped, and counted as malformed
     max_drive_speed: float = 50.0
 
     def __post_init__(self) -> None:
@@ -103,7 +103,7 @@ class Stats:
     rx_malformed: int = 0  #: decode failed (unknown id, length, CRC, range)
     rx_host_ids: int = 0  #: frames on host ids seen on the bus (another host? a loop-back?)
     rx_counter_errors: int = 0  #: target frames with a repeated or jumping counter
-    rx_implausible: int = 0  #: feedback whose position jumped faster than max_drive_speed
+    rx_implausible: int = 0  #: feedback dropped: its position jumped faster than max_drive_speed
     rx_error_frames: int = 0
     commands_rejected: int = 0  #: malformed effort commands refused by set_command
     cycles: int = 0
@@ -191,6 +191,20 @@ class BridgeCore:
         if mode == p.Mode.ENABLE and self.faults:
             raise BridgeError(f"cannot enable with bridge faults {self.faults!r}; reset first")
         self._set_mode(mode)
+
+    def resync_positions(self) -> None:
+        """Rebuild the multi-turn positions from the next feedback frames' wire values (24-bit
+        counts: exact while each drive is within ±8 turns of zero; the wire holds no more).
+        Puts right a multi-turn count that a corrupted frame moved. Raises BridgeError while
+        commanding (the positions would change under the controller)."""
+        if self.active and self._mode != p.Mode.DISABLE:
+            raise BridgeError("resync the positions only while disabled")
+        link = self._link
+        for unwrap in link.unwrap:
+            unwrap.reset()
+        link.positions[:] = [math.nan] * 6
+        link.last_fb_time[:] = [None] * 6
+        link.fresh.clear()
 
     def reset(self) -> None:
         """Explicit fault reset: clear the bridge's latched faults and send FAULT_RESET once."""
@@ -291,16 +305,21 @@ class BridgeCore:
         """One accepted feedback frame of axis ``a``; the drive state when the set is complete."""
         st = self.stats
         link = self._link
-        st.rx_feedback += 1
-        before = link.positions[a]
+        unwrap = link.unwrap[a]
         last_t = link.last_fb_time[a]
-        counts = link.unwrap[a].update(position_counts)
+        counts = unwrap.peek(position_counts)
         q = p.counts_to_rad(counts)
         if last_t is not None:
             cfg = self.config
-            if abs(q - before) > cfg.max_drive_speed * max(stamp - last_t, 2.0 / cfg.cycle_hz):
+            allowed = cfg.max_drive_speed * max(stamp - last_t, 2.0 / cfg.cycle_hz)
+            if abs(q - link.positions[a]) > allowed:
+                # Dropped, not taken: it never reaches the multi-turn count, the positions or a
+                # drive state (the allowed step grows with the time since the last good frame).
                 st.rx_implausible += 1
                 self._malformed(stamp, "implausible position step")
+                return None
+        unwrap.update(position_counts)
+        st.rx_feedback += 1
         link.last_fb_time[a] = stamp
         link.positions[a] = q
         link.velocities[a] = velocity

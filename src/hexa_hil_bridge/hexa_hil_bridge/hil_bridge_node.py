@@ -184,6 +184,12 @@ class HilBridgeNode(LifecycleNode):
                 self.destroy_service,
             ),
             (
+                self.create_service(
+                    Trigger, "/hexa/hil_bridge/resync_positions", self._srv_resync_positions
+                ),
+                self.destroy_service,
+            ),
+            (
                 self.create_timer(float(param["diagnostics_period"]), self._publish_diagnostics),
                 self.destroy_timer,
             ),
@@ -379,6 +385,23 @@ class HilBridgeNode(LifecycleNode):
         with self._lock:
             core.reset()
         res.success, res.message = True, "bridge faults cleared; FAULT_RESET sent to the target"
+        return res
+
+    def _srv_resync_positions(
+        self, req: Trigger.Request, res: Trigger.Response
+    ) -> Trigger.Response:
+        core = self.core
+        if core is None:
+            res.success, res.message = False, "the bridge is not configured"
+            return res
+        try:
+            with self._lock:
+                core.resync_positions()
+        except BridgeError as exc:
+            res.success, res.message = False, str(exc)
+            return res
+        res.success = True
+        res.message = "positions re-read from the next feedback (exact within ±8 turns of zero)"
         return res
 
     def _publish_diagnostics(self) -> None:

@@ -419,6 +419,15 @@ class PositionUnwrapper:
         self._last_wire = wire
         return self._counts
 
+    def peek(self, wire_counts: int) -> int:
+        """What :meth:`update` would return for this wire value, without taking it (so that a
+        frame found implausible never moves the multi-turn count)."""
+        wire = ((wire_counts + 0x800000) & 0xFFFFFF) - 0x800000
+        last = self._last_wire
+        if last is None:
+            return wire if self._initial is None else self._initial + wrap24(wire - self._initial)
+        return self._counts + ((wire - last + 0x800000) & 0xFFFFFF) - 0x800000
+
     def reset(self) -> None:
         """Forget the history: the next update starts as after construction."""
         self._last_wire = None

@@ -109,11 +109,14 @@ def test_malformed_commands_are_rejected_and_change_nothing(core: BridgeCore, ba
     assert isinstance(cmd, p.Command) and cmd.efforts == pytest.approx((0.1,) * 3, abs=5e-4)
 
 
-def test_feedback_sets_and_unwrapping(core: BridgeCore) -> None:
-    # Axis 0 turns forward through many 24-bit wraps; the state stays continuous.
-    step = 3_000_000  # counts per cycle (< 2^23)
+def test_feedback_sets_and_unwrapping() -> None:
+    # Axis 0 turns forward through several 24-bit wraps (16 turns each) at 1000 rad/s, the
+    # fastest plausible speed configurable; the state stays continuous.
+    core = BridgeCore(BridgeConfig(max_drive_speed=1000.0))
+    core.activate()
+    step = 330_000  # counts per cycle: 1.98 rad in 2 ms
     prev = None
-    for k in range(40):
+    for k in range(250):
         counts = [k * step, 0, 0, 0, 0, -k * step]
         states = [core.on_frame(a, d, k * DT) for a, d in feedback_frames(k % 16, counts)]
         assert all(s is None for s in states[:5])
@@ -124,7 +127,7 @@ def test_feedback_sets_and_unwrapping(core: BridgeCore) -> None:
         if prev is not None:
             assert s.stamp > prev
         prev = s.stamp
-    assert core.stats.states_published == 40
+    assert core.stats.states_published == 250 and core.stats.rx_implausible == 0
 
 
 def test_repeated_target_frames_are_ignored(core: BridgeCore) -> None:
@@ -248,3 +251,56 @@ def test_bus_load_counts_worst_case_bits(core: BridgeCore) -> None:
     for arb, data in feedback_frames(0, [0] * 6):
         core.on_frame(arb, data, 0.0)
     assert core.stats.rx_bits == 6 * 115
+
+
+def test_an_implausible_frame_never_reaches_the_multi_turn_count(core: BridgeCore) -> None:
+    """Issue 14 (1): a forged feedback frame (a 954 rad jump) is dropped and counted; the
+    genuine frames after it read the true positions, not positions shifted by whole turns."""
+    true = [1000, -2000, 3000, 0, 5, 70_000]
+    for k in range(5):
+        for a, d in feedback_frames(k, true):
+            core.on_frame(a, d, k * DT)
+    assert core.last_state is not None
+    # two forged sets, 6 and then 12 turns (wire: -4) away: each step below half the wire
+    # range, so an unwrapper that took them would be 16 turns off afterwards
+    before = core.stats.rx_implausible
+    for k, off in ((5, 0x600000), (6, 0xC00000)):
+        forged = [c + off for c in true]
+        states = [core.on_frame(a, d, k * DT) for a, d in feedback_frames(k, forged)]
+        assert states == [None] * 6
+    assert core.stats.rx_implausible == before + 12
+    for k in range(7, 10):
+        s = [core.on_frame(a, d, k * DT) for a, d in feedback_frames(k, true)][-1]
+    assert s is not None and s.positions == pytest.approx([p.counts_to_rad(c) for c in true])
+
+
+def test_a_resync_rebuilds_a_moved_multi_turn_count(core: BridgeCore) -> None:
+    """Forged frames that each look plausible can walk a count away (only a CRC stops those);
+    resync_positions re-reads the positions from the wire values: exact within ±8 turns."""
+    true = [123_456, 0, -400_000, 0, 0, 1_000_000]
+    t = 0.0
+    for k in range(3):
+        for a, d in feedback_frames(k, true):
+            core.on_frame(a, d, t)
+        t += DT
+    walked = list(true)
+    for k in range(3, 3 + 1024):  # 2^14 counts a step (49 rad/s), 2^24 in all: 16 turns up
+        walked[0] += 1 << 14
+        for a, d in feedback_frames(k % 16, walked):
+            core.on_frame(a, d, t)
+        t += DT
+    k = 3 + 1024
+    for _ in range(3):  # genuine frames again: the same wire values, 16 turns off
+        s = [core.on_frame(a, d, t) for a, d in feedback_frames(k % 16, true)][-1]
+        k, t = k + 1, t + DT
+    assert s is not None
+    assert s.positions[0] == pytest.approx(p.counts_to_rad(true[0] + (1 << 24)))
+    core.request_mode(p.Mode.ENABLE)
+    with pytest.raises(BridgeError, match="only while disabled"):
+        core.resync_positions()
+    core.request_mode(p.Mode.DISABLE)
+    core.resync_positions()
+    for _ in range(2):
+        s = [core.on_frame(a, d, t) for a, d in feedback_frames(k % 16, true)][-1]
+        k, t = k + 1, t + DT
+    assert s is not None and s.positions == pytest.approx([p.counts_to_rad(c) for c in true])

@@ -257,7 +257,7 @@ def test_the_feedback_fast_path_of_on_frame_equals_the_decode_path(seed: int) ->
         assert a == b == c, i
     assert vars(fast.stats) == vars(fast2.stats) == vars(general.stats)
     assert fast.faults == general.faults and fast.fault_reasons == general.fault_reasons
-    assert fast.stats.rx_feedback > 1000 and fast.stats.rx_malformed > 0
+    assert fast.stats.rx_feedback + fast.stats.rx_implausible > 1000 and fast.stats.rx_malformed > 0
     assert fast.stats.rx_counter_errors > 0 and fast.stats.states_published > 10
 
 
