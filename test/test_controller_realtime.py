@@ -166,3 +166,28 @@ def test_hold_then_follow_a_ramp(rig: Rig) -> None:
         rig.ex.spin_once(timeout_sec=0.01)
     assert rig.commands and all(e == 0.0 for c in rig.commands for e in c.effort)
     assert rig.diag["hexa/controller"]["nonzero_while_disabled"] == "0"
+
+
+def test_a_refused_enable_leaves_the_target_disabled(rig: Rig) -> None:
+    """Issue 13: the controller accepts the enable request ("enabling"), then refuses it (the
+    setpoint is 0.3 rad from the position); the bridge it had started to enable must follow,
+    so the target does not stay ENABLED (brake released, zero torque) under it."""
+    rig.wait(lambda: rig.pub.get_subscription_count() >= 1, "the controller subscribed")
+    rig.wait(
+        lambda: rig.diag.get("hexa/controller", {}).get("state") == "DISABLED", "DISABLED first"
+    )
+    q0 = list(rig.states[-1].position)
+    far = [q + 0.3 for q in q0]
+    for _ in range(20):
+        rig.publish_setpoint(far, [0.0] * 6)
+        rig.spin(0.01)
+    res = rig.call(SetBool, "/hexa/controller/enable", SetBool.Request(data=True))
+    assert res.success, res.message  # accepted as a request: ENABLING
+    end = time.monotonic() + 3.0
+    while time.monotonic() < end:
+        rig.publish_setpoint(far, [0.0] * 6)
+        rig.spin(0.01)
+    assert rig.diag["hexa/controller"]["state"] != "ENABLED", rig.diag["hexa/controller"]
+    bridge = rig.diag["hexa/hil_bridge"]
+    assert bridge.get("target_state") != "ENABLED", bridge
+    assert bridge.get("mode_request") != "ENABLE", bridge

@@ -207,6 +207,8 @@ class ControllerNode(Node):
         self._cli_estop = self.create_client(Trigger, "/hexa/hil_bridge/estop")
         self._cli_reset = self.create_client(Trigger, "/hexa/hil_bridge/reset")
         self.create_timer(float(self.get_parameter("diagnostics_period").value), self._diagnostics)
+        self._bridge_enabled = False  #: this controller enabled the bridge and has not undone it
+        self.create_timer(0.02, self._follow_bridge)
         self._stop = threading.Event()
         self._last_step: float | None = None  #: monotonic start of the previous cycle
         self._thread: threading.Thread | None = None
@@ -362,19 +364,42 @@ class ControllerNode(Node):
         res.success, res.message = ok, message
         if ok and req.data:
             # Bridge: acknowledge a target reboot / old faults, then enable the target.
-            self._call_bridge(
-                self._cli_reset,
-                Trigger.Request(),
-                then=lambda: self._call_bridge(self._cli_enable, SetBool.Request(data=True)),
-            )
+            self._call_bridge(self._cli_reset, Trigger.Request(), then=self._enable_bridge)
         elif not req.data:
+            self._bridge_enabled = False
             self._call_bridge(self._cli_enable, SetBool.Request(data=False))
         return res
+
+    def _active(self) -> bool:
+        with self.lock:
+            return self.core.state in (ControllerState.ENABLING, ControllerState.ENABLED)
+
+    def _enable_bridge(self) -> None:
+        """After the bridge's reset: enable it only if this controller still is enabling (its
+        enable may have been refused meanwhile, e.g. the setpoint far from the position)."""
+        if self._active():
+            self._bridge_enabled = True
+            self._call_bridge(self._cli_enable, SetBool.Request(data=True))
+
+    def _follow_bridge(self) -> None:
+        """Executor timer: when the controller leaves ENABLING/ENABLED by itself (enable refused,
+        a fault, an e-stop), the bridge it enabled follows, so the target never stays ENABLED
+        (brake released, zero torque) under a controller that does not command it."""
+        if not self._bridge_enabled or self._active():
+            return
+        self._bridge_enabled = False
+        with self.lock:
+            estop = self.core.state == ControllerState.ESTOP
+        if estop:
+            self._call_bridge(self._cli_estop, Trigger.Request())
+        else:
+            self._call_bridge(self._cli_enable, SetBool.Request(data=False))
 
     def _srv_estop(self, req: Trigger.Request, res: Trigger.Response) -> Trigger.Response:
         with self.lock:
             res.success, res.message = self.core.estop()
         self._request("estop")
+        self._bridge_enabled = False
         self._call_bridge(self._cli_estop, Trigger.Request())
         return res
 
