@@ -272,14 +272,10 @@ class Demo:
             # FK for /hexa/platform_pose at 50 Hz, not at every drive state (500 Hz): in one
             # interpreter every callback is time the deadline threads wait for the GIL.
             "ik_service": {**DEMO_IK_OVERRIDES, "platform_pose_rate": 50.0},
-            # Stale feedback: older than 20 ms for 15 cycles, so 50 ms in all, as the bridge's
-            # silent_cycles below (node defaults: 10 ms, 5 cycles): margin for a whole-VM pause
-            # of a shared 2-core machine (one CI run saw ~30 ms). A real board keeps the defaults.
-            "controller": {
-                "diagnostics_period": 0.25,
-                "feedback_max_age": 0.02,
-                "feedback_stale_cycles": 15,
-            },
+            # Stale feedback: the node defaults (older than 20 ms for 15 cycles, so 50 ms in all,
+            # as the bridge's silent_cycles below): margin for a whole-VM pause of a shared
+            # 2-core machine (one CI run saw ~30 ms).
+            "controller": {"diagnostics_period": 0.25},
             "hil_bridge": {
                 "record": self.tap_in_process,
                 "record_path": str(self.bag_dir),

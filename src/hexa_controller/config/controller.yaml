@@ -32,8 +32,8 @@ controller:
     enable_max_following_error: 0.01  # rad: |setpoint − position| allowed on every axis to enable
     max_following_error: 0.2   # rad: a larger |setpoint − position| while enabled is a FAULT
     max_setpoint_step: 0.15    # rad: a larger setpoint change in one cycle is a FAULT
-    feedback_max_age: 0.010    # s: drive states older than this are stale (DDS hops jitter by ms)
-    feedback_stale_cycles: 5   # consecutive cycles of stale feedback while enabled: FAULT
+    feedback_max_age: 0.020    # s: drive states older than this are stale (DDS hops jitter by ms)
+    feedback_stale_cycles: 15  # consecutive cycles of stale feedback while enabled: FAULT
     setpoint_max_age: 0.05     # s: older setpoints are dropped: hold the last setpoint, v = a = 0
     enable_timeout: 0.5        # s: ENABLING without fresh feedback for this long gives up
     latency_compensation: false # predict feedback and setpoint forward by their age (q + v·age)

@@ -97,8 +97,10 @@ class ControllerConfig:
     enable_max_following_error: float = 0.01  #: rad, |setpoint - position| allowed to enable
     max_following_error: float = 0.2  #: rad, beyond it while enabled: FAULT
     max_setpoint_step: float = 0.15  #: rad, setpoint change per cycle beyond it: FAULT
-    feedback_max_age: float = 0.010  #: s, older feedback is stale (5 cycles: DDS hops jitter)
-    feedback_stale_cycles: int = 5  #: consecutive stale cycles while enabled: FAULT
+    #: s, older feedback is stale (10 cycles: an outside node publishing from Python at 400 Hz
+    #: had gaps of 4 ms at p99; the 10 ms of before faulted it at once)
+    feedback_max_age: float = 0.020
+    feedback_stale_cycles: int = 15  #: consecutive stale cycles while enabled: FAULT (50 ms)
     setpoint_max_age: float = 0.05  #: s, older setpoints: hold the last setpoint, v = a = 0
     enable_timeout: float = 0.5  #: s, ENABLING gives up (DISABLED) without fresh feedback
     #: Predict the measured positions and the setpoint forward by their ages with their

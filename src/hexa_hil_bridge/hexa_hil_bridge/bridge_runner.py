@@ -88,7 +88,7 @@ class BridgeRunner:
         self.handler_errors = 0
         #: complete feedback sets not handed to ``on_state`` because their frame was already more
         #: than ``late_state_cycles`` cycles old when its turn came (newer ones are queued behind).
-        #: 5 cycles = the controller's default feedback_max_age: such a set is stale on arrival.
+        #: 5 cycles: a set this old is of no use to a 500 Hz loop any more.
         #: (2 cycles, tried first, dropped 15 % of the sets in a loaded demo and so made the
         #: controller's feedback stale by itself.)
         self.late_states_skipped = 0
