@@ -147,7 +147,7 @@ HK_INLINE double atan_small(double u)
     return u + u * z * p;
 }
 
-/* atan2(y, x) within about 1 ulp, without branches or calls, so that a loop over it vectorises.
+/* atan2(y, x) within a few ulps, without branches or calls, so that a loop over it vectorises.
  * inverse() and inverse_batch() both use it: they agree bit for bit. x = y = 0 gives NaN (the
  * IK never asks: its rows have x^2 + y^2 >= 1e-24). */
 HK_INLINE double hk_atan2(double y, double x)
@@ -163,7 +163,7 @@ HK_INLINE double hk_atan2(double y, double x)
     double a = atan_small(u) + (far ? PI_6 : 0.0);
     a = steep ? PI_2 - a : a;
     a = x < 0.0 ? PI_ - a : a;
-    return y < 0.0 ? -a : a;
+    return copysign(a, y); /* the sign of y, -0.0 included, as libm's atan2 */
 }
 
 /* The six angles of one pose, before unwrapping (in (-pi, pi]), for a unit quaternion; 1 if the
@@ -322,6 +322,7 @@ static void ik_block(const double *restrict k, const double *restrict P,
                     (long)(fabs(nrm - 1.0) <= 1e-2);
         long turn = 0;
         good &= ik_raw(k, px[j], py[j], pz[j], x / nrm, y / nrm, z / nrm, w / nrm, a);
+        const long before_angles = good; /* input and IK checks: only such a row may go scalar */
         for (int c = 0; c < 6; c++) { /* ik_finish's unwrapping */
             const double dq = rf[c][j] - a[c];
             const double moved = a[c] + TAU * nearbyint(dq / TAU);
@@ -341,7 +342,7 @@ static void ik_block(const double *restrict k, const double *restrict P,
         for (int c = 0; c < 6; c++) {
             good &= (long)(a[c] >= k[K_LIM0 + 2 * c]) & (long)(a[c] <= k[K_LIM0 + 2 * c + 1]);
         }
-        ok[j] = turn ? -1 : good;
+        ok[j] = (turn & before_angles) ? -1 : good;
         for (int c = 0; c < 6; c++) {
             o[c][j] = good ? a[c] : NAN;
         }
@@ -556,7 +557,7 @@ static PyObject *fk_forward(PyObject *self, PyObject *const *args, Py_ssize_t na
         double d3 = (f[0] * A[1] * B[2] - A[0] * A[1] * f[2] - B[0] * B[2] * f[1]) / det;
         double big = fmax(fabs(d1), fmax(fabs(d2), fabs(d3)));
         /* forward.STEP_TOLERANCE, or the rounding floor (forward.NOISE_FLOOR_STEP) */
-        if (big < 1e-12 || (big < 1e-6 && big > 0.5 * prev)) {
+        if (big < 1e-12 || (big < 1e-9 && big > 0.5 * prev)) {
             const double d[3] = {d1, d2, d3};
             for (int i = 0; i < 3; i++) {
                 for (int c = 0; c < 3; c++) {

@@ -29,8 +29,9 @@ from .pose import Pose, quaternion_from_matrix
 #: an error of order the step squared, far below double precision.
 STEP_TOLERANCE = 1e-12
 #: Below this step (rad) Newton also stops when a step no longer halves the previous one: it
-#: has reached the rounding floor of the equations (steps of ~1e-15 that do not shrink).
-NOISE_FLOOR_STEP = 1e-6
+#: has reached the rounding floor of the equations (steps of ~1e-15 that do not shrink). Small,
+#: so that slow (linear) convergence near a singular pose is not taken for the floor.
+NOISE_FLOOR_STEP = 1e-9
 
 Pair = tuple[float, float, float, float, float]  # Nx, Ny, ex, ey, r
 

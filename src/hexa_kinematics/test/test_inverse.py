@@ -290,3 +290,19 @@ def test_batch_equals_per_pose_with_references(geometry: hk.Geometry) -> None:
                 assert np.array_equal(s, q[k]), k
             else:
                 assert np.abs(s - q[k]).max() < 1e-12, k
+
+
+def test_batch_rejects_a_bad_norm_whatever_the_reference(geometry: hk.Geometry) -> None:
+    """A quaternion norm beyond 1e-2 from 1 is invalid, also for rows whose reference makes
+    their angles two turns apart (those take the scalar path in the C batch)."""
+    h = geometry.home_height
+    n = 200
+    P = np.tile([0.0, 0.0, h], (n, 1))
+    Q = np.tile([0.0, 0.0, 0.0, 1.5], (n, 1))
+    Q[::2] = [0.0, 0.0, 0.0, 1e-300]
+    refs = np.array(geometry.home_angles) + np.linspace(-20.0, 20.0, n * 6).reshape(n, 6)
+    for ref in (None, refs):
+        q, ok = hk.inverse_batch(geometry, P, Q, ref)
+        assert not ok.any() and np.isnan(q).all()
+    good = np.tile([0.0, 0.0, 0.0, 1.0], (n, 1))
+    assert hk.inverse_batch(geometry, P, good, refs)[1].all()  # the same rows, a unit norm
