@@ -188,6 +188,8 @@ def test_a_refused_enable_leaves_the_target_disabled(rig: Rig) -> None:
         rig.publish_setpoint(far, [0.0] * 6)
         rig.spin(0.01)
     assert rig.diag["hexa/controller"]["state"] != "ENABLED", rig.diag["hexa/controller"]
+    rig.diag.pop("hexa/hil_bridge", None)  # a fresh report (diagnostics every 0.2 s)
+    rig.wait(lambda: "hexa/hil_bridge" in rig.diag, "the bridge's diagnostics")
     bridge = rig.diag["hexa/hil_bridge"]
-    assert bridge.get("target_state") != "ENABLED", bridge
-    assert bridge.get("mode_request") != "ENABLE", bridge
+    assert bridge["target_state"] in ("IDLE", "FAULT", "ESTOP"), bridge
+    assert bridge["mode_request"] != "ENABLE", bridge

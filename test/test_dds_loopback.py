@@ -18,7 +18,7 @@ from procs import stop
 
 from hexa_kinematics.dds import PROFILE, use_loopback
 
-DOMAIN_ID = 20 + (os.getpid() + 89) % 80
+DOMAIN_ID = 7  # no other test uses it (they take 20..99): no foreign participant can join
 
 
 def bound_addresses(pid: int) -> list[tuple[str, str, int]]:
@@ -87,6 +87,11 @@ def test_use_loopback_rules() -> None:
     assert net == {"HEXA_DDS": "network", "ROS_AUTOMATIC_DISCOVERY_RANGE": "SUBNET"}
     assert not use_loopback(own := {"FASTRTPS_DEFAULT_PROFILES_FILE": "/etc/mine.xml"})
     assert own == {"FASTRTPS_DEFAULT_PROFILES_FILE": "/etc/mine.xml"}
+    copy = {"FASTRTPS_DEFAULT_PROFILES_FILE": "/elsewhere/fastdds_loopback.xml",
+            "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}  # fmt: skip
+    assert use_loopback(copy) and copy["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "SYSTEM_DEFAULT"
+    cyclone = {"RMW_IMPLEMENTATION": "rmw_cyclonedds_cpp"}
+    assert not use_loopback(cyclone) and cyclone["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST"
     off = {"ROS_AUTOMATIC_DISCOVERY_RANGE": "OFF"}
     assert use_loopback(off) and off["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "OFF"
     with pytest.raises(ValueError, match="HEXA_DDS must be 'loopback' or 'network'"):

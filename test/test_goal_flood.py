@@ -1,5 +1,6 @@
 """Issue 14 (2): a flood of goals, bad and good, short and 10,000 poses long: every goal gets a
-status (planned, rejected, or "busy" at once), and ik_service keeps streaming."""
+status (planned, rejected, or "busy" at once), and ik_service stays up and plans a goal after
+it. Its stream timing is printed, not asserted (that is machine speed: docs/performance.md)."""
 
 from __future__ import annotations
 

@@ -47,7 +47,7 @@ fi
 # (hexa_kinematics/dds.py); here it reaches the user's own nodes in this shell too.
 if [[ "${HEXA_DDS:-loopback}" != network && -z "${FASTRTPS_DEFAULT_PROFILES_FILE:-}" ]]; then
     export FASTRTPS_DEFAULT_PROFILES_FILE="$HEXA_ROOT/src/hexa_kinematics/hexa_kinematics/fastdds_loopback.xml"
-    export ROS_AUTOMATIC_DISCOVERY_RANGE=SYSTEM_DEFAULT
+    [[ "${ROS_AUTOMATIC_DISCOVERY_RANGE:-}" == OFF ]] || export ROS_AUTOMATIC_DISCOVERY_RANGE=SYSTEM_DEFAULT
 fi
 export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-73}"
 # rclpy writes one log file per process; keep them out of ~/.ros.

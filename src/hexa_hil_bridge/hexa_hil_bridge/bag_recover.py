@@ -29,7 +29,7 @@ from pathlib import Path
 from typing import Any
 
 import yaml
-from mcap.records import Channel, Chunk, Footer, Header, Message, Metadata, Schema
+from mcap.records import Attachment, Channel, Chunk, Footer, Header, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader, breakup_chunk
 from mcap.writer import CompressionType, Writer
 
@@ -83,10 +83,11 @@ def is_unfinished(path: str | Path) -> bool:
 
 
 def _held(stream: Any) -> bool:
-    """True if a live writer holds the file (its exclusive flock)."""
+    """True if a live writer holds the file (its exclusive flock), or if that cannot be known
+    (no flock on this file system): then the file is left alone too."""
     try:
         fcntl.flock(stream.fileno(), fcntl.LOCK_SH | fcntl.LOCK_NB)
-    except BlockingIOError:
+    except OSError:
         return True
     return False
 
@@ -111,6 +112,8 @@ def recover(path: str | Path, out: str | Path | None = None) -> RecoveryReport:
         inp.seek(0)
         if _held(inp):
             raise RecoverError(f"{src} is being written by a live recorder: left alone")
+        if not is_unfinished(src):  # finished meanwhile (checked again under the lock)
+            raise RecoverError(f"{src} is complete: nothing to recover")
         size = os.fstat(inp.fileno()).st_size
         try:
             outf = open(tmp, "xb")  # noqa: SIM115 (closed below)
@@ -118,7 +121,7 @@ def recover(path: str | Path, out: str | Path | None = None) -> RecoveryReport:
             raise RecoverError(f"cannot write {tmp}: {exc}") from exc
         try:
             with outf:
-                _copy(inp, outf, size, report)
+                _copy(inp, outf, size, report, dst.name)
                 outf.flush()
                 os.fsync(outf.fileno())
             os.replace(tmp, dst)
@@ -129,7 +132,7 @@ def recover(path: str | Path, out: str | Path | None = None) -> RecoveryReport:
     return report
 
 
-def _copy(inp: Any, outf: Any, size: int, report: RecoveryReport) -> None:
+def _copy(inp: Any, outf: Any, size: int, report: RecoveryReport, name: str) -> None:
     writer: Writer | None = None
     schema_ids: dict[int, int] = {}  # old id -> new id
     schemas: dict[int, Schema] = {}
@@ -172,6 +175,8 @@ def _copy(inp: Any, outf: Any, size: int, report: RecoveryReport) -> None:
                 counts[rec.channel_id] += 1
                 first_ns = rec.log_time if not first_ns else min(first_ns, rec.log_time)
                 last_ns = max(last_ns, rec.log_time)
+        elif isinstance(rec, Attachment):
+            writer.add_attachment(rec.create_time, rec.log_time, rec.name, rec.media_type, rec.data)
         elif isinstance(rec, Metadata) and rec.name != "rosbag2":
             writer.add_metadata(rec.name, dict(rec.metadata))
             if rec.name == "hexa":
@@ -209,25 +214,26 @@ def _copy(inp: Any, outf: Any, size: int, report: RecoveryReport) -> None:
         {
             "serialization_format": "cdr",
             "serialized_metadata": rosbag2_metadata_yaml(
-                report.path.name, topics, first_ns, last_ns, custom_data
+                name, topics, first_ns, last_ns, custom_data
             ),
         },
     )
     writer.finish()
 
 
-def recover_unfinished(directory: str | Path) -> list[RecoveryReport]:
-    """:func:`recover` in place every unfinished ``*.mcap`` in ``directory`` that no live writer
-    holds; one report per file recovered (a file that cannot be is left as it was)."""
+def recover_unfinished(directory: str | Path, pattern: str = "*.mcap") -> list[RecoveryReport]:
+    """:func:`recover` in place every unfinished file matching ``pattern`` in ``directory``
+    that no live writer holds; one report per file recovered (a file that cannot be is left as
+    it was)."""
     d = Path(directory)
     if not d.is_dir():
         return []
     reports = []
-    for f in sorted(d.glob("*.mcap")):
+    for f in sorted(d.glob(pattern)):
         if f.is_file() and is_unfinished(f):
             try:
                 reports.append(recover(f))
-            except RecoverError:
+            except (RecoverError, OSError):
                 continue  # held by a live writer, or unreadable: not ours to change
     return reports
 

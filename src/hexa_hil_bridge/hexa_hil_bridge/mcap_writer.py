@@ -28,6 +28,7 @@ control loop, keeps running.
 
 from __future__ import annotations
 
+import errno
 import fcntl
 import os
 import re
@@ -268,7 +269,11 @@ def _create_locked(path: Path) -> IO[bytes]:
     tmp = path.with_name(f".{path.name}.{os.getpid()}.new")
     stream = open(tmp, "xb")  # noqa: SIM115 (the writer owns it)
     try:
-        fcntl.flock(stream.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        try:
+            fcntl.flock(stream.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError as exc:
+            if exc.errno not in (errno.ENOLCK, errno.EOPNOTSUPP, errno.ENOSYS):
+                raise  # a file system without flock: record all the same, unlocked
         os.link(tmp, path)
     except BaseException:
         stream.close()
@@ -510,20 +515,25 @@ class McapBagWriter:
             ) from exc
         if not self.files:
             self._first_open()
-        path = self._path(self._index)
+        for _ in range(1000):  # another writer of the same stem may take an index first
+            path = self._path(self._index)
+            try:
+                self._stream = self._opener(path) if self._opener else _create_locked(path)
+                break
+            except FileExistsError:
+                self._index += 1  # never overwritten: the next index
+            except OSError as exc:
+                raise RecorderError(f"cannot open {path} for writing: {exc}") from exc
+        else:
+            raise RecorderError(f"no free file name {self.stem}_N.mcap in {self.directory}")
         self.files.append(path)
-        try:
-            self._stream = self._opener(path) if self._opener else _create_locked(path)
-        except FileExistsError as exc:
-            raise RecorderError(f"{path} already exists: it is never overwritten") from exc
-        except OSError as exc:
-            raise RecorderError(f"cannot open {path} for writing: {exc}") from exc
         writer = Writer(
             self._stream,
             chunk_size=self.chunk_size,
             compression=_COMPRESSION[self.compression],
         )
         writer.start(profile="ros2", library=f"hexa mcap_writer (mcap {mcap.__version__})")
+        self._stream.flush()  # the magic and header on disk now: a kill at once leaves a bag
         self._writer = writer
         self._first_ns = self._last_ns = 0
         if self.run_metadata:
@@ -539,7 +549,9 @@ class McapBagWriter:
         """Recover what a killed writer left, then start after the existing files of the stem."""
         from .bag_recover import recover_unfinished  # imports this module
 
-        for report in recover_unfinished(self.directory):
+        # only this writer's own stem: another program's unfinished file may be live (a writer
+        # that takes no flock, e.g. ros2 bag record) and is not ours to rewrite
+        for report in recover_unfinished(self.directory, f"{self.stem}_*.mcap"):
             self.recovered.append(report)
             self.notices.append(str(report))
         taken = [

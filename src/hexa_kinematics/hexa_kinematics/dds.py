@@ -36,9 +36,18 @@ def use_loopback(environ: MutableMapping[str, str] | None = None) -> bool:
     if mode == "network":
         return False
     own = env.get("FASTRTPS_DEFAULT_PROFILES_FILE", "")
-    if own and Path(own).resolve() != PROFILE:
+    # ours, wherever it was found (tools/env.sh names the source tree's copy, an install has its
+    # own): anything else is the user's profile, and the user's choice
+    if own and Path(own).name != PROFILE.name:
         return False
-    env["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(PROFILE)
+    rmw = env.get("RMW_IMPLEMENTATION", "") or "rmw_fastrtps_cpp"
+    if not rmw.startswith("rmw_fastrtps"):
+        # the profile is Fast DDS's; another RMW keeps the LOCALHOST discovery range
+        if env.get("ROS_AUTOMATIC_DISCOVERY_RANGE", "") in ("", "SUBNET", "SYSTEM_DEFAULT"):
+            env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+        return False
+    if not own:
+        env["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(PROFILE)
     if env.get("ROS_AUTOMATIC_DISCOVERY_RANGE", "") != "OFF":
         env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "SYSTEM_DEFAULT"
     env.pop("ROS_LOCALHOST_ONLY", None)  # it would override the range

@@ -260,8 +260,9 @@ class GoalStream:
         """A goal of ``kind`` refused before planning (e.g. a full queue): its REJECTED event,
         with an id from the same counter as every other goal."""
         goal_id = self._next_id(kind)
-        self.counts["rejected"] += 1
-        self.last_reject = reason
+        with self.lock:
+            self.counts["rejected"] += 1
+            self.last_reject = reason
         return [GoalEvent(goal_id, stamp, GoalStatusCode.REJECTED, reason)]
 
     def _next_id(self, kind: str) -> str:
@@ -277,8 +278,9 @@ class GoalStream:
             traj = plan()
         except Exception as exc:  # noqa: BLE001 - any bad goal is rejected, never raised
             reason = str(exc) or type(exc).__name__
-            self.counts["rejected"] += 1
-            self.last_reject = reason
+            with self.lock:  # goals come from two threads of the node (reject and planning)
+                self.counts["rejected"] += 1
+                self.last_reject = reason
             return [GoalEvent(goal_id, stamp, GoalStatusCode.REJECTED, reason)]
         events: list[GoalEvent] = []
         with self.lock:
@@ -296,7 +298,7 @@ class GoalStream:
             self.traj = traj
             self.t0 = now
             self.goal_id, self.goal_stamp = goal_id, stamp
-        self.counts["accepted"] += 1
+            self.counts["accepted"] += 1
         events.append(
             GoalEvent(
                 goal_id,
