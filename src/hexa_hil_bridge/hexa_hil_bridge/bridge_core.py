@@ -318,7 +318,7 @@ class BridgeCore:
                 st.rx_implausible += 1
                 self._malformed(stamp, "implausible position step")
                 return None
-        unwrap.update(position_counts)
+        unwrap.accept(position_counts, counts)
         st.rx_feedback += 1
         link.last_fb_time[a] = stamp
         link.positions[a] = q

@@ -428,6 +428,12 @@ class PositionUnwrapper:
             return wire if self._initial is None else self._initial + wrap24(wire - self._initial)
         return self._counts + ((wire - last + 0x800000) & 0xFFFFFF) - 0x800000
 
+    def accept(self, wire_counts: int, counts: int) -> None:
+        """Take a wire value whose count :meth:`peek` returned: :meth:`update` without
+        computing it again (the bridge's hot path)."""
+        self._last_wire = ((wire_counts + 0x800000) & 0xFFFFFF) - 0x800000
+        self._counts = counts
+
     def reset(self) -> None:
         """Forget the history: the next update starts as after construction."""
         self._last_wire = None

@@ -296,6 +296,20 @@ def test_position_unwrapper_many_wraps(direction: int) -> None:
     assert unwrapper.update(5) == 5
 
 
+def test_position_unwrapper_peek_then_accept_is_update() -> None:
+    rng = random.Random(7)
+    for initial in (None, 50 * P.COUNTS_PER_REV + 777):
+        a, b = P.PositionUnwrapper(initial), P.PositionUnwrapper(initial)
+        true = 0 if initial is None else initial
+        for _ in range(3000):
+            true += rng.randint(-(1 << 23) + 1, (1 << 23) - 1)
+            wire = P.wrap24(true) + rng.choice((0, 1 << 24, -(1 << 24)))  # wrapped first
+            before = b.peek(wire)
+            assert b.peek(wire) == before  # peeking takes nothing
+            b.accept(wire, before)
+            assert a.update(wire) == before == true
+
+
 def test_position_unwrapper_initial_counts() -> None:
     start = 50 * P.COUNTS_PER_REV + 777  # beyond the 24-bit range
     unwrapper = P.PositionUnwrapper(initial_counts=start)
