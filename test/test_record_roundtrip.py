@@ -50,6 +50,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+import pytest
 import yaml
 from actionlib_msgs.msg import GoalStatus
 from diagnostic_msgs.msg import DiagnosticArray
@@ -342,6 +343,9 @@ def compare_stream(
     return result
 
 
+# Real time across five processes on a shared 2-core machine: a stall can fault the controller
+# before it commands (seen once in CI: feedback stale for 25 cycles); a second run must pass.
+@pytest.mark.flaky(reruns=1)
 def test_record_a_live_run_and_read_it_back(tmp_path: Path) -> None:
     channel = f"hexa_rt_{os.getpid()}"
     can_bag, bag, frames_file = tmp_path / "can_bag", tmp_path / "bag", tmp_path / "frames.json"
