@@ -1,7 +1,8 @@
 """Controller + bridge + target_sim in real time, as separate processes over DDS.
 
-One helper process runs hil_bridge and target_sim (a python-can virtual bus connects only buses of
-one process); the controller node runs in a second process; this test is a third, publishing
+One helper process runs hil_bridge, with the C target in a process of its own on a ``hexa_ipc``
+channel (as the demo runs it); the controller node runs in another process; this test is one more,
+publishing
 drive setpoints like the IK node does and watching /hexa/drive_commands and /diagnostics.
 """
 

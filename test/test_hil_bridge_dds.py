@@ -21,7 +21,7 @@ from hexa_msgs_py.msg import CanFrame
 
 HELPER = Path(__file__).resolve().parent / "helpers" / "bridge_with_sim.py"
 DOMAIN_ID = 20 + (os.getpid() + 37) % 80
-CHANNEL = f"hexa_dds_{os.getpid()}"  # the bridge's virtual CAN channel
+CHANNEL = f"hexa_dds_{os.getpid()}"  # the bridge's hexa_ipc channel
 KP, KD = 160.0, 4.3  # PD for the default simulated drive (see test_bridge_with_target.py)
 
 

@@ -1,10 +1,10 @@
 """Round trip: record a live run of the suite, read it back with rosbags and mcap_ros2.
 
 Each in its own process, over DDS on localhost, with a ROS_DOMAIN_ID of this test:
-- hil_bridge + target_sim (``test/helpers/bridge_with_sim.py``; a python-can virtual bus connects
-  only buses of one process), started with the bridge's own CAN recording (``record:=true``) and a
-  CAN monitor: a third bus on the same virtual channel that keeps every frame (what the bus
-  carried), opened before the target's and the bridge's buses and closed after them;
+- hil_bridge (``test/helpers/bridge_with_sim.py``) with the bridge's own CAN recording
+  (``record:=true``), the C target in a process of its own on a ``hexa_ipc`` channel, and a CAN
+  monitor: a third process on the channel that keeps every frame (what the bus carried),
+  opened before the target's and the bridge's buses and closed after them;
 - the controller and ik_service nodes;
 - a listener: an independent subscriber of every recorded topic (raw: the same CDR bytes the
   recorder gets; a few lines of rclpy, not the recorder's code), subscribed before the recorder
@@ -99,30 +99,18 @@ STREAMS = [
 ]
 
 #: bridge_with_sim.py with ROS arguments for its node (it takes none itself: rclpy.init gets
-#: them; the node's own parameter_overrides keep theirs) and the CAN monitor around it.
+#: them; the node's own parameter_overrides keep theirs); its --monitor process keeps the bus.
 LAUNCH = """
 import json, runpy, sys
-import can, rclpy
+import rclpy
 helper, channel, frames_out, ros = sys.argv[1], sys.argv[2], sys.argv[3], json.loads(sys.argv[4])
-monitor = can.Bus(interface="virtual", channel=channel)  # before the target's and the bridge's
-frames = []
-notifier = can.Notifier(monitor, [frames.append])
 _init = rclpy.init
 def init(*a, **k):
     k["args"] = [helper, "--ros-args", *ros]
     return _init(*a, **k)
 rclpy.init = init
-sys.argv = [helper, "--channel", channel, "--max-seconds", "150"]
-try:
-    runpy.run_path(helper, run_name="__main__")
-finally:
-    notifier.stop()
-    while (m := monitor.recv(timeout=0.0)) is not None:  # what the notifier had not read yet
-        frames.append(m)
-    monitor.shutdown()
-    with open(frames_out, "w") as f:
-        json.dump([[m.arbitration_id, bytes(m.data).hex(), int(m.timestamp * 1e9)]
-                   for m in frames], f)
+sys.argv = [helper, "--channel", channel, "--max-seconds", "150", "--monitor", frames_out]
+runpy.run_path(helper, run_name="__main__")
 """
 
 
@@ -576,6 +564,6 @@ def test_record_a_live_run_and_read_it_back(tmp_path: Path) -> None:
     head, tail = start, len(bus_rx) - start - len(rx)
     # what the target sent before the bridge opened its bus, and after it closed it
     assert head < 3050 and tail < 3050, (head, tail)  # < 1 s of target frames each
-    summary = next(ln for ln in logs["bridge+target"].splitlines() if "target_sim:" in ln)
+    summary = next(ln for ln in logs["bridge+target"].splitlines() if "hexa_target:" in ln)
     assert f"frames sent {len(bus_rx)}," in summary, summary  # the monitor saw them all
     print(f"CAN: tx {len(tx)}, rx {len(rx)} (+{head} before, +{tail} after the bridge's bus)")

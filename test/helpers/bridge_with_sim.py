@@ -1,26 +1,41 @@
-"""Test helper process: the hil_bridge lifecycle node and target_sim on one python-can virtual bus.
+"""Test helper process: the hil_bridge lifecycle node, with the simulated target (the C
+firmware's executable) as a process of its own on a ``hexa_ipc`` channel, as the demo runs it.
 
-The target is the C firmware through ctypes (TargetSim(impl="c")).
-
-A virtual bus only connects buses of one process, so both live here; the test talks to the node
-over DDS from its own process. Exits on SIGINT/SIGTERM, or by itself after --max-seconds.
+``--monitor OUT.json`` first starts ``can_monitor.py`` on the channel (a third, passive bus
+process that keeps every frame, written to OUT.json when it stops). The test talks to the node
+over DDS from its own process. Exits on SIGINT/SIGTERM, or by itself after --max-seconds; the
+bridge stops first (its DISABLE reaches the target), then the target (its summary line,
+``hexa_target: ... frames sent N, ...``, goes to this process's stdout), then the monitor.
 """
 
 import argparse
-import dataclasses
 import signal
+import subprocess
 import sys
 import time
+from pathlib import Path
 
-import can
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.experimental import EventsExecutor
 from rclpy.parameter import Parameter
 
 from hexa_hil_bridge.hil_bridge_node import HilBridgeNode
-from hexa_hil_bridge.target_sim import REALTIME_PRIORITY, TargetConfig, TargetSim
+from hexa_hil_bridge.ipc_bus import INTERFACE, channel_dir
+from hexa_hil_bridge.target_process import TargetProcess
 from hexa_kinematics.dds import use_loopback
+
+MONITOR = Path(__file__).resolve().parent / "can_monitor.py"
+
+
+def start_monitor(channel: str, out: str) -> subprocess.Popen[bytes]:
+    proc = subprocess.Popen([sys.executable, str(MONITOR), channel, out])
+    end = time.monotonic() + 10.0
+    while not any(channel_dir(channel).glob(f"{proc.pid}-*.sock")):
+        if proc.poll() is not None or time.monotonic() > end:
+            raise SystemExit(f"bridge_with_sim: the CAN monitor did not start ({proc.poll()})")
+        time.sleep(0.005)
+    return proc
 
 
 def main() -> int:
@@ -28,6 +43,7 @@ def main() -> int:
     ap.add_argument("--channel", default="hexa_test")
     ap.add_argument("--max-seconds", type=float, default=60.0)
     ap.add_argument("--publish-can-frames", action="store_true")
+    ap.add_argument("--monitor", default=None, help="keep every bus frame, written to this file")
     ap.add_argument(
         "--command-timeout",
         type=float,
@@ -38,23 +54,13 @@ def main() -> int:
 
     sys.setswitchinterval(0.0002)  # as the nodes' main() does
     use_loopback()
+    monitor = start_monitor(args.channel, args.monitor) if args.monitor else None
+    target = TargetProcess(INTERFACE, args.channel, command_timeout=args.command_timeout)
     rclpy.init()
     signal.signal(signal.SIGTERM, lambda *_: rclpy.try_shutdown())
-    target_bus = can.Bus(interface="virtual", channel=args.channel)
-    config = TargetConfig()
-    config = dataclasses.replace(
-        config, firmware=dataclasses.replace(config.firmware, command_timeout=args.command_timeout)
-    )
-    # The C firmware through ctypes: it releases the GIL while it steps, so the bridge's threads
-    # in this one interpreter wait less (the Python one made its feedback tens of ms late on a
-    # loaded CI machine: test_record_roundtrip, test_hil_bridge_dds).
-    sim = TargetSim(target_bus, config, impl="c")
-    # above the bridge's cycle thread (SCHED_FIFO 50), as in the all-in-one runner: the simulated
-    # DSP keeps its cycle
-    sim.start(priority=REALTIME_PRIORITY)
     node = HilBridgeNode(
         parameter_overrides=[
-            Parameter("interface", value="virtual"),
+            Parameter("interface", value=INTERFACE),
             Parameter("channel", value=args.channel),
             Parameter("publish_can_frames", value=args.publish_can_frames),
             Parameter("diagnostics_period", value=0.2),
@@ -73,9 +79,11 @@ def main() -> int:
         pass
     finally:
         node._teardown()
-        sim.stop()
-        print(sim.summary(), flush=True)
-        target_bus.shutdown()
+        sys.stdout.flush()
+        target.stop()
+        if monitor is not None:
+            monitor.send_signal(signal.SIGTERM)
+            monitor.wait(timeout=30)
         executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown()

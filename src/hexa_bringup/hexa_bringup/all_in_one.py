@@ -43,7 +43,6 @@ import signal
 import sys
 import threading
 from collections.abc import Sequence
-from pathlib import Path
 from typing import Any
 
 NODE_NAMES = ("ik_service", "controller", "hil_bridge", "target_sim", "recorder")
@@ -102,7 +101,6 @@ class Suite:
         self.nodes: dict[str, Any] = {}
         self.sim: Any = None  #: the in-process TargetSim (virtual bus only)
         self.target_proc: Any = None  #: target_sim as a process of its own (other buses)
-        self._target_dir: Any = None
         self._target_bus: Any = None
         self.executor: Any = None  # the caller's nodes (add_node), spun by spin()/spin_once()
         self._executors: dict[str, Any] = {}
@@ -224,84 +222,44 @@ class Suite:
     def _start_target_process(self) -> None:
         """target_sim (the C firmware) as a process of its own on the bus, as a real board is
         its own computer; stopped by :meth:`stop`."""
-        import subprocess
-        import tempfile
+        from hexa_hil_bridge.target_process import TargetProcess, TargetProcessError
 
-        from hexa_hil_bridge.target_sim import REALTIME_PRIORITY
-
-        cmd = [sys.executable, "-m", "hexa_hil_bridge.target_sim", "--interface",
-               self.interface, "--channel", self.channel,
-               "--realtime-priority", str(REALTIME_PRIORITY)]  # fmt: skip
-        if self.target_command_timeout is not None:
-            self._target_dir = tempfile.TemporaryDirectory(prefix="hexa_target_")
-            config = Path(self._target_dir.name) / "target_sim.yaml"
-            config.write_text(f"firmware:\n  command_timeout: {self.target_command_timeout!r}\n")
-            cmd += ["--config", str(config)]
-        # A session of its own: a Ctrl-C reaches this process only, which sends the host's
-        # DISABLE before it stops the target.
-        self.target_proc = subprocess.Popen([*cmd, *self.target_args], start_new_session=True)
-        if self.interface == "hexa_ipc":
-            self._wait_for_target_socket()
-
-    def _wait_for_target_socket(self, timeout: float = 10.0) -> None:
-        """Until the target listens on the channel: a bridge that starts before would send its
-        first frames to the other peers only (it looks for new peers every 0.2 s), as a host
-        that talks before the board is powered. The C target keeps the pid of the Python
-        launcher (execv) and names its socket ``<pid>-<n>.sock``."""
-        import time
-
-        from hexa_hil_bridge.ipc_bus import channel_dir
-
-        proc = self.target_proc
-        assert proc is not None
-        directory = channel_dir(self.channel)
-        end = time.monotonic() + timeout
-        while proc.poll() is None and time.monotonic() < end:
-            if any(directory.glob(f"{proc.pid}-*.sock")):
-                return
-            time.sleep(0.005)
-        if proc.poll() is not None:
-            raise SuiteError(f"target_sim exited with status {proc.returncode} (its output above)")
-        raise SuiteError(f"target_sim did not open a socket in {directory} within {timeout:g} s")
+        try:
+            self.target_proc = TargetProcess(
+                self.interface,
+                self.channel,
+                command_timeout=self.target_command_timeout,
+                extra_args=self.target_args,
+            )
+        except TargetProcessError as exc:
+            raise SuiteError(str(exc)) from exc
 
     def _check_target_process(self, timeout: float = 5.0) -> None:
         """Wait until the bridge hears the target process (at most ``timeout``); SuiteError if
         the process exits first (e.g. a bad configuration)."""
         import time
 
-        proc = self.target_proc
-        if proc is None:
+        from hexa_hil_bridge.target_process import TargetProcessError
+
+        target = self.target_proc
+        if target is None:
             return
         bridge = self.nodes.get("hil_bridge")
         end = time.monotonic() + timeout
-        while proc.poll() is None and time.monotonic() < end:
+        while target.running and time.monotonic() < end:
             core = getattr(bridge, "core", None)
             if core is None or core.stats.rx_frames > 0:
                 return
             time.sleep(0.02)
-        if proc.poll() is not None:
-            raise SuiteError(f"target_sim exited with status {proc.returncode} (its output above)")
+        try:
+            target.check()
+        except TargetProcessError as exc:
+            raise SuiteError(str(exc)) from exc
 
     def _stop_target_process(self) -> None:
-        import signal
-        import subprocess
-
-        proc, self.target_proc = self.target_proc, None
-        if proc is None:
-            return
-        if proc.poll() is not None:
-            print(f"all_in_one: target_sim had exited with status {proc.returncode}",
-                  file=sys.stderr)  # fmt: skip
-        else:
-            proc.send_signal(signal.SIGTERM)  # the C target's clean stop; Python's, if starting
-            try:
-                proc.wait(timeout=5.0)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait()
-        if self._target_dir is not None:
-            self._target_dir.cleanup()
-            self._target_dir = None
+        target, self.target_proc = self.target_proc, None
+        if target is not None:
+            target.stop()
 
     @staticmethod
     def _settle_process() -> None:
