@@ -15,7 +15,8 @@ start-up objects (:func:`configure_process`). Services: ``/hexa/controller/enabl
 (std_srvs/SetBool), ``/hexa/controller/estop`` and ``/hexa/controller/reset`` (std_srvs/Trigger).
 With ``manage_bridge`` (default) these also drive the HIL bridge: enable = bridge reset, then
 bridge enable; disable and e-stop are passed on. ``/diagnostics``: state and reason, loop period
-p50/p99/max, overruns, execution time, per-axis following error.
+p50/p99/max, overruns, execution time, per-axis following error. ``/hexa/controller/state``
+(std_msgs/String, transient local): ``"STATE: reason"`` on every change of state.
 
 Every parameter of :class:`hexa_controller.config.ControllerConfig` is a ROS parameter (per-axis
 ones take a number or a list of six); ``--params-file config/controller.yaml`` loads the defaults.
@@ -34,6 +35,7 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
@@ -208,6 +210,11 @@ class ControllerNode(Node):
         self._cli_reset = self.create_client(Trigger, "/hexa/hil_bridge/reset")
         self.create_timer(float(self.get_parameter("diagnostics_period").value), self._diagnostics)
         self._bridge_enabled = False  #: this controller enabled the bridge and has not undone it
+        # "STATE: reason" on every change (checked at 50 Hz, off the cycle thread); the last
+        # one stays for late subscribers (ik_service ends goals on it).
+        latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self.pub_state = self.create_publisher(String, "/hexa/controller/state", latched)
+        self._published_state = ""
         self.create_timer(0.02, self._follow_bridge)
         self._stop = threading.Event()
         self._last_step: float | None = None  #: monotonic start of the previous cycle
@@ -384,7 +391,9 @@ class ControllerNode(Node):
     def _follow_bridge(self) -> None:
         """Executor timer: when the controller leaves ENABLING/ENABLED by itself (enable refused,
         a fault, an e-stop), the bridge it enabled follows, so the target never stays ENABLED
-        (brake released, zero torque) under a controller that does not command it."""
+        (brake released, zero torque) under a controller that does not command it. Publishes
+        the state on a change."""
+        self._publish_state()
         if not self._bridge_enabled or self._active():
             return
         self._bridge_enabled = False
@@ -394,6 +403,13 @@ class ControllerNode(Node):
             self._call_bridge(self._cli_estop, Trigger.Request())
         else:
             self._call_bridge(self._cli_enable, SetBool.Request(data=False))
+
+    def _publish_state(self) -> None:
+        with self.lock:
+            text = f"{self.core.state.name}: {self.core.reason}"
+        if text != self._published_state:
+            self._published_state = text
+            self.pub_state.publish(String(data=text))
 
     def _srv_estop(self, req: Trigger.Request, res: Trigger.Response) -> Trigger.Response:
         with self.lock:
