@@ -8,9 +8,12 @@ node calls it from its real-time thread and ``regress`` calls it in lockstep wit
 recorded times. Thread-safe: goals may arrive on one thread while another ticks.
 
 Goal life cycle, as :class:`GoalEvent` values (the codes of actionlib_msgs/GoalStatus):
-ACTIVE (accepted; ``text`` gives duration and samples), REJECTED (``text`` is the reason; the
-stream is unchanged), SUCCEEDED (the last sample was sent), PREEMPTED (a newer goal took over;
-the new motion starts from the setpoint about to be sent, with its velocity).
+ACTIVE (accepted; ``text`` gives duration and samples, ``target`` the last pose), REJECTED
+(``text`` is the reason; the stream is unchanged), SUCCEEDED (the last sample was sent: the
+setpoints have arrived, which says nothing about the drives; :mod:`.goal_outcome` decides from
+the measured pose), PREEMPTED (a newer goal took over, the new motion starting from the setpoint
+about to be sent, with its velocity; or, with ``text`` "canceled: ...", the stop that
+:meth:`GoalStream.cancel` planned has ended). :meth:`GoalStream.halt` ends a motion at once.
 
 Trajectory goals (:meth:`GoalStream.trajectory_goal`): every pose has its time and the motion
 passes through all of them smoothly, without stopping.
@@ -29,24 +32,28 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+
 from .errors import KinematicsError
 from .geometry import Geometry
 from .inverse import inverse
-from .motion import MotionLimits, Trajectory, plan_motion, plan_path
+from .motion import MotionLimits, Trajectory, _qexp, _qmul, plan_motion, plan_path
 from .pose import Pose
 from .timed_path import plan_timed_path
 
 __all__ = ["FRAME", "GoalEvent", "GoalStatusCode", "GoalStream", "Setpoint", "Waypoint"]
 
 FRAME = "hexa_base"
+MAX_GOAL_DURATION = 3600.0  #: s, the longest ``min_duration`` a pose goal may ask for
 
 
 class GoalStatusCode(enum.IntEnum):
-    """The codes of actionlib_msgs/GoalStatus that the stream uses."""
+    """The codes of actionlib_msgs/GoalStatus that hexa uses."""
 
     ACTIVE = 1
     PREEMPTED = 2
     SUCCEEDED = 3
+    ABORTED = 4
     REJECTED = 5
 
 
@@ -56,6 +63,7 @@ class GoalEvent:
     stamp: Any  #: the goal's header stamp, passed through untouched (None: none)
     status: GoalStatusCode
     text: str
+    target: Pose | None = None  #: the motion's last pose (ACTIVE events)
 
 
 @dataclass(frozen=True)
@@ -106,14 +114,18 @@ class GoalStream:
         self.angles: tuple[float, ...] = tuple(float(v) for v in inverse(geometry, self.pose))
         self.velocity: tuple[float, ...] = (0.0,) * 6
         self.traj: Trajectory | None = None
+        self.stopping = False  #: traj is the stop of a canceled goal (cancel())
         self.t0 = 0.0  # start time of traj (the caller's clock)
         self.goal_id = ""
         self.goal_stamp: Any = None
         self.goal_counter = 0
-        self.counts = {"accepted": 0, "rejected": 0, "reached": 0, "preempted": 0}
+        self.counts = {
+            "accepted": 0, "rejected": 0, "reached": 0, "preempted": 0, "canceled": 0, "halted": 0
+        }  # fmt: skip
         self.last_reject = "none"
         self.first_setpoint_latency: list[float] = []  #: s, goal receipt -> first setpoint
         self._received: float | None = None
+        self._canceled_now: GoalEvent | None = None
         self.lock = threading.Lock()
 
     # ------------------------------------------------------------------ ticking
@@ -152,11 +164,18 @@ class GoalStream:
                 )
                 if k == n - 1:
                     self.velocity = (0.0,) * 6
-                    reached = GoalEvent(
-                        self.goal_id, self.goal_stamp, GoalStatusCode.SUCCEEDED, "reached"
-                    )
-                    self.counts["reached"] += 1
+                    if self.stopping:
+                        reached = GoalEvent(
+                            self.goal_id, self.goal_stamp, GoalStatusCode.PREEMPTED,
+                            "canceled: stopped",
+                        )  # fmt: skip
+                    else:
+                        reached = GoalEvent(
+                            self.goal_id, self.goal_stamp, GoalStatusCode.SUCCEEDED, "reached"
+                        )
+                        self.counts["reached"] += 1
                     self.traj = None
+                    self.stopping = False
             if self._received is not None:
                 self.first_setpoint_latency.append(now - self._received)
                 self._received = None
@@ -188,26 +207,42 @@ class GoalStream:
         *,
         frame_id: str = "",
         stamp: Any = None,
+        velocity_scaling: float = 1.0,
+        min_duration: float = 0.0,
+        kind: str = "pose",
     ) -> list[GoalEvent]:
-        """A pose goal received at ``now``: its events (ACTIVE [+ PREEMPTED], or REJECTED)."""
+        """A pose goal received at ``now``: its events (ACTIVE [+ PREEMPTED], or REJECTED).
+
+        ``velocity_scaling`` in (0, 1] slows the motion down (the limits scaled in time,
+        :meth:`MotionLimits.scaled`); ``min_duration`` (s) stretches it to take at least that
+        long (exactly that long from rest). ``kind`` prefixes the goal id."""
 
         def plan() -> Trajectory:
             check_frame(frame_id)
             goal = Pose(position, orientation)  # ValueError names what is wrong
+            scale, duration = float(velocity_scaling), float(min_duration)
+            if not 0.0 < scale <= 1.0:
+                raise ValueError(f"velocity_scaling {velocity_scaling!r} must be in (0, 1]")
+            if not 0.0 <= duration <= MAX_GOAL_DURATION:
+                raise ValueError(
+                    f"duration {min_duration!r} s must be in [0, {MAX_GOAL_DURATION:g}] s"
+                )
             start, angles, twist = self._start_state(now)
             self._check_reachable(goal, angles, "goal")
-            return self.planner(
-                plan_motion,
-                self.geometry,
-                start,
-                goal,
-                self.limits,
-                dt=self.dt,
-                start_angles=angles,
-                start_twist=twist,
-            )
 
-        return self._handle("pose", now, stamp, plan)
+            def plan_with(factor: float) -> Trajectory:
+                limits = self.limits if factor == 1.0 else self.limits.scaled(factor)
+                return self.planner(
+                    plan_motion, self.geometry, start, goal, limits, dt=self.dt,
+                    start_angles=angles, start_twist=twist,
+                )  # fmt: skip
+
+            traj = plan_with(scale)
+            if traj.duration < duration:
+                traj = plan_with(scale * traj.duration / duration)
+            return traj
+
+        return self._handle(kind, now, stamp, plan)
 
     def path_goal(
         self,
@@ -296,18 +331,91 @@ class GoalStream:
                     )
                 )
             self.traj = traj
+            self.stopping = False
             self.t0 = now
             self.goal_id, self.goal_stamp = goal_id, stamp
             self.counts["accepted"] += 1
+        target = Pose._trusted(
+            tuple(traj.positions[-1].tolist()), tuple(traj.quaternions[-1].tolist())
+        )
         events.append(
             GoalEvent(
                 goal_id,
                 stamp,
                 GoalStatusCode.ACTIVE,
                 f"accepted: {traj.duration:.3f} s, {len(traj.times)} samples",
+                target,
             )
         )
         return events
+
+    @property
+    def active_goal(self) -> str:
+        """The id of the goal being followed ('' when idle; a canceled one while it stops)."""
+        with self.lock:
+            return self.goal_id if self.traj is not None else ""
+
+    def time_left(self, now: float) -> tuple[float, float]:
+        """``(progress 0..1, seconds left)`` of the motion being followed ((1, 0) when idle)."""
+        with self.lock:
+            traj = self.traj
+            if traj is None or traj.duration <= 0.0:
+                return 1.0, 0.0
+            elapsed = min(max(now - self.t0, 0.0), traj.duration)
+            return elapsed / traj.duration, traj.duration - elapsed
+
+    def cancel(self, now: float, goal_id: str) -> bool:
+        """Stop goal ``goal_id`` smoothly where it is: a motion from the setpoint about to be
+        sent, with its velocity, to the pose it would reach braking at the platform limits (or
+        back to that setpoint, if the braking pose is out of reach); it ends with a PREEMPTED
+        event, text "canceled: stopped". False (nothing changes) if that goal is not the one
+        being followed or is already stopping."""
+        with self.lock:
+            if self.traj is None or self.goal_id != goal_id or self.stopping:
+                return False
+        start, angles, twist = self._start_state(now)
+        stop: Trajectory | None = None
+        if twist is not None and any(abs(v) > 0.0 for part in twist for v in part):
+            for goal in (_braking_pose(start, twist, self.limits), start):
+                try:
+                    stop = self.planner(
+                        plan_motion, self.geometry, start, goal, self.limits, dt=self.dt,
+                        start_angles=angles, start_twist=twist,
+                    )  # fmt: skip
+                    break
+                except (ValueError, KinematicsError):
+                    continue
+        with self.lock:
+            if self.traj is None or self.goal_id != goal_id:
+                return False  # it ended meanwhile
+            self.counts["canceled"] += 1
+            if stop is None:  # at rest (or no smooth stop found): hold the next setpoint
+                self.traj = None
+                self.pose, self.angles, self.velocity = start, angles, (0.0,) * 6
+                self._canceled_now = GoalEvent(
+                    goal_id, self.goal_stamp, GoalStatusCode.PREEMPTED, "canceled: stopped"
+                )
+                return True
+            self.traj, self.t0, self.stopping = stop, now, True
+            return True
+
+    def take_canceled(self) -> list[GoalEvent]:
+        """The event of a goal :meth:`cancel` stopped at once (it was at rest), if any."""
+        with self.lock:
+            ev, self._canceled_now = self._canceled_now, None
+        return [ev] if ev is not None else []
+
+    def halt(self, goal_id: str | None = None) -> bool:
+        """End the motion at once, holding the current setpoint (when nothing follows it any
+        more: the controller left ENABLED, the feedback stopped). ``goal_id``: only that goal.
+        Returns whether a motion was ended; it ends without an event."""
+        with self.lock:
+            if self.traj is None or (goal_id is not None and self.goal_id != goal_id):
+                return False
+            self.traj, self.stopping = None, False
+            self.velocity = (0.0,) * 6
+            self.counts["halted"] += 1
+            return True
 
     def _check_reachable(self, pose: Pose, angles: tuple[float, ...], what: str) -> None:
         _check_reachable(self.geometry, pose, angles, what)
@@ -321,6 +429,15 @@ class GoalStream:
             k = min(len(traj.times) - 1, max(0, int(round((now - self.t0) / traj.dt)) + 1))
             pose, twist = traj.state_at(float(traj.times[k]))
             return pose, tuple(float(v) for v in traj.angles[k]), twist
+
+
+def _braking_pose(start: Pose, twist: Any, limits: MotionLimits) -> Pose:
+    """Where a constant deceleration at the platform limits from ``twist`` would come to rest."""
+    v, w = (np.asarray(part, dtype=float) for part in twist)
+    p = np.asarray(start.position) + v * (np.linalg.norm(v) / (2.0 * limits.linear_acceleration))
+    rotvec = w * (np.linalg.norm(w) / (2.0 * limits.angular_acceleration))
+    q = _qmul(_qexp(rotvec[None, :]), np.asarray(start.quaternion)[None, :])[0]  # base frame
+    return Pose(tuple(p.tolist()), tuple(q.tolist()))
 
 
 def _check_reachable(g: Geometry, pose: Pose, angles: tuple[float, ...], what: str) -> None:

@@ -143,6 +143,21 @@ class MotionLimits:
                 )
         return cls(**{k: _positive_limit(k, v) for k, v in data.items()})
 
+    def scaled(self, factor: float) -> MotionLimits:
+        """The limits of the same motions run ``1 / factor`` times slower (``factor`` in
+        (0, 1]): velocities times ``factor``, accelerations times its square, jerks times its
+        cube, so a rest-to-rest motion planned with them takes ``1 / factor`` times as long."""
+        k = float(factor)
+        if not 0.0 < k <= 1.0:
+            raise MotionError(f"scaling factor must be in (0, 1], got {factor!r}", key="scaling")
+        power = {"velocity": 1, "acceleration": 2, "jerk": 3}
+        return MotionLimits(
+            **{
+                f.name: getattr(self, f.name) * k ** power[f.name.rsplit("_", 1)[1]]
+                for f in fields(self)
+            }
+        )
+
     def to_mapping(self) -> dict[str, float]:
         """The limits as a plain dict (e.g. for YAML or run metadata)."""
         return {f.name: float(getattr(self, f.name)) for f in fields(self)}

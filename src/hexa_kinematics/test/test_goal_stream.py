@@ -43,7 +43,9 @@ def test_pose_goal_is_accepted_and_reached_at_the_goal_angles() -> None:
     want = hk.inverse(G, hk.Pose(*goal))
     assert np.abs(angles[-1] - np.asarray(want)).max() < 1e-9
     assert not s.moving and s.velocity == (0.0,) * 6
-    assert s.counts == {"accepted": 1, "rejected": 0, "reached": 1, "preempted": 0}
+    assert s.counts == {
+        "accepted": 1, "rejected": 0, "reached": 1, "preempted": 0, "canceled": 0, "halted": 0
+    }  # fmt: skip
     # The first setpoint came with the first tick after the goal.
     assert s.first_setpoint_latency == [pytest.approx(0.0)]
 
@@ -145,3 +147,58 @@ def test_a_tick_between_samples_gives_the_motion_at_that_time() -> None:
     # On the grid it is the sample itself, bit for bit.
     sp = s.tick((k + 2) * DT)
     assert sp.angles == tuple(float(v) for v in traj.angles[k + 2])
+
+
+def test_cancel_brakes_smoothly_and_ends_with_a_canceled_event() -> None:
+    s = GoalStream(G, MotionLimits(), 500.0)
+    home = G.home_pose()
+    goal = ((0.03, 0.0, home.position[2]), (0.0, 0.0, math.sin(0.1), math.cos(0.1)))
+    assert s.pose_goal(0.0, *goal)[0].status == GoalStatusCode.ACTIVE
+    angles, _ = run(s, 0.0, 0.3)
+    assert s.cancel(0.3, "pose-1")
+    assert not s.cancel(0.3, "pose-1"), "already stopping"
+    more, ended = run(s, 0.3, 3.0)
+    assert [(e.goal_id, e.status, e.text) for e in ended] == [
+        ("pose-1", GoalStatusCode.PREEMPTED, "canceled: stopped")
+    ]
+    q = np.vstack([angles, more])
+    assert np.abs(np.diff(q, axis=0)).max() < 3.0 * 0.002 * 1.2  # no jump
+    x = s.pose.position[0]
+    assert 0.0 < x < 0.03, x  # stopped on the way, not at the goal
+    assert s.counts["canceled"] == 1 and s.counts["reached"] == 0
+
+
+def test_cancel_at_rest_ends_at_once_and_halt_holds() -> None:
+    s = GoalStream(G, MotionLimits(), 500.0)
+    assert not s.cancel(0.0, "pose-1"), "nothing to cancel"
+    home = G.home_pose()
+    s.pose_goal(0.0, (0.0, 0.0, home.position[2] + 0.01), (0.0, 0.0, 0.0, 1.0))
+    assert s.cancel(0.0, "pose-1")  # before the first tick: the stop is short
+    _, ended = run(s, 0.0, 1.0)
+    assert [e.text for e in ended] == ["canceled: stopped"] and not s.moving
+    assert abs(s.pose.position[2] - home.position[2]) < 1e-4
+    s.pose_goal(1.0, (0.0, 0.0, home.position[2] + 0.01), (0.0, 0.0, 0.0, 1.0))
+    run(s, 1.0, 0.2)
+    assert not s.halt("pose-99") and s.halt("pose-2") and not s.moving
+    held, ended = run(s, 1.2, 0.2)
+    assert not ended and np.abs(np.diff(held, axis=0)).max() == 0.0
+
+
+def test_velocity_scaling_and_duration_stretch_a_pose_goal() -> None:
+    home = G.home_pose()
+    goal = ((0.01, 0.0, home.position[2]), (0.0, 0.0, 0.0, 1.0))
+    durations = []
+    for kw in ({}, {"velocity_scaling": 0.5}, {"min_duration": 3.0}):
+        s = GoalStream(G, MotionLimits(), 500.0)
+        ev = s.pose_goal(0.0, *goal, **kw)[0]
+        assert ev.status == GoalStatusCode.ACTIVE, ev.text
+        assert ev.target is not None and ev.target.distance(hk.Pose(*goal))[0] < 1e-12
+        durations.append(s.traj.duration)
+    assert durations[1] == pytest.approx(2 * durations[0], abs=0.01)
+    assert durations[2] == pytest.approx(3.0, abs=0.01)
+    s = GoalStream(G, MotionLimits(), 500.0)
+    for kw, word in (({"velocity_scaling": 0.0}, "velocity_scaling"),
+                     ({"velocity_scaling": float("nan")}, "velocity_scaling"),
+                     ({"min_duration": -1.0}, "duration")):  # fmt: skip
+        ev = s.pose_goal(0.0, *goal, **kw)[0]
+        assert ev.status == GoalStatusCode.REJECTED and word in ev.text, ev.text
