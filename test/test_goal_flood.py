@@ -44,8 +44,10 @@ def path(i: int, n: int) -> PathMsg:
 
 
 def test_every_goal_gets_a_status(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    # no drives here: a goal ends when its last setpoint is sent
     cmd = [sys.executable, "-m", "hexa_kinematics.ik_service_node", "--ros-args",
-           "-p", "diagnostics_period:=0.2", "-p", "max_path_poses:=10000"]  # fmt: skip
+           "-p", "diagnostics_period:=0.2", "-p", "max_path_poses:=10000",
+           "-p", "confirm_arrival:=false"]  # fmt: skip
     with session(tmp_path, {"ik_service": cmd}, DOMAIN_ID, "goal_flood_test") as c:
         status: list[GoalStatus] = []
         setpoints: list[float] = []

@@ -69,7 +69,10 @@ class IkClient(Client):
 
 @pytest.fixture(scope="module")
 def client(tmp_path_factory):  # type: ignore[no-untyped-def]
-    cmd = [sys.executable, "-m", "hexa_kinematics.ik_service_node"]
+    # No drives here: a goal ends when its last setpoint is sent (test_goal_actions.py has the
+    # measured arrival, with drives).
+    cmd = [sys.executable, "-m", "hexa_kinematics.ik_service_node", "--ros-args",
+           "-p", "confirm_arrival:=false"]  # fmt: skip
     with session(
         tmp_path_factory.mktemp("ik_service_dds"),
         {"ik_service": cmd},
@@ -282,7 +285,9 @@ def test_holds_the_first_measured_pose_then_hold_measured_while_idle(tmp_path: P
     newest measured pose while idle and is refused while a goal is followed."""
     from std_srvs.srv import Trigger
 
-    cmd = [sys.executable, "-m", "hexa_kinematics.ik_service_node"]
+    # (the drive states stop after these few: the goal's end is not what this test is about)
+    cmd = [sys.executable, "-m", "hexa_kinematics.ik_service_node", "--ros-args",
+           "-p", "confirm_arrival:=false"]  # fmt: skip
     with session(tmp_path, {"ik_service": cmd}, DOMAIN_ID + 1, "ik_hold_test") as base:
         c = IkClient(base)
         c.wait(lambda: len(c.setpoints) > 20, "setpoints streaming")

@@ -3,7 +3,7 @@
 <package format="3">
   <name>hexa_msgs_py</name>
   <version>0.1.0</version>
-  <description>Interfaces of the hexa 6-DOF parallel mechanism: IK/FK services and a raw CAN frame message.</description>
+  <description>Interfaces of the hexa 6-DOF parallel mechanism: IK/FK services, MoveToPose and FollowPath actions and a raw CAN frame message.</description>
   <maintainer email="hexa@example.com">hexa maintainers</maintainer>
   <license>Apache-2.0</license>
 
@@ -12,6 +12,8 @@
 
   <depend>geometry_msgs</depend>
   <depend>std_msgs</depend>
+  <depend>nav_msgs</depend>
+  <depend>action_msgs</depend>
 
   <exec_depend>rosidl_default_runtime</exec_depend>
 

@@ -377,6 +377,9 @@ class Demo:
                 )
                 if done is not None:
                     phase["result"] = {3: "reached", 2: "preempted", 4: "aborted"}[done[2]]
+                    # ik_service's own words: the measured arrival error, or why it aborted
+                    phase["end_text"] = done[3]
+                    self._say(t0, step.phase, done[3])
                     break
                 state = fe.get("state", "ENABLED")
                 left = "" if state == "ENABLED" else f"; controller {state}: {fe.get('reason')}"
@@ -780,6 +783,8 @@ def print_summary(s: dict[str, Any]) -> None:
     print("\n=== hexa demo summary ===")
     for p in s["phases"]:
         print(f"  {p['phase']:7} {p.get('result', '?'):9} {p.get('status_text', '')[:90]}")
+        if p.get("end_text"):
+            print(f"  {'':7} {'':9} {p['end_text'][:110]}")
     if "tracking" in s:
         tr = s["tracking"]
         print(f"tracking error per drive ({tr['samples']} feedback samples), commanded - measured:")

@@ -20,5 +20,10 @@ ik_service:
     drive_acceleration: 40.0   # rad/s^2: limit of every drive
     hold_first_feedback: true  # until the first goal, hold the first measured pose, not home
     plan_in_subprocess: true   # plan goals in a worker process (not this process's GIL)
+    confirm_arrival: true      # SUCCEEDED only when the measured pose is within the tolerance
+    goal_position_tolerance: 0.0002         # m: measured within this of the target = reached
+    goal_angle_tolerance: 0.00034906585039886593  # rad (0.02 deg)
+    goal_settle_timeout: 2.0   # s after the last setpoint to get within the tolerance
+    goal_feedback_timeout: 0.25  # s without a drive state while a goal runs: ABORTED
     goal_queue_size: 16        # goals waiting to be planned; a goal finding it full: "busy"
     max_path_poses: 20000      # poses in one path/trajectory goal, at most

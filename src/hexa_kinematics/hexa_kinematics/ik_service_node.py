@@ -45,19 +45,25 @@ from geometry_msgs.msg import Point, PoseStamped
 from geometry_msgs.msg import Pose as PoseMsg
 from nav_msgs.msg import Path
 from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile
 from rclpy.serialization import deserialize_message
+from rclpy.task import Future
 from sensor_msgs.msg import JointState
+from std_msgs.msg import String
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker, MarkerArray
 
+from hexa_msgs_py.action import FollowPath, MoveToPose
 from hexa_msgs_py.srv import SolveFK, SolveIK
 
 from .deadline import run_at_rate
 from .errors import KinematicsError
 from .forward import forward, forward_all
 from .geometry import JOINT_NAMES, Geometry, default_geometry_path
-from .goal_stream import FRAME, GoalStatusCode, GoalStream, Setpoint
+from .goal_outcome import ArrivalConfig, GoalOutcomes, Outcome, OutcomeCode
+from .goal_stream import FRAME, GoalEvent, GoalStatusCode, GoalStream, Setpoint, Waypoint
 from .inverse import inverse
 from .jacobian import condition_number
 from .joint_state_cdr import JointStateDecoder, JointStateEncoder
@@ -97,6 +103,24 @@ PARAMETERS: dict[str, tuple[Any, str]] = {
         16,
         "goals waiting to be planned, at most (1-1000); a goal that finds the queue full is "
         "REJECTED at once with 'busy'",
+    ),
+    "confirm_arrival": (
+        True,
+        "a goal SUCCEEDS only when the measured pose (FK of /hexa/drive_states) is within the "
+        "tolerance after its last setpoint; false: when its last setpoint is sent (no drives)",
+    ),
+    "goal_position_tolerance": (2e-4, "m: measured position within this of the target = reached"),
+    "goal_angle_tolerance": (
+        math.radians(0.02),
+        "rad: measured orientation within this of the target = reached",
+    ),
+    "goal_settle_timeout": (
+        2.0,
+        "s after a goal's last setpoint to get within the tolerance, else ABORTED",
+    ),
+    "goal_feedback_timeout": (
+        0.25,
+        "s without a drive state while a goal runs, then it is ABORTED (feedback lost)",
     ),
     "max_path_poses": (
         20000,
@@ -160,6 +184,24 @@ class IkServiceNode(Node):
             self.planner_pool = PlannerPool()
         self.stream = GoalStream(self.geometry, self.limits, self.rate, self.planner_pool)
         self.lock = self.stream.lock
+        #: how goals end, from the measured pose (None: confirm_arrival off, the stream decides)
+        self.outcomes: GoalOutcomes | None = None
+        if self.get_parameter("confirm_arrival").value:
+            try:
+                self.outcomes = GoalOutcomes(
+                    ArrivalConfig(
+                        position_tolerance=self.get_parameter("goal_position_tolerance").value,
+                        angle_tolerance=self.get_parameter("goal_angle_tolerance").value,
+                        settle_timeout=self.get_parameter("goal_settle_timeout").value,
+                        feedback_timeout=self.get_parameter("goal_feedback_timeout").value,
+                    )
+                )
+            except ValueError as exc:
+                raise ConfigError(f"parameter goal_{exc}") from None
+        #: action goals being executed: stream goal id -> (goal handle, future of its Outcome)
+        self._action_goals: dict[str, tuple[Any, Future, Any]] = {}
+        self._action_ids: dict[bytes, str] = {}  #: action goal uuid -> stream goal id
+        self._action_lock = threading.Lock()
         self.fk_pose: Pose | None = None
         self.fk_angles: list[float] | None = None
         self.fk_failures = 0
@@ -179,6 +221,24 @@ class IkServiceNode(Node):
         self.create_service(SolveIK, "/hexa/solve_ik", self._srv_ik)
         self.create_service(SolveFK, "/hexa/solve_fk", self._srv_fk)
         self.create_service(Trigger, "/hexa/ik_service/hold_measured", self._srv_hold_measured)
+        self._action_servers = [
+            ActionServer(
+                self,
+                action_type,
+                name,
+                execute_callback=execute,
+                goal_callback=lambda _request: GoalResponse.ACCEPT,
+                cancel_callback=self._on_cancel,
+            )  # fmt: skip
+            for action_type, name, execute in (
+                (MoveToPose, "/hexa/move_to_pose", self._execute_move),
+                (FollowPath, "/hexa/follow_path", self._execute_path),
+            )
+        ]
+        # The controller's state (latched): goals end when it leaves ENABLED.
+        latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self.create_subscription(String, "/hexa/controller/state", self._on_controller, latched)
+        self.create_timer(0.1, self._action_feedback)
         self._hold_first = bool(self.get_parameter("hold_first_feedback").value)
         self.held_measured = 0  #: times the held pose was set from the measured drives
         # Deep queues: a burst of goals must not be dropped before it is answered.
@@ -198,6 +258,15 @@ class IkServiceNode(Node):
         if not pose_rate >= 0.0:
             raise ConfigError(f"parameter platform_pose_rate = {pose_rate} must be >= 0 Hz")
         self._pose_period = 1.0 / pose_rate if pose_rate > 0.0 else 0.0
+        if (
+            self.outcomes is not None
+            and 2.0 * self._pose_period > self.outcomes.config.feedback_timeout
+        ):
+            raise ConfigError(
+                f"parameter platform_pose_rate = {pose_rate} Hz measures the pose less than twice "
+                f"per goal_feedback_timeout ({self.outcomes.config.feedback_timeout:g} s): goals "
+                "would end as feedback lost; raise it (or 0: every drive state)"
+            )
         self._next_pose = 0.0
         marker_rate = float(self.get_parameter("marker_rate").value)
         if marker_rate > 0:
@@ -268,7 +337,10 @@ class IkServiceNode(Node):
             self.periods.append(now - last)
         self._last_step = now
         try:
-            return self._tick(now, wall_ns)
+            sp = self._tick(now, wall_ns)
+            if self.outcomes is not None and self.outcomes.goal_id:
+                self._finish(self.outcomes.check(now))
+            return sp
         except Exception as exc:  # noqa: BLE001 - the stream must never die
             self.get_logger().error(f"setpoint tick failed: {exc!r}", throttle_duration_sec=1.0)
             return None
@@ -285,32 +357,231 @@ class IkServiceNode(Node):
 
     # ------------------------------------------------------------------ goals
     def _publish_events(self, events: Any) -> None:
+        """The stream's goal events. With confirm_arrival, ACTIVE is published at once and a
+        goal's end only when :class:`GoalOutcomes` decides it from the measured pose; without,
+        every event is published as it is (SUCCEEDED = the last setpoint was sent)."""
+        outcomes = self.outcomes
         for ev in events:
-            m = GoalStatus()
-            m.goal_id.id = ev.goal_id
-            if ev.stamp is not None:
-                m.goal_id.stamp = ev.stamp
-            m.status = int(ev.status)
-            m.text = ev.text
-            if ev.status == GoalStatusCode.REJECTED:
-                self.get_logger().warning(
-                    f"goal {ev.goal_id} rejected: {ev.text}", throttle_duration_sec=0.5
-                )
-            self.pub_status.publish(m)
+            if outcomes is None or ev.status == GoalStatusCode.ACTIVE:
+                self._publish_status(ev.goal_id, ev.stamp, ev.status, ev.text)
+            if outcomes is not None:
+                self._finish(outcomes.stream_event(ev, time.monotonic()))
+            elif ev.status != GoalStatusCode.ACTIVE:
+                self._complete_action(ev.goal_id, _event_outcome(ev))
 
-    def _submit(self, kind: str, stamp: Any, job: Callable[[float], list[Any]]) -> None:
-        """Queue ``job(now) -> events`` for the goal thread; a full queue rejects at once."""
+    def _finish(self, outcomes: list[Outcome]) -> None:
+        """Goals that ended: their status, their action's result; a goal that nothing follows
+        any more (the controller left ENABLED, the feedback stopped) stops the setpoints."""
+        for o in outcomes:
+            self._publish_status(o.goal_id, o.stamp, o.status, o.text)
+            if o.code in (OutcomeCode.CONTROLLER, OutcomeCode.FEEDBACK_LOST):
+                self.stream.halt(o.goal_id)
+                if o.code == OutcomeCode.CONTROLLER:
+                    self._hold_measured()  # the setpoint stays on the drives
+            self._complete_action(o.goal_id, o)
+
+    def _publish_status(self, goal_id: str, stamp: Any, status: int, text: str) -> None:
+        m = GoalStatus()
+        m.goal_id.id = goal_id
+        if stamp is not None:
+            m.goal_id.stamp = stamp
+        m.status = int(status)
+        m.text = text
+        if status in (GoalStatusCode.REJECTED, GoalStatusCode.ABORTED):
+            word = "rejected" if status == GoalStatusCode.REJECTED else "aborted"
+            self.get_logger().warning(f"goal {goal_id} {word}: {text}", throttle_duration_sec=0.5)
+        self.pub_status.publish(m)
+
+    def _submit(
+        self,
+        kind: str,
+        stamp: Any,
+        job: Callable[[float], list[Any]],
+        taken: Callable[[list[Any]], None] | None = None,
+    ) -> None:
+        """Queue ``job(now) -> events`` for the goal thread; a full queue rejects at once, and
+        so does a controller heard in any state but ENABLED (confirm_arrival). ``taken(events)``
+        sees the goal's events before they are published (an action registers its id)."""
+
+        def run(now: float) -> list[Any]:
+            refusal = self.outcomes.refusal() if self.outcomes is not None else ""
+            events = self.stream.reject(kind, stamp, refusal) if refusal else job(now)
+            if taken is not None:
+                taken(events)
+            return events
+
         try:
-            self._goals.put_nowait(job)
+            self._goals.put_nowait(run)
         except queue.Full:
             self.goals_busy += 1
-            self._publish_events(
-                self.stream.reject(
-                    kind, stamp,
-                    f"busy: {self.goal_queue_size} goals are waiting to be planned (parameter "
-                    "goal_queue_size); send this one again later",
-                )
+            events = self.stream.reject(
+                kind, stamp,
+                f"busy: {self.goal_queue_size} goals are waiting to be planned (parameter "
+                "goal_queue_size); send this one again later",
             )  # fmt: skip
+            if taken is not None:
+                taken(events)
+            self._publish_events(events)
+
+    # ------------------------------------------------------------------ actions
+    async def _execute_move(self, handle: Any) -> Any:
+        g = handle.request
+        p, o = g.target.pose.position, g.target.pose.orientation
+        position, orientation = (p.x, p.y, p.z), (o.x, o.y, o.z, o.w)
+        frame_id, stamp = g.target.header.frame_id, g.target.header.stamp
+        scale = g.velocity_scaling if g.velocity_scaling != 0.0 else 1.0
+
+        def plan(now: float) -> list[Any]:
+            return self.stream.pose_goal(
+                now, position, orientation, frame_id=frame_id, stamp=stamp,
+                velocity_scaling=scale, min_duration=g.duration, kind="move",
+            )  # fmt: skip
+
+        return await self._run_action(handle, MoveToPose, "move", stamp, plan)
+
+    async def _execute_path(self, handle: Any) -> Any:
+        g = handle.request
+        path = g.path
+        kind = "trajectory" if g.timed else "path"
+        hs = path.header.stamp
+        n = len(path.poses)
+        if n > self.max_path_poses:
+            reason = (
+                f"the {kind} has {n} poses; at most {self.max_path_poses} are allowed "
+                "(parameter max_path_poses)"
+            )
+
+            def plan(now: float) -> list[Any]:
+                return self.stream.reject(kind, hs, reason)
+        else:
+            waypoints = [
+                Waypoint(
+                    (ps.pose.position.x, ps.pose.position.y, ps.pose.position.z),
+                    (
+                        ps.pose.orientation.x,
+                        ps.pose.orientation.y,
+                        ps.pose.orientation.z,
+                        ps.pose.orientation.w,
+                    ),
+                    ps.header.stamp.sec + ps.header.stamp.nanosec * 1e-9,
+                    ps.header.frame_id,
+                )  # fmt: skip
+                for ps in path.poses
+            ]
+            follow = self.stream.trajectory_goal if g.timed else self.stream.path_goal
+
+            def plan(now: float) -> list[Any]:
+                return follow(
+                    now, waypoints, frame_id=path.header.frame_id,
+                    path_stamp=hs.sec + hs.nanosec * 1e-9, stamp=hs,
+                )  # fmt: skip
+
+        return await self._run_action(handle, FollowPath, kind, hs, plan)
+
+    async def _run_action(
+        self, handle: Any, action: Any, kind: str, stamp: Any, plan: Callable[[float], list[Any]]
+    ) -> Any:
+        """Plan on the goal thread, then wait (without blocking the executor) for the goal's
+        outcome; the result says how it ended and what was measured."""
+        done: Future = Future()
+
+        def job(now: float) -> list[Any]:
+            if handle.is_cancel_requested:
+                return self.stream.reject(kind, stamp, "canceled before it started")
+            return plan(now)
+
+        def taken(events: list[Any]) -> None:
+            if events:  # the goal's own event is the last (a PREEMPTED one may come first)
+                with self._action_lock:
+                    self._action_goals[events[-1].goal_id] = (handle, done, action)
+                    self._action_ids[bytes(handle.goal_id.uuid)] = events[-1].goal_id
+
+        self._submit(kind, stamp, job, taken)
+        outcome: Outcome = await done
+        with self._action_lock:
+            self._action_ids.pop(bytes(handle.goal_id.uuid), None)
+        code = outcome.code
+        if handle.is_cancel_requested and code == OutcomeCode.REJECTED:
+            code = OutcomeCode.CANCELED  # canceled before it started
+        result = action.Result(
+            code=int(code), message=outcome.text,
+            position_error=float(outcome.position_error), angle_error=float(outcome.angle_error),
+        )  # fmt: skip
+        if outcome.pose is not None:
+            result.final_pose = pose_to_msg(outcome.pose)
+        if code == OutcomeCode.REACHED:
+            handle.succeed()
+        elif code == OutcomeCode.CANCELED and handle.is_cancel_requested:
+            handle.canceled()
+        else:
+            handle.abort()
+        return result
+
+    def _on_cancel(self, handle: Any) -> CancelResponse:
+        """Cancel: the goal stops smoothly where it is (planned on the goal thread)."""
+        with self._action_lock:
+            goal_id = self._action_ids.get(bytes(handle.goal_id.uuid), "")
+        if goal_id:  # (not yet planned: its job sees the request and does not start it)
+            try:
+                self._goals.put_nowait(functools.partial(self._cancel, goal_id))
+            except queue.Full:
+                self._publish_events(self._cancel(goal_id, time.monotonic()))
+        return CancelResponse.ACCEPT
+
+    def _cancel(self, goal_id: str, now: float) -> list[Any]:
+        if self.outcomes is not None:
+            self.outcomes.canceling(goal_id)
+        if self.stream.cancel(now, goal_id):
+            return self.stream.take_canceled()  # [] while it stops: its end comes as an event
+        # not moving any more (its setpoints had ended): it ends now
+        text = "canceled after its last setpoint"
+        if self.outcomes is not None:
+            self._finish(self.outcomes.end(goal_id, OutcomeCode.CANCELED, text))
+        else:
+            self._complete_action(
+                goal_id, Outcome(goal_id, None, OutcomeCode.CANCELED, text, None, -1.0, -1.0)
+            )
+        return []
+
+    def _complete_action(self, goal_id: str, outcome: Outcome) -> None:
+        with self._action_lock:
+            entry = self._action_goals.pop(goal_id, None)
+        if entry is not None and not entry[1].done():
+            entry[1].set_result(outcome)
+
+    def _action_feedback(self) -> None:
+        """10 Hz: feedback of the action goal being followed."""
+        goal_id = self.outcomes.goal_id if self.outcomes is not None else self.stream.active_goal
+        with self._action_lock:
+            entry = self._action_goals.get(goal_id) if goal_id else None
+        if entry is None:
+            return
+        handle, _done, action = entry
+        if self.stream.active_goal == goal_id:
+            progress, left = self.stream.time_left(time.monotonic())
+        else:
+            progress, left = 1.0, 0.0  # settling
+        fb = action.Feedback(progress=progress, time_left=left)
+        with self.lock:
+            measured, q, sp = self.fk_pose, self.fk_angles, self.stream.angles
+        if measured is not None:
+            fb.measured_pose = pose_to_msg(measured)
+        dp, da = self.outcomes.errors() if self.outcomes is not None else (-1.0, -1.0)
+        fb.position_error, fb.angle_error = float(dp), float(da)
+        fb.max_following_error = (
+            max(abs(a - b) for a, b in zip(sp, q, strict=True)) if q is not None else -1.0
+        )
+        handle.publish_feedback(fb)
+
+    def _on_controller(self, msg: String) -> None:
+        """/hexa/controller/state: goals end when it leaves ENABLED; while it is DISABLED (or
+        in FAULT, ESTOP) and no goal runs, the setpoint is held on the measured drives."""
+        if self.outcomes is None:
+            return
+        self._finish(self.outcomes.controller(msg.data, time.monotonic()))
+        state = msg.data.partition(":")[0].strip()
+        if state not in ("ENABLED", "ENABLING") and not self.stream.moving:
+            self._hold_measured()
 
     def _plan_goals(self) -> None:
         while not self._stop.is_set():
@@ -455,6 +726,8 @@ class IkServiceNode(Node):
         if self._hold_first and self.held_measured == 0 and self.stream.counts["accepted"] == 0:
             self._hold_measured()
         self.pub_pose.publish(pose_stamped_cdr(sec, nanosec, pose))
+        if self.outcomes is not None and self.outcomes.goal_id:
+            self._finish(self.outcomes.measured(pose, time.monotonic()))
 
     def _hold_measured(self) -> tuple[bool, str]:
         with self.lock:
@@ -525,6 +798,18 @@ class IkServiceNode(Node):
         self._goal_thread.join(timeout=5.0)  # a goal being planned ends first
         if self.planner_pool is not None:
             self.planner_pool.close()
+
+
+def _event_outcome(ev: GoalEvent) -> Outcome:
+    """A stream event's end without measuring (confirm_arrival off): the setpoints decide."""
+    if ev.status == GoalStatusCode.SUCCEEDED:
+        code, text = OutcomeCode.REACHED, f"{ev.text} (setpoints sent; arrival not measured)"
+    elif ev.status == GoalStatusCode.PREEMPTED:
+        canceled = ev.text.startswith("canceled")
+        code, text = (OutcomeCode.CANCELED if canceled else OutcomeCode.PREEMPTED), ev.text
+    else:
+        code, text = OutcomeCode.REJECTED, ev.text
+    return Outcome(ev.goal_id, ev.stamp, code, text, None, -1.0, -1.0)
 
 
 def markers(g: Geometry, pose: Pose, angles: list[float], stamp: Any) -> MarkerArray:
