@@ -385,7 +385,9 @@ def test_record_a_live_run_and_read_it_back(tmp_path: Path) -> None:
         live.spin(1.0)  # margin for the publishers that have not sent yet (goal statuses)
         live.wait(
             lambda: (
-                live.value("hexa/hil_bridge", "target_state") == "IDLE"
+                # (FAULT: its heartbeat watchdog fired in a stall of the bridge's process at
+                # start-up; the controller's enable resets the bridge and the target first)
+                live.value("hexa/hil_bridge", "target_state") in ("IDLE", "FAULT")
                 and live.value("hexa/controller", "state") == "DISABLED"
                 and live.value("hexa/ik_service", "goals_accepted") == "0"
             ),

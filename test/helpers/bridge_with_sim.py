@@ -55,7 +55,12 @@ def main() -> int:
     sys.setswitchinterval(0.0002)  # as the nodes' main() does
     use_loopback()
     monitor = start_monitor(args.channel, args.monitor) if args.monitor else None
-    target = TargetProcess(INTERFACE, args.channel, command_timeout=args.command_timeout)
+    # The target keeps its cycle in a process of its own, as a board does: a stall of this
+    # process longer than the heartbeat watchdog (150 ms on the firmware) faults it, so that
+    # one is relaxed too.
+    target = TargetProcess(
+        INTERFACE, args.channel, command_timeout=args.command_timeout, heartbeat_timeout=0.5
+    )
     rclpy.init()
     signal.signal(signal.SIGTERM, lambda *_: rclpy.try_shutdown())
     node = HilBridgeNode(

@@ -30,8 +30,9 @@ class TargetProcessError(RuntimeError):
 class TargetProcess:
     """``target_sim`` in a process (and session) of its own; :meth:`stop` ends it.
 
-    ``command_timeout`` relaxes the firmware's command watchdog (s), e.g. for tests on shared
-    cores; ``extra_args`` are more ``target_sim`` options (fault injection, ``--stats-file``).
+    ``command_timeout`` and ``heartbeat_timeout`` relax the firmware's watchdogs (s), e.g. for
+    tests on shared cores; ``extra_args`` are more ``target_sim`` options (fault injection,
+    ``--stats-file``).
     On ``hexa_ipc`` the constructor returns once the target listens on the channel: a host that
     sent before would reach the other peers only until its next peer refresh (0.2 s), as a host
     that talks before the board is powered.
@@ -44,6 +45,7 @@ class TargetProcess:
         *,
         priority: int = REALTIME_PRIORITY,
         command_timeout: float | None = None,
+        heartbeat_timeout: float | None = None,
         extra_args: Sequence[str] = (),
         stdout: IO[Any] | None = None,
         start_timeout: float = 10.0,
@@ -52,10 +54,18 @@ class TargetProcess:
         cmd = [sys.executable, "-m", "hexa_hil_bridge.target_sim", "--interface", interface,
                "--channel", channel, "--realtime-priority", str(priority)]  # fmt: skip
         self._dir: tempfile.TemporaryDirectory[str] | None = None
-        if command_timeout is not None:
+        firmware = {
+            name: float(value)
+            for name, value in (
+                ("command_timeout", command_timeout), ("heartbeat_timeout", heartbeat_timeout)
+            )
+            if value is not None
+        }  # fmt: skip
+        if firmware:
             self._dir = tempfile.TemporaryDirectory(prefix="hexa_target_")
             config = Path(self._dir.name) / "target_sim.yaml"
-            config.write_text(f"firmware:\n  command_timeout: {float(command_timeout)!r}\n")
+            lines = "".join(f"  {k}: {v!r}\n" for k, v in firmware.items())
+            config.write_text(f"firmware:\n{lines}")
             cmd += ["--config", str(config)]
         # A session of its own: a Ctrl-C reaches the caller only, which can send the host's
         # DISABLE before it stops the target.
