@@ -184,9 +184,9 @@ def test_hold_then_follow_a_ramp(rig: Rig) -> None:
 
 
 def test_a_refused_enable_leaves_the_target_disabled(rig: Rig) -> None:
-    """Issue 13: the controller accepts the enable request ("enabling"), then refuses it (the
-    setpoint is 0.3 rad from the position); the bridge it had started to enable must follow,
-    so the target does not stay ENABLED (brake released, zero torque) under it."""
+    """Issue 13: the controller refuses the enable (the setpoint is 0.3 rad from the position),
+    and says so in the answer; the bridge is never enabled, so the target does not go ENABLED
+    (brake released, zero torque) under a controller that does not command it."""
     rig.wait(lambda: rig.pub.get_subscription_count() >= 1, "the controller subscribed")
     _disabled(rig)
     q0 = list(rig.states[-1].position)
@@ -194,8 +194,18 @@ def test_a_refused_enable_leaves_the_target_disabled(rig: Rig) -> None:
     for _ in range(20):
         rig.publish_setpoint(far, [0.0] * 6)
         rig.spin(0.01)
-    res = rig.call(SetBool, "/hexa/controller/enable", SetBool.Request(data=True))
-    assert res.success, res.message  # accepted as a request: ENABLING
+    # The answer comes with the outcome; the far setpoint goes on meanwhile (a stale one
+    # would be no setpoint, and the controller would enable holding the measured position).
+    client = rig.node.create_client(SetBool, "/hexa/controller/enable")
+    rig.wait(lambda: client.wait_for_service(timeout_sec=0.0), "the enable service")
+    future = client.call_async(SetBool.Request(data=True))
+    end = time.monotonic() + 10.0
+    while not future.done():
+        assert time.monotonic() < end, "no answer from the enable service"
+        rig.publish_setpoint(far, [0.0] * 6)
+        rig.spin(0.01)
+    res = future.result()
+    assert not res.success and "enable refused" in res.message, res.message  # the outcome
     end = time.monotonic() + 3.0
     while time.monotonic() < end:
         rig.publish_setpoint(far, [0.0] * 6)

@@ -153,7 +153,9 @@ def test_a_goal_while_the_controller_is_disabled_is_refused(suite: Suite) -> Non
     assert "controller is DISABLED" in res.result.message, res.result.message
     suite.spin(0.3)
     moved = np.abs(np.diff(np.asarray(suite.setpoints[before:]), axis=0)).max()
-    assert moved < 1e-12, "the setpoints moved for a refused goal"
+    # (while DISABLED they follow the measured drives, which stand still: an encoder count is
+    # 6e-6 rad; a goal's motion would move them by milliradians)
+    assert moved < 1e-5, f"the setpoints moved {moved} rad for a refused goal"
 
 
 def test_a_reachable_goal_succeeds_where_the_drives_measure_it(suite: Suite) -> None:
@@ -292,7 +294,7 @@ def test_an_estop_during_a_motion_aborts_it_with_zero_commands(suite: Suite) -> 
     suite.commands.clear()
     suite.spin(0.3)
     assert suite.commands and all(all(e == 0.0 for e in c) for c in suite.commands)
-    # and the setpoints no longer move away from the drives
-    n = len(suite.setpoints)
+    # and the setpoints stay on the drives (held there while nothing follows them)
     suite.spin(0.3)
-    assert max_step(suite.setpoints[n:]) < 1e-12
+    gap = np.abs(np.asarray(suite.setpoints[-1]) - np.asarray(suite.states[-1])).max()
+    assert gap < 1e-3, f"setpoint {gap} rad from the drives after the e-stop"

@@ -32,8 +32,10 @@ import time
 from typing import Any
 
 import numpy as np
+import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile
 from rclpy.serialization import deserialize_message
@@ -201,7 +203,16 @@ class ControllerNode(Node):
             self.create_subscription(
                 JointState, "/hexa/drive_states", self._on_state_raw, 10, raw=True
             )
-        self.create_service(SetBool, "/hexa/controller/enable", self._srv_enable)
+        # The enable service answers once the outcome is known (ENABLED, or refused with the
+        # reason), so it waits: on a node and executor thread of its own, never this node's
+        # executor, which must go on taking drive states and bridge answers meanwhile.
+        self._enable_node = rclpy.create_node("controller_enable", context=self.context)
+        self._enable_node.create_service(SetBool, "/hexa/controller/enable", self._srv_enable)
+        self._enable_executor = EventsExecutor(context=self.context)
+        self._enable_executor.add_node(self._enable_node)
+        self._enable_thread = threading.Thread(
+            target=self._spin_enable, name="controller_enable", daemon=True
+        )
         self.create_service(Trigger, "/hexa/controller/estop", self._srv_estop)
         self.create_service(Trigger, "/hexa/controller/reset", self._srv_reset)
         self._bridge = bool(self.get_parameter("manage_bridge").value)
@@ -222,6 +233,16 @@ class ControllerNode(Node):
         if not external_loop:
             self._thread = threading.Thread(target=self._loop, name="controller_loop", daemon=True)
             self._thread.start()
+        self._enable_thread.start()
+
+    def _spin_enable(self) -> None:
+        while not self._stop.is_set() and self.context.ok():
+            try:
+                self._enable_executor.spin_once(timeout_sec=0.1)
+            except Exception:  # noqa: BLE001 - shutdown (context invalid) ends the thread
+                if not self._stop.is_set() and self.context.ok():
+                    raise
+                return
 
     # ------------------------------------------------------------------ inputs (executor thread)
     def _deserialize(self, buf: bytes) -> JointState | None:
@@ -365,28 +386,72 @@ class ControllerNode(Node):
         self.pub_requests.publish(String(data=what))
 
     def _srv_enable(self, req: SetBool.Request, res: SetBool.Response) -> SetBool.Response:
+        """Enable: answered once the outcome is known. Accepted → the bridge's reset (a target
+        reboot, old faults acknowledged) → ENABLED (fresh feedback, setpoint near the position)
+        or refused with the reason within enable_timeout → only then the bridge's enable; a
+        refusal there disables again. Disable: at once, and the bridge follows."""
         with self.lock:
             ok, message = self.core.enable() if req.data else self.core.disable()
         self._request("enable" if req.data else "disable")
-        res.success, res.message = ok, message
-        if ok and req.data:
-            # Bridge: acknowledge a target reboot / old faults, then enable the target.
-            self._call_bridge(self._cli_reset, Trigger.Request(), then=self._enable_bridge)
-        elif not req.data:
+        if not req.data:
             self._bridge_enabled = False
             self._call_bridge(self._cli_enable, SetBool.Request(data=False))
+            res.success, res.message = ok, message
+            return res
+        if not ok:
+            res.success, res.message = False, message
+            return res
+        notes = []
+        bridge = self._bridge and self._cli_enable.service_is_ready()
+        if bridge:
+            self._call_and_wait(self._cli_reset, Trigger.Request(), 1.0)
+        elif self._bridge:
+            notes.append(
+                "no hil_bridge is running (/hexa/hil_bridge/enable is not available): the "
+                "drives' own enable is yours"
+            )
+        state, reason = self._wait_enabled(self.config.enable_timeout + 1.0)
+        if state != ControllerState.ENABLED:
+            res.success, res.message = False, f"{state.value}: {reason}"
+            return res
+        if bridge:
+            self._bridge_enabled = True
+            answer = self._call_and_wait(self._cli_enable, SetBool.Request(data=True), 1.0)
+            if answer is None or not answer.success:
+                with self.lock:
+                    self.core.disable()
+                self._request("disable")
+                self._bridge_enabled = False
+                why = "no answer within 1 s" if answer is None else answer.message
+                res.success, res.message = False, f"the hil_bridge refused to enable: {why}"
+                return res
+            notes.append(f"hil_bridge: {answer.message}")
+        res.success = True
+        res.message = "; ".join([f"ENABLED: {reason}", *notes])
         return res
+
+    def _wait_enabled(self, timeout: float) -> tuple[ControllerState, str]:
+        """The state once it has left ENABLING (or after ``timeout``), with its reason."""
+        end = time.monotonic() + timeout
+        while True:
+            with self.lock:
+                state, reason = self.core.state, self.core.reason
+            if state != ControllerState.ENABLING or time.monotonic() > end:
+                return state, reason
+            time.sleep(0.002)
+
+    def _call_and_wait(self, client: Any, request: Any, timeout: float) -> Any:
+        """A bridge service's answer (None: none within ``timeout``); this node's executor
+        takes it while the enable thread waits here."""
+        future = client.call_async(request)
+        end = time.monotonic() + timeout
+        while not future.done() and time.monotonic() < end:
+            time.sleep(0.002)
+        return future.result() if future.done() else None
 
     def _active(self) -> bool:
         with self.lock:
             return self.core.state in (ControllerState.ENABLING, ControllerState.ENABLED)
-
-    def _enable_bridge(self) -> None:
-        """After the bridge's reset: enable it only if this controller still is enabling (its
-        enable may have been refused meanwhile, e.g. the setpoint far from the position)."""
-        if self._active():
-            self._bridge_enabled = True
-            self._call_bridge(self._cli_enable, SetBool.Request(data=True))
 
     def _follow_bridge(self) -> None:
         """Executor timer: when the controller leaves ENABLING/ENABLED by itself (enable refused,
@@ -485,6 +550,9 @@ class ControllerNode(Node):
         self._stop.set()
         if self._thread is not None:
             self._thread.join(timeout=2.0)
+        self._enable_thread.join(timeout=2.0)
+        self._enable_executor.shutdown()
+        self._enable_node.destroy_node()
 
 
 def _make_node() -> ControllerNode:

@@ -241,6 +241,9 @@ class IkServiceNode(Node):
         self.create_timer(0.1, self._action_feedback)
         self._hold_first = bool(self.get_parameter("hold_first_feedback").value)
         self.held_measured = 0  #: times the held pose was set from the measured drives
+        #: the controller is heard DISABLED, FAULT or ESTOP: while idle, every measured pose is
+        #: held (the setpoint never drifts from the drives while nothing follows it)
+        self._follow_drives = False
         # Deep queues: a burst of goals must not be dropped before it is answered.
         # Paths raw: their bytes are decoded on the goal thread (path_cdr), not here.
         self.create_subscription(PoseStamped, "/hexa/goal_pose", self._on_goal_pose, 1000)
@@ -575,12 +578,13 @@ class IkServiceNode(Node):
 
     def _on_controller(self, msg: String) -> None:
         """/hexa/controller/state: goals end when it leaves ENABLED; while it is DISABLED (or
-        in FAULT, ESTOP) and no goal runs, the setpoint is held on the measured drives."""
+        in FAULT, ESTOP) and no goal runs, the setpoint follows the measured drives."""
         if self.outcomes is None:
             return
         self._finish(self.outcomes.controller(msg.data, time.monotonic()))
         state = msg.data.partition(":")[0].strip()
-        if state not in ("ENABLED", "ENABLING") and not self.stream.moving:
+        self._follow_drives = state in ("DISABLED", "FAULT", "ESTOP")
+        if self._follow_drives and not self.stream.moving:
             self._hold_measured()
 
     def _plan_goals(self) -> None:
@@ -725,6 +729,8 @@ class IkServiceNode(Node):
             self.fk_angles = q
         if self._hold_first and self.held_measured == 0 and self.stream.counts["accepted"] == 0:
             self._hold_measured()
+        elif self._follow_drives and not self.stream.moving:
+            self.stream.hold_at(q, pose)  # nothing follows the setpoint: it stays on the drives
         self.pub_pose.publish(pose_stamped_cdr(sec, nanosec, pose))
         if self.outcomes is not None and self.outcomes.goal_id:
             self._finish(self.outcomes.measured(pose, time.monotonic()))
