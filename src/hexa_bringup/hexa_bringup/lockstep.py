@@ -13,9 +13,11 @@ the same frames bit for bit. One cycle at time ``t``:
 1. the target runs its cycle (applies the last commands, advances the plant, sends feedback);
 2. the host decodes every received frame (``/hexa/can/rx``); a complete feedback set is a new
    drive state (``/hexa/drive_states``, stamped ``t``);
-3. the IK core ticks (``/hexa/drive_setpoints``; goal events on ``/hexa/goal_status``);
+3. the IK core ticks (``/hexa/drive_setpoints``); goal statuses on ``/hexa/goal_status`` as
+   ik_service publishes them with ``confirm_arrival`` (:class:`~hexa_kinematics.goal_outcome.
+   MeasuredGoals`: a goal SUCCEEDS on the FK of a drive state within the tolerance);
 4. the controller computes the efforts from this cycle's setpoint and the newest state
-   (``/hexa/drive_commands``);
+   (``/hexa/drive_commands``; a change of its state on ``/hexa/controller/state``);
 5. the host sends its frames (``/hexa/can/tx``).
 
 With a :class:`BagSink` every one of those messages is written to MCAP with ``log_time`` =
@@ -46,6 +48,7 @@ from hexa_hil_bridge.can_record import CANFRAME_TYPE, TOPIC_RX, TOPIC_TX, canfra
 from hexa_hil_bridge.mcap_writer import McapBagWriter
 from hexa_hil_bridge.target_sim import IMPLS, TargetConfig, TargetSim
 from hexa_kinematics import Geometry
+from hexa_kinematics.goal_outcome import MeasuredGoals
 from hexa_kinematics.goal_stream import GoalEvent, GoalStream, Waypoint
 from hexa_kinematics.motion import MotionLimits
 
@@ -55,6 +58,7 @@ from .scenario import Step
 #: Simulated time of cycle 0 (s since the epoch, as stamps): a fixed origin keeps bags identical.
 T_ORIGIN = 1_000_000.0
 REQUESTS_TOPIC = "/hexa/controller/requests"
+STATE_TOPIC = "/hexa/controller/state"
 
 TOPIC_TYPES: dict[str, str] = {
     "/hexa/goal_pose": "geometry_msgs/msg/PoseStamped",
@@ -66,6 +70,7 @@ TOPIC_TYPES: dict[str, str] = {
     "/hexa/drive_commands": "sensor_msgs/msg/JointState",
     "/hexa/platform_pose": "geometry_msgs/msg/PoseStamped",
     REQUESTS_TOPIC: "std_msgs/msg/String",
+    STATE_TOPIC: "std_msgs/msg/String",
     TOPIC_RX: CANFRAME_TYPE,
     TOPIC_TX: CANFRAME_TYPE,
 }
@@ -157,6 +162,8 @@ class LockstepRig:
         self.bridge.activate()
         self.ctrl = Controller(self.controller_config)
         self.goals = GoalStream(self.geometry, limits or MotionLimits(), self.rate)
+        self.measured = MeasuredGoals(self.goals, self.geometry)
+        self._controller_text = ""
         self.sink = sink
         self.t = T_ORIGIN
         self.cycles = 0
@@ -193,10 +200,12 @@ class LockstepRig:
                         msgs.joint_state(t, s.positions, s.velocities, s.efforts),
                         t,
                     )
+                self._publish(self.measured.drive_state(s.positions, t))
         sp = self.goals.tick(t)
         if sink is not None:
             sink.write("/hexa/drive_setpoints", msgs.joint_state(t, sp.angles, sp.velocity), t)
         self._goal_events(sp.events)
+        self._publish(self.measured.check(t))
         st = self.state
         states = (
             None
@@ -208,6 +217,7 @@ class LockstepRig:
         self.last = cmd
         if sink is not None:
             sink.write("/hexa/drive_commands", msgs.joint_state(t, (), (), cmd.efforts), t)
+        self._controller_changed(t)
         self.bridge.set_command(cmd.efforts, t)
         for arbitration_id, data in self.bridge.cycle(t):
             self.bus_host.send(
@@ -225,7 +235,20 @@ class LockstepRig:
         self.t = T_ORIGIN + self.cycles * self.dt
         return cmd
 
+    def _controller_changed(self, t: float) -> None:
+        """The controller's state as its node publishes it (on a change), and what it ends."""
+        text = f"{self.ctrl.state.name}: {self.ctrl.reason}"
+        if text == self._controller_text:
+            return
+        self._controller_text = text
+        if self.sink is not None:
+            self.sink.write(STATE_TOPIC, msgs.string(text), t)
+        self._publish(self.measured.controller(text, t))
+
     def _goal_events(self, events: Sequence[GoalEvent]) -> None:
+        self._publish(self.measured.events(events, self.t))
+
+    def _publish(self, events: Sequence[GoalEvent]) -> None:
         for ev in events:
             self.events.append((self.t, ev))
             if self.sink is not None:
@@ -284,22 +307,31 @@ class LockstepRig:
             else:
                 cdr = msgs.path([(w.stamp, w.position, w.orientation) for w in wps])
             self.sink.write(step.topic, cdr, self.t)
-        if step.kind == "pose":
+        refusal = self.measured.refusal()
+        if refusal:
+            events = self.goals.reject(step.kind, None, refusal)
+        elif step.kind == "pose":
             events = self.goals.pose_goal(self.t, wps[0].position, wps[0].orientation)
         elif step.kind == "path":
             events = self.goals.path_goal(self.t, wps)
         else:
             events = self.goals.trajectory_goal(self.t, wps)
-        self._goal_events(events)
-        return events
+        published = self.measured.events(events, self.t)
+        self._publish(published)
+        return published
 
     def run_step(self, step: Step, timeout: float = 60.0) -> list[GoalEvent]:
-        """Give the goal, run until it is reached (or rejected), then ``step.settle`` more."""
+        """Give the goal, run until it has ended (reached as measured, or otherwise; or it was
+        rejected), then ``step.settle`` more."""
         events = self.goal(step)
         if any(e.status.name == "REJECTED" for e in events):
             self.run_for(step.settle)
             return events
-        self.run_until(lambda: not self.goals.moving, f"{step.phase} reached", timeout)
+        self.run_until(
+            lambda: not self.goals.moving and not self.measured.outcomes.goal_id,
+            f"{step.phase} ended",
+            timeout,
+        )
         self.run_for(step.settle)
         return events
 

@@ -46,11 +46,16 @@ from hexa_controller.config import ControllerConfig, ControllerConfigError
 from hexa_controller.supervisor import Controller, DriveStates, Setpoints
 from hexa_hil_bridge.bridge_core import JOINT_NAMES, BridgeCore
 from hexa_kinematics import Geometry
+from hexa_kinematics.goal_outcome import MeasuredGoals
 from hexa_kinematics.goal_stream import GoalStream, Waypoint
 from hexa_kinematics.motion import MotionError, MotionLimits
 
-from .lockstep import REQUESTS_TOPIC, apply_request
+from .lockstep import REQUESTS_TOPIC, STATE_TOPIC, apply_request
 from .msgs import typestore
+
+#: goal topics and the kind of goal each carries
+GOAL_KINDS = {"/hexa/goal_pose": "pose", "/hexa/goal_path": "path",
+              "/hexa/goal_trajectory": "trajectory"}  # fmt: skip
 
 #: Default absolute tolerances per topic field (units of the field).
 DEFAULT_TOLERANCES: dict[str, float] = {
@@ -269,23 +274,37 @@ def _ik_stage(
     st_pos = rep.stat("/hexa/drive_setpoints", "position", tol)
     st_vel = rep.stat("/hexa/drive_setpoints", "velocity", tol)
     st_goal = rep.stat("/hexa/goal_status", "mismatches", tol)
+    # The statuses as ik_service publishes them (confirm_arrival): ends decided from the
+    # recorded drive states' FK and the recorded controller state.
+    measured = MeasuredGoals(stream, stream.geometry)
     for r in recs:
         t = r.log_ns * 1e-9
         m = r.msg
-        if r.topic == "/hexa/goal_pose":
+        if r.topic in GOAL_KINDS and measured.refusal():
+            produced_status.extend(
+                measured.events(stream.reject(GOAL_KINDS[r.topic], None, measured.refusal()), t)
+            )
+        elif r.topic == "/hexa/goal_pose":
             p, o = m.pose.position, m.pose.orientation
             ev = stream.pose_goal(
                 t, (p.x, p.y, p.z), (o.x, o.y, o.z, o.w), frame_id=m.header.frame_id
             )
-            produced_status.extend(ev)
+            produced_status.extend(measured.events(ev, t))
         elif r.topic in ("/hexa/goal_path", "/hexa/goal_trajectory"):
             submit = stream.path_goal if r.topic == "/hexa/goal_path" else stream.trajectory_goal
             ev = submit(t, _waypoints(m), frame_id=m.header.frame_id, path_stamp=_stamp(m.header))
-            produced_status.extend(ev)
+            produced_status.extend(measured.events(ev, t))
+        elif r.topic == "/hexa/drive_states":
+            q = _ordered(m, "position")
+            if q:
+                produced_status.extend(measured.drive_state(q, t))
+        elif r.topic == STATE_TOPIC:
+            produced_status.extend(measured.controller(m.data, t))
         elif r.topic == "/hexa/drive_setpoints":
             seen_setpoints = True
             sp = stream.tick(_stamp(m.header))
-            produced_status.extend(sp.events)
+            produced_status.extend(measured.events(sp.events, t))
+            produced_status.extend(measured.check(t))
             st_pos.add(t - t0, _ordered(m, "position") or [], sp.angles)
             rec_vel = _ordered(m, "velocity")
             st_vel.add(t - t0, rec_vel if rec_vel else [], sp.velocity if rec_vel else [])

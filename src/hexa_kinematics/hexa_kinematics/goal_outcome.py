@@ -27,10 +27,12 @@ import threading
 from dataclasses import dataclass
 from typing import Any
 
+from .errors import KinematicsError
+from .forward import forward
 from .goal_stream import GoalEvent, GoalStatusCode
 from .pose import Pose
 
-__all__ = ["ArrivalConfig", "GoalOutcomes", "Outcome", "OutcomeCode"]
+__all__ = ["ArrivalConfig", "GoalOutcomes", "MeasuredGoals", "Outcome", "OutcomeCode"]
 
 
 class OutcomeCode(enum.IntEnum):
@@ -274,3 +276,51 @@ class GoalOutcomes:
 
 def _settle_text(seconds: float) -> str:
     return f"{seconds:.3f} s after the last setpoint"
+
+
+class MeasuredGoals:
+    """A GoalStream's events as ik_service publishes them with ``confirm_arrival``: ACTIVE as
+    it comes, every end as :class:`GoalOutcomes` decides it, from drive states (their FK,
+    warm-started from the last) and the controller's state. A goal that nothing follows any
+    more (CONTROLLER, FEEDBACK_LOST) stops the stream (:meth:`GoalStream.halt`). The lockstep
+    rig and ``regress`` run this, so the golden bags' statuses follow the same rules as the
+    node's."""
+
+    def __init__(self, stream: Any, geometry: Any, config: ArrivalConfig | None = None) -> None:
+        self.stream = stream
+        self.geometry = geometry
+        self.outcomes = GoalOutcomes(config)
+        self.fk_pose: Pose | None = None
+
+    def events(self, events: Any, now: float) -> list[GoalEvent]:
+        out: list[GoalEvent] = []
+        for ev in events:
+            if ev.status == GoalStatusCode.ACTIVE:
+                out.append(ev)
+            out += self._ended(self.outcomes.stream_event(ev, now))
+        return out
+
+    def drive_state(self, positions: Any, now: float) -> list[GoalEvent]:
+        try:
+            pose = forward(
+                self.geometry, list(positions), self.fk_pose or self.geometry.home_pose()
+            )
+        except (KinematicsError, ValueError):
+            return []
+        self.fk_pose = pose
+        return self._ended(self.outcomes.measured(pose, now))
+
+    def controller(self, text: str, now: float) -> list[GoalEvent]:
+        return self._ended(self.outcomes.controller(text, now))
+
+    def check(self, now: float) -> list[GoalEvent]:
+        return self._ended(self.outcomes.check(now))
+
+    def refusal(self) -> str:
+        return self.outcomes.refusal()
+
+    def _ended(self, outcomes: list[Outcome]) -> list[GoalEvent]:
+        for o in outcomes:
+            if o.code in (OutcomeCode.CONTROLLER, OutcomeCode.FEEDBACK_LOST):
+                self.stream.halt(o.goal_id)
+        return [GoalEvent(o.goal_id, o.stamp, o.status, o.text) for o in outcomes]

@@ -126,3 +126,31 @@ def test_a_new_goal_ends_a_settling_one_as_preempted() -> None:
 def test_bad_configuration_is_refused(field: str, value: object) -> None:
     with pytest.raises(ValueError, match=field):
         ArrivalConfig(**{field: value})  # type: ignore[arg-type]
+
+
+def test_measured_goals_end_on_the_drives_fk_and_halt_when_nothing_follows() -> None:
+    from hexa_kinematics.goal_outcome import MeasuredGoals
+    from hexa_kinematics.goal_stream import GoalStream
+    from hexa_kinematics.motion import MotionLimits
+
+    stream = GoalStream(G, MotionLimits(), 500.0)
+    mg = MeasuredGoals(stream, G)
+    goal = (TARGET.position, TARGET.quaternion)
+    published = mg.events(stream.pose_goal(0.0, *goal), 0.0)
+    assert [e.status for e in published] == [GoalStatusCode.ACTIVE]
+    t, ends = 0.0, []
+    while stream.moving:
+        t += 0.002
+        sp = stream.tick(t)
+        ends += mg.drive_state(sp.angles, t)  # perfect drives: measured = setpoint
+        ends += mg.events(sp.events, t) + mg.check(t)
+    ends += mg.drive_state(stream.angles, t + 0.002)
+    assert [(e.goal_id, e.status) for e in ends] == [("pose-1", GoalStatusCode.SUCCEEDED)]
+    assert ends[0].text.startswith("reached: measured 0.0000 mm")
+    # the controller leaves ENABLED during the next goal: ABORTED, and the stream halts
+    mg.controller("ENABLED: enabled", t)
+    mg.events(stream.pose_goal(t, FAR.position, FAR.quaternion), t)
+    stream.tick(t + 0.002)
+    out = mg.controller("FAULT: following error", t + 0.004)
+    assert [e.status for e in out] == [GoalStatusCode.ABORTED] and not stream.moving
+    assert "the controller is FAULT" in mg.refusal()
