@@ -7,7 +7,9 @@ permitted), ``can_tap`` (writes the CAN bag) and the topic recorder, on a ``hexa
 driver does what a user's node would do over DDS: enables the controller
 (``/hexa/controller/enable``), publishes the scenario's goals (:mod:`hexa_bringup.scenario`:
 home, a 2 cm circle with tilt, a tilt sweep, a 360° yaw turn, an unreachable goal that must be
-rejected, home) and listens to ``/hexa/goal_status`` and ``/diagnostics``. The tracking figures
+rejected, home) and listens to ``/hexa/goal_status`` and ``/diagnostics``; then two MoveToPose
+goals through the action client (5 mm up, home), whose feedback and results it prints. The
+tracking figures
 come from the recorded bag afterwards (setpoints and drive states with their stamps); how each
 process kept its cycle from the host cycle's counters, the target's ``--stats-file`` and
 ``/proc`` (:func:`keeping_up`).
@@ -87,6 +89,11 @@ def make_driver(steps: Sequence[Step]) -> Any:
             self.pub_traj = self.create_publisher(PathMsg, "/hexa/goal_trajectory", 10)
             self.create_subscription(GoalStatus, "/hexa/goal_status", self._on_status, 50)
             self.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, 50)
+            from rclpy.action import ActionClient
+
+            from hexa_msgs_py.action import MoveToPose
+
+            self.move = ActionClient(self, MoveToPose, "/hexa/move_to_pose")
             self.enable_client = self.create_client(SetBool, "/hexa/controller/enable")
             self.reset_client = self.create_client(Trigger, "/hexa/controller/reset")
             self.diag_message: dict[str, str] = {}
@@ -162,6 +169,7 @@ class Demo:
         self.steps = demo_scenario()
         self.bag_dir = out / "demo_bag"
         self.phases: list[dict[str, Any]] = []
+        self.actions: list[dict[str, Any]] = []  #: the MoveToPose goals after the scenario
         self.rejected_reason: str | None = None
         self.errors: list[str] = []
         self.recorder_proc: subprocess.Popen[str] | None = None
@@ -344,6 +352,9 @@ class Demo:
             driver.watch = True
             for step in self.steps:
                 self._run_step(t0, driver, step)
+            home = self.steps[0].poses[0]
+            for dz in (0.005, 0.0):  # 5 mm up and back home, through the action
+                self._run_action(t0, driver, home, dz)
             driver.watch = False
         except Exception as exc:  # noqa: BLE001 - reported in the summary, never hangs
             self.errors.append(f"{type(exc).__name__}: {exc}")
@@ -392,6 +403,54 @@ class Demo:
         phase["stamp_range"] = (wall_begin, time.time())
         self.phases.append(phase)
 
+    def _run_action(self, t0: float, driver: Any, home: Any, dz: float) -> None:
+        """One MoveToPose goal through the action client: its feedback printed twice a second,
+        its result (the measured arrival error) in the summary."""
+        from hexa_kinematics.goal_outcome import OutcomeCode
+        from hexa_msgs_py.action import MoveToPose
+
+        goal = MoveToPose.Goal()
+        goal.target.header.frame_id = "hexa_base"
+        p, q = goal.target.pose.position, goal.target.pose.orientation
+        p.x, p.y, p.z = home.position[0], home.position[1], home.position[2] + dz
+        q.x, q.y, q.z, q.w = home.orientation
+        name = "action"
+        _wait(lambda: driver.move.server_is_ready(), 10.0, "the /hexa/move_to_pose action")
+        feedback: list[Any] = []
+        begin, wall_begin = time.monotonic(), time.time()
+        sent = driver.move.send_goal_async(goal, feedback_callback=lambda m: feedback.append(m))
+        _wait(sent.done, 5.0, "the action's goal response")
+        done = sent.result().get_result_async()
+        shown = 0.0
+        while not done.done():
+            if time.monotonic() - begin > 60.0:
+                raise RuntimeError("action: no result within 60 s")
+            if feedback and time.monotonic() - shown >= 0.5:
+                f = feedback[-1].feedback
+                self._say(t0, name, f"feedback: {f.progress * 100:3.0f} %, {f.time_left:.2f} s "
+                          f"left, {f.position_error * 1e3:.3f} mm from the target, following "
+                          f"error {f.max_following_error * 1e3:.3f} mrad")  # fmt: skip
+                shown = time.monotonic()
+            time.sleep(0.05)
+        r = done.result().result
+        code = OutcomeCode(r.code)
+        self._say(t0, name, f"result {code.name}: {r.message}")
+        self.actions.append(
+            {
+                "phase": name,
+                "kind": "MoveToPose",
+                "result": "reached" if code == OutcomeCode.REACHED else code.name.lower(),
+                "status_text": f"MoveToPose z {dz * 1e3:+.0f} mm from home: {code.name}, "
+                f"{len(feedback)} feedback messages",
+                "end_text": r.message,
+                "position_error_mm": round(r.position_error * 1e3, 5),
+                "angle_error_deg": round(math.degrees(r.angle_error), 5),
+                "t_start": begin - t0,
+                "t_end": time.monotonic() - t0,
+                "stamp_range": (wall_begin, time.time()),
+            }
+        )
+
     @staticmethod
     def _say(t0: float, phase: str, text: str) -> None:
         print(f"[{time.monotonic() - t0:6.1f} s] {phase:7} {text}", flush=True)
@@ -412,6 +471,7 @@ class Demo:
             "wall_time_s": round(wall, 2),
             "errors": self.errors,
             "phases": self.phases,
+            "actions": self.actions,
             "rejected_goal_reason": self.rejected_reason,
             "loop": loop,
             "can": {
@@ -474,6 +534,8 @@ class Demo:
             self.rejected_reason is not None
             and all(p.get("result") in ("reached", "rejected") for p in self.phases)
             and len(self.phases) == len(self.steps)
+            and len(self.actions) == 2
+            and all(a.get("result") == "reached" for a in self.actions)
             and nonzero == 0
         )
         pe_s = summary["pose_error"]
@@ -781,7 +843,7 @@ def print_summary(s: dict[str, Any]) -> None:
     from hexa_hil_bridge.bridge_core import JOINT_NAMES
 
     print("\n=== hexa demo summary ===")
-    for p in s["phases"]:
+    for p in [*s["phases"], *s.get("actions", [])]:
         print(f"  {p['phase']:7} {p.get('result', '?'):9} {p.get('status_text', '')[:90]}")
         if p.get("end_text"):
             print(f"  {'':7} {'':9} {p['end_text'][:110]}")
