@@ -245,6 +245,18 @@ def test_follow_path_succeeds_at_the_last_pose(suite: Suite, timed: bool) -> Non
     assert dp < 2 * TOL_POS and da < 2 * TOL_ANG, (dp, da)
 
 
+def test_an_empty_or_too_long_path_is_refused(suite: Suite) -> None:
+    suite.ensure_enabled()
+    empty = suite.result(suite.send(suite.follow, FollowPath.Goal(path=Path())))
+    assert empty.status == 6 and empty.result.code == FollowPath.Result.REJECTED
+    assert "has no poses" in empty.result.message, empty.result.message
+    long = Path()
+    long.poses = [pose_msg(home_plus(dz=0.001))] * 20001  # max_path_poses: 20000
+    res = suite.result(suite.send(suite.follow, FollowPath.Goal(path=long)))
+    assert res.status == 6 and res.result.code == FollowPath.Result.REJECTED
+    assert "20001 poses; at most 20000" in res.result.message, res.result.message
+
+
 def test_malformed_goals_are_all_refused(suite: Suite) -> None:
     nan, inf = float("nan"), float("inf")
     bad: list[Any] = []
