@@ -1,0 +1,98 @@
+"""Forged target frames on the bus do not corrupt the drive positions (issue: hardening, 1).
+
+hil_bridge and the C target (its own process) share a ``hexa_ipc`` channel with this test,
+which puts 100,000 random frames on it at about 5,000 per second: random payloads on the
+target's ids (feedback 0x200-0x205, status 0x280, effort 0x281) and on other ids, of random
+length. The target stands still (not enabled, brake on), so its true positions do not change.
+What must hold: the bridge stays up and counts what it dropped; afterwards the genuine feedback
+gives exactly the positions of before (no multi-turn shift: a forged frame never reaches the
+multi-turn tracker with a step larger than a drive can move in a cycle), and the boot count of
+the target's status is the true one again. (The target frames carry a counter but no CRC yet,
+so a forged frame that is plausible can show in a published state while the flood lasts.)
+"""
+
+from __future__ import annotations
+
+import os
+import random
+import sys
+import threading
+import time
+from pathlib import Path
+
+from diagnostic_msgs.msg import DiagnosticArray
+from rosproc import session
+from sensor_msgs.msg import JointState
+
+from hexa_hil_bridge.ipc_bus import IpcBus
+
+HELPER = Path(__file__).resolve().parent / "helpers" / "bridge_with_sim.py"
+DOMAIN_ID = 20 + (os.getpid() + 71) % 80
+CHANNEL = f"hexa_forge_{os.getpid()}"
+TARGET_IDS = (0x200, 0x201, 0x202, 0x203, 0x204, 0x205, 0x280, 0x281)
+N_FRAMES, RATE = 100_000, 5_000.0
+
+
+def flood(stop: threading.Event, sent: list[int]) -> None:
+    rng = random.Random(13)
+    bus = IpcBus(channel=CHANNEL)
+    try:
+        start = time.monotonic()
+        for k in range(N_FRAMES):
+            if stop.is_set():
+                break
+            arb = rng.choice(TARGET_IDS) if rng.random() < 0.9 else rng.randrange(0x800)
+            data = bytes(rng.randrange(256) for _ in range(rng.randrange(9)))
+            bus.send_raw(arb, data)
+            sent[0] += 1
+            ahead = start + (k + 1) / RATE - time.monotonic()
+            if ahead > 0.0:
+                time.sleep(ahead)
+    finally:
+        bus.shutdown()
+
+
+def test_a_flood_of_forged_frames_leaves_the_positions_as_they_were(tmp_path: Path) -> None:
+    cmd = [sys.executable, str(HELPER), "--max-seconds", "120", "--channel", CHANNEL]
+    with session(tmp_path, {"bridge+target": cmd}, DOMAIN_ID, "forged_feedback_test") as c:
+        states: list[JointState] = []
+        diag: dict[str, str] = {}
+
+        def on_diag(msg: DiagnosticArray) -> None:
+            for st in msg.status:
+                if st.name == "hexa/hil_bridge":
+                    diag.clear()
+                    diag.update({kv.key: kv.value for kv in st.values})
+
+        c.node.create_subscription(JointState, "/hexa/drive_states", states.append, 100)
+        c.node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, 10)
+        c.wait(lambda: len(states) > 50 and diag.get("target_boot_count") == "1", "the bridge",
+               detail=lambda: diag)  # fmt: skip
+        before = list(states[-1].position)
+        stop, sent = threading.Event(), [0]
+        thread = threading.Thread(target=flood, args=(stop, sent), daemon=True)
+        thread.start()
+        try:
+            c.wait(lambda: not thread.is_alive(), "the flood", timeout=120.0,
+                   detail=lambda: sent[0])  # fmt: skip
+        finally:
+            stop.set()
+            thread.join(timeout=5.0)
+        assert sent[0] == N_FRAMES
+        c.check_alive()
+        c.spin(1.0)  # genuine frames only from here
+        states.clear()
+        c.wait(lambda: len(states) > 50, "drive states after the flood")
+        after = [list(s.position) for s in states[-50:]]
+        worst = max(abs(a - b) for q in after for a, b in zip(q, before, strict=True))
+        assert worst < 1e-9, (
+            f"positions moved {worst} rad (a turn is 6.28): {after[-1]} vs {before}"
+        )
+        diag.clear()
+        c.wait(lambda: bool(diag), "the bridge's diagnostics")
+        assert diag["target_boot_count"] == "1", diag
+        dropped = int(diag["rx_malformed"]) + int(diag["rx_implausible"])
+        dropped += int(diag["rx_counter_errors"])
+        assert dropped > 10_000, diag  # it saw the flood, and counted what it dropped
+        counted = {k: diag[k] for k in ("rx_malformed", "rx_implausible", "rx_counter_errors")}
+        print(f"flood: {sent[0]} frames; bridge counted {counted}")
