@@ -1,6 +1,9 @@
 """Issue 14 (2): a flood of goals, bad and good, short and 10,000 poses long: every goal gets a
 status (planned, rejected, or "busy" at once), and ik_service stays up and plans a goal after
-it. Its stream timing is printed, not asserted (that is machine speed: docs/performance.md)."""
+it. Its stream timing is printed, not asserted (that is machine speed: docs/performance.md).
+
+``HEXA_FLOOD_SCALE=5`` runs the issue's full-scale flood (2,000 bad poses and 500 paths, 50 of
+them 10,000 poses long) instead of 400 + 40, and prints the node's RSS before and after."""
 
 from __future__ import annotations
 
@@ -19,6 +22,29 @@ from sensor_msgs.msg import JointState
 import hexa_kinematics as hk
 
 DOMAIN_ID = 20 + (os.getpid() + 97) % 80
+SCALE = int(os.environ.get("HEXA_FLOOD_SCALE", "1"))  #: 5: the issue's full-scale flood
+#: a path after every PATH_EVERY-th pose, of 10,000 poses after every BIG_EVERY-th
+PATH_EVERY, BIG_EVERY = (10, 100) if SCALE == 1 else (4, 40)
+
+
+def rss_mb(pid: int) -> float:
+    """Resident memory of a process and its children (the planner pool's worker), MB."""
+    total = 0.0
+    pids = [pid]
+    try:
+        pids += [int(p) for p in open(f"/proc/{pid}/task/{pid}/children").read().split()]
+    except OSError:
+        pass
+    for p in pids:
+        try:
+            for line in open(f"/proc/{p}/status"):
+                if line.startswith("VmRSS:"):
+                    total += int(line.split()[1]) / 1024.0
+        except OSError:
+            pass
+    return total
+
+
 H = hk.Geometry.default().home_height
 
 
@@ -76,13 +102,14 @@ def test_every_goal_gets_a_status(tmp_path) -> None:  # type: ignore[no-untyped-
         ]
         big = path(0, 10_000)
         too_long = path(0, 10_001)
+        rss_before = rss_mb(c.procs["ik_service"].pid)
         i = 1
-        for k in range(400):
+        for k in range(400 * SCALE):
             pub_pose.publish(stamped(i, *bad[k % 4]))
             sent[i] = "bad pose"
             i += 1
-            if k % 10 == 0:  # 40 paths: some of 10,000 poses, one too long, the rest short
-                msg = big if k % 100 == 0 else too_long if k == 50 else path(0, 50)
+            if k % PATH_EVERY == 0:  # 40 paths: some of 10,000 poses, one too long, the rest short
+                msg = big if k % BIG_EVERY == 0 else too_long if k == 50 else path(0, 50)
                 msg.header.stamp.sec = i
                 pub_path.publish(msg)
                 sent[i] = f"path of {len(msg.poses)}"
@@ -91,7 +118,7 @@ def test_every_goal_gets_a_status(tmp_path) -> None:  # type: ignore[no-untyped-
         c.wait(lambda: {s.goal_id.stamp.sec for s in status} >= set(sent), "a status per goal",
                detail=lambda: (sorted(set(sent) - {s.goal_id.stamp.sec for s in status})[:20],
                                len(status), diag),
-               timeout=60.0)  # fmt: skip
+               timeout=60.0 * SCALE)  # fmt: skip
         c.spin(1.0)
         first: dict[int, GoalStatus] = {}
         for s in status:
@@ -119,6 +146,8 @@ def test_every_goal_gets_a_status(tmp_path) -> None:  # type: ignore[no-untyped-
         )
         assert int(diag["goals_busy"]) == busy, (diag, busy)
         gaps = sorted(b - a for a, b in zip(setpoints, setpoints[1:], strict=False))
+        rss = (rss_before, rss_mb(c.procs["ik_service"].pid))
+        print(f"goal flood: RSS of ik_service and its planner {rss[0]:.1f} -> {rss[1]:.1f} MB")
         print(f"goal flood: {len(sent)} goals, {len(first)} answered ({planned} planned, "
               f"{busy} busy); setpoint gaps here p50 {gaps[len(gaps) // 2] * 1e3:.1f} ms, "
               f"p99 {gaps[int(0.99 * len(gaps))] * 1e3:.1f} ms; node period p99 "
