@@ -6,9 +6,9 @@ target's ids (feedback 0x200-0x205, status 0x280, effort 0x281) and on other ids
 length. The target stands still (not enabled, brake on), so its true positions do not change.
 What must hold: the bridge stays up and counts what it dropped; afterwards the genuine feedback
 gives exactly the positions of before (no multi-turn shift: a forged frame never reaches the
-multi-turn tracker with a step larger than a drive can move in a cycle), and the boot count of
-the target's status is the true one again. (The target frames carry a counter but no CRC yet,
-so a forged frame that is plausible can show in a published state while the flood lasts.)
+multi-turn tracker: it fails its CRC, or, with the 1/256 chance of a valid one, a step larger
+than a drive can move in a cycle is dropped), and the boot count of the target's status is the
+true one again.
 """
 
 from __future__ import annotations

@@ -33,7 +33,7 @@ static int heartbeat(unsigned mode)
     m.hb_crc = 0;
     m.hb_counter = (uint8_t)hb_counter;
     m.hb_mode_request = (uint8_t)mode;
-    m.hb_protocol_version = 1;
+    m.hb_protocol_version = 2;
     (void)hexa_host_heartbeat_pack(buf, &m, sizeof buf);
     hexa_bytes_from_codec(oct, buf, 3);
     oct[0] = HEXA_OCTET(hexa_frame_crc(HEXA_HOST_HEARTBEAT_FRAME_ID, oct, 3));

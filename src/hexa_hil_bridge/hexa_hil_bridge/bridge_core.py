@@ -44,8 +44,7 @@ def frame_bits(dlc: int) -> int:
 
 _FRAME_BITS = tuple(frame_bits(n) for n in range(9))  # per data length 0..8 (on_frame)
 _FB_BASE = p.ID_FEEDBACK[0]  # feedback ids are _FB_BASE + axis, axis 0..5
-_FB_UNPACK = p._FB.unpack  # the feedback layout of the fast codec
-_FB_SCALE = p._VELOCITY_SCALE
+_FB_FIELDS = p.feedback_fields  # the feedback layout of the fast codec, CRC checked
 _AXIS_FLAGS = p._AXIS_FLAGS
 
 
@@ -75,7 +74,7 @@ class BridgeConfig:
     malformed_limit: int = 20  #: malformed frames within one second -> MALFORMED_BURST
     max_effort: float = 30.0  #: N·m; a larger commanded effort is rejected (not clamped)
     #: rad/s; a position step between two feedback frames faster than this is implausible (a
-    #: corrupted frame: target frames carry no CRC): dropped, and counted as malformed
+    #: corrupted or forged frame whose CRC passed): dropped, and counted as malformed
     max_drive_speed: float = 50.0
 
     def __post_init__(self) -> None:
@@ -193,8 +192,8 @@ class BridgeCore:
         self._set_mode(mode)
 
     def resync_positions(self) -> None:
-        """Rebuild the multi-turn positions from the next feedback frames' wire values (24-bit
-        counts: exact while each drive is within ±8 turns of zero; the wire holds no more).
+        """Rebuild the multi-turn positions from the next feedback frames' wire values (20-bit
+        counts: the angles within the turn, as at start-up; the wire holds no more).
         Puts right a multi-turn count that a corrupted frame moved. Raises BridgeError while
         commanding (the positions would change under the controller)."""
         if self.active and self._mode != p.Mode.DISABLE:
@@ -257,8 +256,11 @@ class BridgeCore:
         axis = arbitration_id - _FB_BASE
         if 0 <= axis < 6 and n == 6 and type(data) in (bytes, bytearray):
             # Feedback, the 6 frames of every cycle: p.decode's result without its objects.
-            b0, lo, hi, vel = _FB_UNPACK(data)
-            counter = b0 & 0xF
+            fields = _FB_FIELDS(arbitration_id, data)
+            if fields is None:
+                self._malformed(stamp, "CRC error")
+                return None
+            counter, flag_bits, position, vel = fields
             link = self._link
             last = link.last_counter.get(arbitration_id)
             if last is not None and not 1 <= ((counter - last) & 0xF) <= 15:  # p.counter_ok
@@ -267,9 +269,7 @@ class BridgeCore:
             link.last_counter[arbitration_id] = counter
             link.last_rx = stamp
             self._silent = 0
-            return self._feedback(
-                axis, _AXIS_FLAGS[b0 >> 4], (hi << 16) | lo, vel * _FB_SCALE, stamp
-            )
+            return self._feedback(axis, _AXIS_FLAGS[flag_bits], position, vel, stamp)
         if arbitration_id in p.HOST_IDS:
             st.rx_host_ids += 1  # our own frames echoed, or a second host: ignore, count
             return None

@@ -595,7 +595,6 @@ class CFirmware:
             i.status_counter,
             p.State(i.state),
             p.Fault(i.faults_word),
-            i.last_command_counter,
             i.rejected & 0xFF,
             i.tec,
             i.rec,

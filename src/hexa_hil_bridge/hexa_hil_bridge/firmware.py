@@ -39,7 +39,7 @@ Fault causes and when a cause is "gone" (for FAULT_RESET):
   at the first heartbeat after boot). Gone when a heartbeat arrives.
 * CRC_ERRORS / COUNTER_ERRORS / RANGE_ERRORS: more than ``*_error_limit`` rejections of that kind
   within ``error_window``. Gone when the count in the window is back at or below the limit.
-* VERSION_MISMATCH: the last heartbeat carried protocol_version != 1 (its mode is ignored, the
+* VERSION_MISMATCH: the last heartbeat carried protocol_version != 2 (its mode is ignored, the
   frame counts as rejected, reason "version"; it still proves the host is alive).
 * AXIS_STUCK: an axis commanded with ``|torque| >= stall_torque`` moved slower than
   ``stall_velocity`` for ``stall_time``. ENCODER_FAULT: an encoder step between two samples
@@ -151,7 +151,7 @@ class FaultInjection:
     """Fault-injection knobs; settable from YAML (``faults:``) and at run time.
 
     Fractions are probabilities per frame. ``tx_bit_flip`` flips one random bit of a sent frame
-    (target frames have no CRC: the host sees corrupted but well-formed values).
+    (the frame then fails its CRC at the host).
     """
 
     rx_drop: float = 0.0  # fraction of received frames lost before the firmware sees them
@@ -521,13 +521,15 @@ class Firmware:
                 flags |= A.FAULT
             if self.plant.saturated[k]:
                 flags |= A.SATURATED
-            vel = max(-32.768, min(32.767, self.velocity[k]))
+            vel = max(-16.0, min(15.9921875, self.velocity[k]))
             out.append(
-                p.encode(
-                    p.Feedback(
-                        k, self._next(p.ID_FEEDBACK[k]), flags, p.wrap24(self.counts[k]), vel
-                    )
-                )
+                p.encode_feedback(
+                    k,
+                    self._next(p.ID_FEEDBACK[k]),
+                    int(flags),
+                    p.wrap_position(self.counts[k]),
+                    vel,
+                )  # fmt: skip
             )
         since_boot = self.cycle - (self._boot_end - self._boot_cycles)
         if since_boot % self._status_every == 0:
@@ -537,7 +539,6 @@ class Firmware:
                         self._next(p.ID_STATUS),
                         self.state,
                         self.faults_word,
-                        self._last_command_counter,
                         self.rejected & 0xFF,
                         self.tec,
                         self.rec,
@@ -546,7 +547,7 @@ class Firmware:
                 )
             )
         if (since_boot - self._effort_every // 2) % self._effort_every == 0:
-            eff = tuple(max(-25.6, min(25.55, x)) for x in self.applied)
+            eff = tuple(max(-12.8, min(12.7, x)) for x in self.applied)
             out.append(p.encode(p.Effort(self._next(p.ID_EFFORT), eff)))
         return out
 
@@ -584,7 +585,6 @@ class Firmware:
             self._tx_counter[p.ID_STATUS],
             self.state,
             self.faults_word,
-            self._last_command_counter,
             self.rejected & 0xFF,
             self.tec,
             self.rec,

@@ -401,7 +401,9 @@ class HilBridgeNode(LifecycleNode):
             res.success, res.message = False, str(exc)
             return res
         res.success = True
-        res.message = "positions re-read from the next feedback (exact within ±8 turns of zero)"
+        res.message = (
+            "positions re-read from the next feedback (the angles within the turn, as at start-up)"
+        )
         return res
 
     def _publish_diagnostics(self) -> None:

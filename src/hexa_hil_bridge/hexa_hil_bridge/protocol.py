@@ -1,4 +1,4 @@
-"""The hexa CAN protocol v1: message types, a fast codec, and the same through cantools.
+"""The hexa CAN protocol v2: message types, a fast codec, and the same through cantools.
 
 ROS-free. The protocol itself lives in one DBC file (``protocol/hexa.dbc``, installed to
 ``share/hexa_hil_bridge/protocol/hexa.dbc``); ``docs/protocol.md`` is generated from it.
@@ -10,8 +10,9 @@ Conventions
 * Units: torques (``efforts``) in N·m (joint-side torque about the ring axis), velocities in
   rad/s, positions in encoder counts with ``COUNTS_PER_REV`` = 2**20 counts per revolution of the
   drive angle q.
-* Host frames (heartbeat, commands) carry a CRC-8/AUTOSAR in byte 0, computed over the two bytes
-  of the id (little-endian) followed by bytes 1..DLC-1 (see :func:`frame_crc`).
+* Every frame, host's and target's, carries a CRC-8/AUTOSAR in byte 0, computed over the two
+  bytes of the id (little-endian) followed by bytes 1..DLC-1 (see :func:`frame_crc`); protocol
+  v1 had it on the host's frames only.
 * Every frame carries a 4-bit rolling counter (see :func:`counter_ok`, :func:`next_counter`).
 * Reserved bits are sent as 0; a frame with a reserved bit set does not decode (RangeError), so
   every frame that decodes re-encodes to exactly the same bytes.
@@ -78,24 +79,27 @@ __all__ = [
     "encode",
     "encode_cantools",
     "encode_command",
+    "encode_feedback",
     "encode_heartbeat",
     "frame_crc",
     "load_database",
     "next_counter",
     "rad_to_counts",
-    "wrap24",
+    "wrap_position",
 ]
 
 # --------------------------------------------------------------------------------------------
 # Constants
 # --------------------------------------------------------------------------------------------
 
-PROTOCOL_VERSION = 1
+PROTOCOL_VERSION = 2
 """Value of the heartbeat's protocol_version signal."""
 CYCLE_HZ = 500
 """Control cycle: commands and feedback are sent every 1/CYCLE_HZ s (2 ms)."""
 COUNTS_PER_REV = 1 << 20
 """Encoder counts per revolution of the drive angle q."""
+POSITION_BITS = 20
+"""Bits of the feedback's position: the low 20 bits of the multi-turn count (one turn)."""
 
 ID_HEARTBEAT = 0x080
 ID_COMMAND = (0x100, 0x101)
@@ -103,14 +107,15 @@ ID_FEEDBACK = (0x200, 0x201, 0x202, 0x203, 0x204, 0x205)
 ID_STATUS = 0x280
 ID_EFFORT = 0x281
 HOST_IDS = frozenset({ID_HEARTBEAT, *ID_COMMAND})
-"""Ids sent by the host (CRC-protected)."""
+"""Ids sent by the host."""
 TARGET_IDS = frozenset({*ID_FEEDBACK, ID_STATUS, ID_EFFORT})
 """Ids sent by the target."""
 
 _EFFORT_CMD_SCALE = 0.001  # N·m per raw unit, HOST_CMD_A/B (int16)
-_VELOCITY_SCALE = 0.001  # rad/s per raw unit, TARGET_FB_k (int16)
-_EFFORT_FB_SCALE = 0.05  # N·m per raw unit, TARGET_EFFORT (int10)
-_INT24_MIN, _INT24_MAX = -(1 << 23), (1 << 23) - 1
+_VELOCITY_SCALE = 1.0 / 128.0  # rad/s per raw unit, TARGET_FB_k (int12)
+_EFFORT_FB_SCALE = 0.1  # N·m per raw unit, TARGET_EFFORT (int8)
+_POS_HALF = 1 << (POSITION_BITS - 1)
+_POS_MASK = (1 << POSITION_BITS) - 1
 _TWO_PI = 2.0 * math.pi
 
 # --------------------------------------------------------------------------------------------
@@ -223,9 +228,9 @@ class Command:
 class Feedback:
     """TARGET_FB_k (0x200 + axis, target→host, 2 ms).
 
-    axis: 0..5; counter: 4-bit; flags: axis flags; position_counts: the signed 24-bit wire
-    value (low 24 bits of the multi-turn count, 2**20 counts/rev; see :class:`PositionUnwrapper`);
-    velocity: rad/s, resolution 0.001, range -32.768..32.767.
+    axis: 0..5; counter: 4-bit; flags: axis flags; position_counts: the unsigned 20-bit wire
+    value (low 20 bits of the multi-turn count, 2**20 counts/rev: the angle within the turn;
+    see :class:`PositionUnwrapper`); velocity: rad/s, resolution 1/128, range -16..15.992.
     """
 
     axis: int
@@ -239,15 +244,14 @@ class Feedback:
 class Status:
     """TARGET_STATUS (0x280, target→host, 40 ms).
 
-    counter: 4-bit; state; faults: latched fault bits; last_command_counter: counter of the last
-    accepted HOST_CMD (4-bit); rejected: wrapping count of rejected host frames (uint8);
-    tec/rec: CAN error counters (uint8); boot_count: wrapping boot counter (uint8).
+    counter: 4-bit; state; faults: latched fault bits; rejected: wrapping count of rejected host
+    frames (uint8); tec/rec: CAN error counters (uint8); boot_count: wrapping boot counter
+    (uint8).
     """
 
     counter: int
     state: State
     faults: Fault
-    last_command_counter: int
     rejected: int
     tec: int
     rec: int
@@ -259,7 +263,7 @@ class Effort:
     """TARGET_EFFORT (0x281, target→host, 40 ms).
 
     counter: 4-bit; efforts: the applied torques of axes 0..5 in N·m (6 values), resolution
-    0.05 N·m, range -25.6..25.55.
+    0.1 N·m, range -12.8..12.7.
     """
 
     counter: int
@@ -343,12 +347,12 @@ def _id_bytes(arbitration_id: int) -> bytes:
 
 
 def frame_crc(arbitration_id: int, payload_without_crc: bytes | bytearray | memoryview) -> int:
-    """CRC byte of a host frame: crc8 over (id & 0xFF, id >> 8) + bytes 1..DLC-1 of the frame."""
+    """CRC byte of a frame: crc8 over (id & 0xFF, id >> 8) + bytes 1..DLC-1 of the frame."""
     return crc8(_id_bytes(arbitration_id) + bytes(payload_without_crc))
 
 
-# CRC register after the two id bytes, per host id: the per-frame work is then only the payload.
-_CRC_AFTER_ID = {i: _crc_update(_CRC_INIT, _id_bytes(i)) for i in HOST_IDS}
+# CRC register after the two id bytes, per id: the per-frame work is then only the payload.
+_CRC_AFTER_ID = {i: _crc_update(_CRC_INIT, _id_bytes(i)) for i in HOST_IDS | TARGET_IDS}
 
 
 def next_counter(c: int) -> int:
@@ -384,18 +388,26 @@ def rad_to_counts(rad: float) -> int:
     return round(rad * COUNTS_PER_REV / _TWO_PI)
 
 
-def wrap24(counts: int) -> int:
-    """The signed 24-bit wire value (-2**23..2**23-1) of a multi-turn count: its low 24 bits."""
-    return ((counts + (1 << 23)) & 0xFFFFFF) - (1 << 23)
+def wrap_position(counts: int) -> int:
+    """The 20-bit wire value (0..2**20-1) of a multi-turn count: its low 20 bits, the angle
+    within the turn."""
+    return counts & _POS_MASK
+
+
+def _signed_step(delta: int) -> int:
+    """``delta`` as the shortest signed step modulo one turn (-2**19..2**19-1 counts)."""
+    return ((delta + _POS_HALF) & _POS_MASK) - _POS_HALF
 
 
 class PositionUnwrapper:
-    """Host side: rebuilds the continuous multi-turn count from the wrapping 24-bit wire value.
+    """Host side: rebuilds the continuous multi-turn count from the wrapping 20-bit wire value.
 
-    Each update adds the shortest signed 24-bit step from the previous wire value, so it stays
-    exact while a drive moves less than 2**23 counts (8 turns) between two frames. Without
-    ``initial_counts`` the first update returns the wire value itself; with it, the first update
-    returns the multi-turn count nearest to ``initial_counts`` whose low 24 bits match.
+    Each update adds the shortest signed step (modulo one turn) from the previous wire value, so
+    it stays exact while a drive moves less than 2**19 counts (half a turn) between two frames
+    (at 20 rad/s, the fastest a drive goes, that is 157 ms without a frame). Without
+    ``initial_counts`` the first update returns the wire value itself (the angle within the turn,
+    0..2π: on the ring every turn of a carriage is the same place); with it, the first update
+    returns the multi-turn count nearest to ``initial_counts`` whose low 20 bits match.
     """
 
     __slots__ = ("_initial", "_last_wire", "_counts")
@@ -406,32 +418,36 @@ class PositionUnwrapper:
         self._counts = 0
 
     def update(self, wire_counts: int) -> int:
-        """Feed one wire value (signed 24-bit; other ints are wrapped first); returns counts."""
-        wire = ((wire_counts + 0x800000) & 0xFFFFFF) - 0x800000  # wrap24, inline (hot path)
+        """Feed one wire value (20-bit; other ints are wrapped first); returns counts."""
+        wire = wire_counts & 0xFFFFF  # wrap_position, inline (hot path)
         last = self._last_wire
         if last is None:
             if self._initial is None:
                 self._counts = wire
             else:
-                self._counts = self._initial + wrap24(wire - self._initial)
+                self._counts = self._initial + _signed_step(wire - self._initial)
         else:
-            self._counts += ((wire - last + 0x800000) & 0xFFFFFF) - 0x800000
+            self._counts += ((wire - last + 0x80000) & 0xFFFFF) - 0x80000
         self._last_wire = wire
         return self._counts
 
     def peek(self, wire_counts: int) -> int:
         """What :meth:`update` would return for this wire value, without taking it (so that a
         frame found implausible never moves the multi-turn count)."""
-        wire = ((wire_counts + 0x800000) & 0xFFFFFF) - 0x800000
+        wire = wire_counts & 0xFFFFF
         last = self._last_wire
         if last is None:
-            return wire if self._initial is None else self._initial + wrap24(wire - self._initial)
-        return self._counts + ((wire - last + 0x800000) & 0xFFFFFF) - 0x800000
+            return (
+                wire
+                if self._initial is None
+                else self._initial + _signed_step(wire - self._initial)
+            )
+        return self._counts + ((wire - last + 0x80000) & 0xFFFFF) - 0x80000
 
     def accept(self, wire_counts: int, counts: int) -> None:
         """Take a wire value whose count :meth:`peek` returned: :meth:`update` without
         computing it again (the bridge's hot path)."""
-        self._last_wire = ((wire_counts + 0x800000) & 0xFFFFFF) - 0x800000
+        self._last_wire = wire_counts & 0xFFFFF
         self._counts = counts
 
     def reset(self) -> None:
@@ -445,8 +461,7 @@ class PositionUnwrapper:
 # --------------------------------------------------------------------------------------------
 
 _CMD_BODY = struct.Struct("<Bhhh")  # bytes 1..7 of HOST_CMD_A/B
-_FB = struct.Struct("<BHbh")  # counter|flags, position low 16, position high 8 (signed), velocity
-_STATUS = struct.Struct("<BHBBBBB")
+_STATUS = struct.Struct("<BBHBBBB")  # crc, counter|state, faults, rejected, tec, rec, boot
 _MODES: tuple[Mode, ...] = tuple(Mode)
 _STATES: tuple[State, ...] = tuple(State)
 _AXIS_FLAGS: tuple[AxisFlag, ...] = tuple(AxisFlag(i) for i in range(16))
@@ -515,20 +530,33 @@ def _encode_command(m: Command) -> tuple[int, bytes]:
     return encode_command(m.group, m.counter, m.efforts)
 
 
-def _encode_feedback(m: Feedback) -> tuple[int, bytes]:
-    axis = m.axis
+def _with_crc(arbitration_id: int, body: bytes) -> bytes:
+    """The frame: its CRC byte, then ``body`` (bytes 1..DLC-1)."""
+    crc = _crc_update(_CRC_AFTER_ID[arbitration_id], body) ^ _CRC_XOROUT
+    return bytes((crc,)) + body
+
+
+def encode_feedback(
+    axis: int, counter: int, flags: int, position_counts: int, velocity: float
+) -> tuple[int, bytes]:
+    """``encode(Feedback(...))`` without the message object (the firmware's hot path)."""
     if not isinstance(axis, int) or not 0 <= axis <= 5:
         raise RangeError(f"axis={axis!r} is not 0..5")
-    pos = m.position_counts
-    if not isinstance(pos, int) or not _INT24_MIN <= pos <= _INT24_MAX:
-        raise RangeError(f"position_counts={pos!r} is not signed 24-bit (use wrap24)")
-    data = _FB.pack(
-        _uint(m.counter, 4, "counter") | (_uint(int(m.flags), 4, "flags") << 4),
-        pos & 0xFFFF,
-        pos >> 16,
-        _raw(m.velocity, _VELOCITY_SCALE, -32768, 32767, "velocity"),
+    pos = position_counts
+    if not isinstance(pos, int) or not 0 <= pos <= _POS_MASK:
+        raise RangeError(f"position_counts={pos!r} is not unsigned 20-bit (use wrap_position)")
+    v = (
+        _uint(counter, 4, "counter")
+        | (_uint(int(flags), 4, "flags") << 4)
+        | (pos << 8)
+        | ((_raw(velocity, _VELOCITY_SCALE, -2048, 2047, "velocity") & 0xFFF) << 28)
     )
-    return ID_FEEDBACK[axis], data
+    arbitration_id = ID_FEEDBACK[axis]
+    return arbitration_id, _with_crc(arbitration_id, v.to_bytes(5, "little"))
+
+
+def _encode_feedback(m: Feedback) -> tuple[int, bytes]:
+    return encode_feedback(m.axis, m.counter, int(m.flags), m.position_counts, m.velocity)
 
 
 def _encode_status(m: Status) -> tuple[int, bytes]:
@@ -536,18 +564,18 @@ def _encode_status(m: Status) -> tuple[int, bytes]:
     if not 0 <= state < len(_STATES):
         raise RangeError(f"state={m.state!r} is not a State")
     data = _STATUS.pack(
+        0,
         _uint(m.counter, 4, "counter") | (state << 4),
         _uint(int(m.faults), 16, "faults"),
-        _uint(m.last_command_counter, 4, "last_command_counter"),
         _uint(m.rejected, 8, "rejected"),
         _uint(m.tec, 8, "tec"),
         _uint(m.rec, 8, "rec"),
         _uint(m.boot_count, 8, "boot_count"),
     )
-    return ID_STATUS, data
+    return ID_STATUS, _with_crc(ID_STATUS, data[1:])
 
 
-_EFFORT_SHIFTS = (4, 14, 24, 34, 44, 54)
+_EFFORT_SHIFTS = (4, 12, 20, 28, 36, 44)  # in bytes 1..7 (after the CRC byte)
 _EFFORT_NAMES = tuple(f"efforts[{i}]" for i in range(6))
 
 
@@ -558,8 +586,8 @@ def _encode_effort(m: Effort) -> tuple[int, bytes]:
     v = _uint(m.counter, 4, "counter")
     s = _EFFORT_FB_SCALE
     for e, shift, name in zip(efforts, _EFFORT_SHIFTS, _EFFORT_NAMES, strict=True):
-        v |= (_raw(e, s, -512, 511, name) & 0x3FF) << shift
-    return ID_EFFORT, v.to_bytes(8, "little")
+        v |= (_raw(e, s, -128, 127, name) & 0xFF) << shift
+    return ID_EFFORT, _with_crc(ID_EFFORT, v.to_bytes(7, "little"))
 
 
 _ENCODERS: dict[type, Callable[[Any], tuple[int, bytes]]] = {
@@ -610,34 +638,62 @@ def _decode_command(arbitration_id: int, data: bytes) -> Command:
     return Command(arbitration_id - 0x100, b1 & 0xF, (r0 * s, r1 * s, r2 * s))
 
 
+def feedback_fields(
+    arbitration_id: int, data: bytes | bytearray
+) -> tuple[int, int, int, float] | None:
+    """(counter, flag bits, position counts, velocity) of a 6-byte TARGET_FB frame, or None if
+    its CRC is wrong: :func:`decode` without the message object (the bridge's hot path)."""
+    table = _CRC_TABLE
+    crc = _CRC_AFTER_ID[arbitration_id]
+    crc = table[crc ^ data[1]]
+    crc = table[crc ^ data[2]]
+    crc = table[crc ^ data[3]]
+    crc = table[crc ^ data[4]]
+    crc = table[crc ^ data[5]]
+    if crc ^ _CRC_XOROUT != data[0]:
+        return None
+    v = int.from_bytes(data[1:], "little")
+    vel = v >> 28
+    return (
+        v & 0xF,
+        (v >> 4) & 0xF,
+        (v >> 8) & _POS_MASK,
+        (vel - 4096 if vel & 0x800 else vel) * _VELOCITY_SCALE,
+    )
+
+
 def _decode_feedback(arbitration_id: int, data: bytes) -> Feedback:
-    b0, lo, hi, vel = _FB.unpack(data)
+    _check_crc(arbitration_id, data)
+    v = int.from_bytes(data[1:], "little")
+    vel = v >> 28
     return Feedback(
         arbitration_id - 0x200,
-        b0 & 0xF,
-        _AXIS_FLAGS[b0 >> 4],
-        (hi << 16) | lo,
-        vel * _VELOCITY_SCALE,
+        v & 0xF,
+        _AXIS_FLAGS[(v >> 4) & 0xF],
+        (v >> 8) & _POS_MASK,
+        (vel - 4096 if vel & 0x800 else vel) * _VELOCITY_SCALE,
     )
 
 
 def _decode_status(arbitration_id: int, data: bytes) -> Status:
-    b0, faults, b3, rejected, tec, rec, boot = _STATUS.unpack(data)
-    state = b0 >> 4
+    _check_crc(arbitration_id, data)
+    _crc, b1, faults, rejected, tec, rec, boot = _STATUS.unpack(data)
+    state = b1 >> 4
     if state >= len(_STATES):
         raise RangeError(f"status state {state} is not a State")
-    if b3 >> 4:
-        raise RangeError(f"status reserved bits {b3 >> 4:#x} are not 0")
-    return Status(b0 & 0xF, _STATES[state], _fault(faults), b3 & 0xF, rejected, tec, rec, boot)
+    return Status(b1 & 0xF, _STATES[state], _fault(faults), rejected, tec, rec, boot)
 
 
 def _decode_effort(arbitration_id: int, data: bytes) -> Effort:
-    v = int.from_bytes(data, "little")
+    _check_crc(arbitration_id, data)
+    v = int.from_bytes(data[1:], "little")
+    if v >> 52:
+        raise RangeError(f"effort reserved bits {v >> 52:#x} are not 0")
     s = _EFFORT_FB_SCALE
     efforts = []
     for shift in _EFFORT_SHIFTS:
-        raw = (v >> shift) & 0x3FF
-        efforts.append((raw - 1024 if raw & 0x200 else raw) * s)
+        raw = (v >> shift) & 0xFF
+        efforts.append((raw - 256 if raw & 0x80 else raw) * s)
     return Effort(v & 0xF, tuple(efforts))
 
 
@@ -669,7 +725,7 @@ def decode(arbitration_id: int, data: bytes | bytearray) -> Message:
     """Decode one frame, fast path.
 
     Raises UnknownIdError (id not in the protocol), LengthError (length != the DBC's DLC),
-    CrcError (host frames), RangeError (enum value out of range, reserved bit set), and
+    CrcError, RangeError (enum value out of range, reserved bit set), and
     nothing else for any input.
     """
     length, decoder = _lookup(arbitration_id)
@@ -718,18 +774,17 @@ def _signals_of(msg: Message) -> tuple[int, dict[str, int | float]]:
         flags = int(msg.flags)
         if not 0 <= flags <= 15:
             raise RangeError(f"flags={msg.flags!r} is not 4-bit")
-        sig = {f"{p}_counter": msg.counter}
+        sig = {f"{p}_crc": 0, f"{p}_counter": msg.counter}
         sig.update({f"{p}_{n}": int(bool(flags & bit)) for n, bit in _FB_FLAG_SIGNALS})
         sig[f"{p}_position"] = msg.position_counts
         sig[f"{p}_velocity"] = msg.velocity
         return ID_FEEDBACK[msg.axis], sig
     if isinstance(msg, Status):
         return ID_STATUS, {
+            "st_crc": 0,
             "st_counter": msg.counter,
             "st_state": int(msg.state),
             "st_faults": int(msg.faults),
-            "st_last_cmd_counter": msg.last_command_counter,
-            "st_reserved": 0,
             "st_rejected_frames": msg.rejected,
             "st_tec": msg.tec,
             "st_rec": msg.rec,
@@ -738,7 +793,7 @@ def _signals_of(msg: Message) -> tuple[int, dict[str, int | float]]:
     if isinstance(msg, Effort):
         if len(msg.efforts) != 6:
             raise RangeError(f"an Effort carries 6 efforts, got {len(msg.efforts)}")
-        sig = {"eff_counter": msg.counter}
+        sig = {"eff_crc": 0, "eff_counter": msg.counter, "eff_reserved": 0}
         sig.update({f"eff_applied_{i}": e for i, e in enumerate(msg.efforts)})
         return ID_EFFORT, sig
     raise TypeError(f"not a protocol message: {type(msg).__name__}")
@@ -749,7 +804,7 @@ def encode_cantools(msg: Message) -> tuple[int, bytes]:
 
     Each value is rounded like cantools does and checked against the raw range of its signal
     (so the edges behave exactly as in the fast path), then cantools packs the frame; the CRC
-    of host frames is computed over the packed bytes and written into the CRC signal.
+    is computed over the packed bytes and written into the CRC signal.
     """
     arbitration_id, sig = _signals_of(msg)
     db = load_database()
@@ -775,10 +830,9 @@ def encode_cantools(msg: Message) -> tuple[int, bytes]:
         if not isinstance(raw, int) or not lo <= raw <= hi:
             raise RangeError(f"{s.name}={value!r} is not representable")
     data = message.encode(sig, scaling=True, strict=False)
-    if arbitration_id in HOST_IDS:
-        crc_signal = message.signals[0]  # the CRC: byte 0, sorted by start bit
-        sig[crc_signal.name] = frame_crc(arbitration_id, data[1:])
-        data = message.encode(sig, scaling=True, strict=False)
+    crc_signal = message.signals[0]  # the CRC: byte 0, sorted by start bit
+    sig[crc_signal.name] = frame_crc(arbitration_id, data[1:])
+    data = message.encode(sig, scaling=True, strict=False)
     return arbitration_id, bytes(data)
 
 
@@ -797,10 +851,9 @@ def decode_cantools(arbitration_id: int, data: bytes | bytearray) -> Message:
     sig = message.decode(data, decode_choices=False, scaling=True)
     if not isinstance(sig, dict):  # pragma: no cover - no container messages in the DBC
         raise UnknownIdError(f"id 0x{arbitration_id:03X} is a container message")
-    if arbitration_id in HOST_IDS:
-        crc = frame_crc(arbitration_id, data[1:])
-        if sig[message.signals[0].name] != crc:
-            raise CrcError(f"id 0x{arbitration_id:03X}: CRC mismatch, expected 0x{crc:02X}")
+    crc = frame_crc(arbitration_id, data[1:])
+    if sig[message.signals[0].name] != crc:
+        raise CrcError(f"id 0x{arbitration_id:03X}: CRC mismatch, expected 0x{crc:02X}")
     try:
         return _message_of(arbitration_id, sig)
     except ValueError as e:  # enum out of range
@@ -827,16 +880,15 @@ def _message_of(arbitration_id: int, sig: dict[str, Any]) -> Message:
             axis, sig[f"{p}_counter"], AxisFlag(flags), sig[f"{p}_position"], sig[f"{p}_velocity"]
         )
     if arbitration_id == ID_STATUS:
-        if sig["st_reserved"]:
-            raise ValueError("reserved bits are not 0")
         return Status(
             sig["st_counter"],
             State(sig["st_state"]),
             Fault(sig["st_faults"]),
-            sig["st_last_cmd_counter"],
             sig["st_rejected_frames"],
             sig["st_tec"],
             sig["st_rec"],
             sig["st_boot_count"],
         )
+    if sig["eff_reserved"]:
+        raise ValueError("reserved bits are not 0")
     return Effort(sig["eff_counter"], tuple(sig[f"eff_applied_{i}"] for i in range(6)))

@@ -23,13 +23,13 @@ DT = 0.002
 
 def feedback_frames(counter: int, counts: list[int], vel: float = 0.0) -> list[tuple[int, bytes]]:
     return [
-        p.encode(p.Feedback(a, counter, p.AxisFlag.ENABLED, p.wrap24(counts[a]), vel))
+        p.encode(p.Feedback(a, counter, p.AxisFlag.ENABLED, p.wrap_position(counts[a]), vel))
         for a in range(6)
     ]
 
 
 def status_frame(counter: int, state: p.State = p.State.IDLE, boot: int = 1) -> tuple[int, bytes]:
-    return p.encode(p.Status(counter, state, p.Fault(0), 0, 0, 0, 0, boot))
+    return p.encode(p.Status(counter, state, p.Fault(0), 0, 0, 0, boot))
 
 
 def ids(frames: list[tuple[int, bytes]]) -> list[int]:
@@ -110,7 +110,7 @@ def test_malformed_commands_are_rejected_and_change_nothing(core: BridgeCore, ba
 
 
 def test_feedback_sets_and_unwrapping() -> None:
-    # Axis 0 turns forward through several 24-bit wraps (16 turns each) at 1000 rad/s, the
+    # Axis 0 turns forward through several 20-bit wraps (one turn each) at 1000 rad/s, the
     # fastest plausible speed configurable; the state stays continuous.
     core = BridgeCore(BridgeConfig(max_drive_speed=1000.0))
     core.activate()
@@ -234,7 +234,7 @@ def test_implausible_position_steps_count_as_malformed(core: BridgeCore) -> None
         for arb, data in feedback_frames(k, [1000 * k] * 6):
             core.on_frame(arb, data, k * DT)
     assert core.stats.rx_implausible == 0
-    jump = [2000, 2000, 2000, 2000, 2000, 2000 + (1 << 22)]  # one flipped high bit on axis 5
+    jump = [2000, 2000, 2000, 2000, 2000, 2000 + (1 << 18)]  # one flipped high bit on axis 5
     for arb, data in feedback_frames(3, jump):
         core.on_frame(arb, data, 3 * DT)
     assert core.stats.rx_implausible == 1 and core.stats.rx_malformed == 1
@@ -256,15 +256,15 @@ def test_bus_load_counts_worst_case_bits(core: BridgeCore) -> None:
 def test_an_implausible_frame_never_reaches_the_multi_turn_count(core: BridgeCore) -> None:
     """Issue 14 (1): a forged feedback frame (a 954 rad jump) is dropped and counted; the
     genuine frames after it read the true positions, not positions shifted by whole turns."""
-    true = [1000, -2000, 3000, 0, 5, 70_000]
+    true = [1000, 2000, 3000, 0, 5, 70_000]
     for k in range(5):
         for a, d in feedback_frames(k, true):
             core.on_frame(a, d, k * DT)
     assert core.last_state is not None
-    # two forged sets, 6 and then 12 turns (wire: -4) away: each step below half the wire
-    # range, so an unwrapper that took them would be 16 turns off afterwards
+    # two forged sets (with a valid CRC), 3/8 and then 6/8 of a turn away: each step below half
+    # the wire range, so an unwrapper that took them would be a turn off afterwards
     before = core.stats.rx_implausible
-    for k, off in ((5, 0x600000), (6, 0xC00000)):
+    for k, off in ((5, 0x60000), (6, 0xC0000)):
         forged = [c + off for c in true]
         states = [core.on_frame(a, d, k * DT) for a, d in feedback_frames(k, forged)]
         assert states == [None] * 6
@@ -275,26 +275,27 @@ def test_an_implausible_frame_never_reaches_the_multi_turn_count(core: BridgeCor
 
 
 def test_a_resync_rebuilds_a_moved_multi_turn_count(core: BridgeCore) -> None:
-    """Forged frames that each look plausible can walk a count away (only a CRC stops those);
-    resync_positions re-reads the positions from the wire values: exact within ±8 turns."""
-    true = [123_456, 0, -400_000, 0, 0, 1_000_000]
+    """Forged frames that each look plausible and carry a valid CRC can walk a count away;
+    resync_positions re-reads the positions from the wire values: the angles within the turn,
+    as at start-up."""
+    true = [123_456, 0, 400_000, 0, 0, 1_000_000]
     t = 0.0
     for k in range(3):
         for a, d in feedback_frames(k, true):
             core.on_frame(a, d, t)
         t += DT
     walked = list(true)
-    for k in range(3, 3 + 1024):  # 2^14 counts a step (49 rad/s), 2^24 in all: 16 turns up
+    for k in range(3, 3 + 64):  # 2^14 counts a step (49 rad/s), 2^20 in all: a turn up
         walked[0] += 1 << 14
         for a, d in feedback_frames(k % 16, walked):
             core.on_frame(a, d, t)
         t += DT
-    k = 3 + 1024
-    for _ in range(3):  # genuine frames again: the same wire values, 16 turns off
+    k = 3 + 64
+    for _ in range(3):  # genuine frames again: the same wire values, a turn off
         s = [core.on_frame(a, d, t) for a, d in feedback_frames(k % 16, true)][-1]
         k, t = k + 1, t + DT
     assert s is not None
-    assert s.positions[0] == pytest.approx(p.counts_to_rad(true[0] + (1 << 24)))
+    assert s.positions[0] == pytest.approx(p.counts_to_rad(true[0] + (1 << 20)))
     core.request_mode(p.Mode.ENABLE)
     with pytest.raises(BridgeError, match="only while disabled"):
         core.resync_positions()

@@ -173,9 +173,8 @@ def test_dropped_commands_trip_the_target_watchdog(rig: Rig) -> None:
 def test_corrupted_target_frames_end_commanding(rig: Rig) -> None:
     enable_and_hold(rig, 0.0)
     time.sleep(0.2)
-    # Every frame the target sends gets a flipped bit. Target frames carry no CRC (CAN's own
-    # CRC-15 guards the wire): some fail to decode, high position bits give implausible steps
-    # (both count as malformed), a flipped boot count looks like a reboot. Any is a fault.
+    # Every frame the target sends gets a flipped bit: each fails its CRC (a single-bit error
+    # always does) and counts as malformed; more than malformed_limit in a second is a fault.
     rig.sim.set_faults(tx_bit_flip=1.0)
     wait_for(lambda: bool(rig.core.faults), 1.0, "a bridge fault")
     assert not rig.core.commanding(time.monotonic())

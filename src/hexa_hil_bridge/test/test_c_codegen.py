@@ -52,12 +52,12 @@ def _message_from_raw(frame_id: int, raw: dict[str, int]) -> P.Message:
     if frame_id in P.ID_COMMAND:
         return P.Command(frame_id - 0x100, r[1], (r[3] * 0.001, r[4] * 0.001, r[5] * 0.001))
     if frame_id in P.ID_FEEDBACK:
-        flags = P.AxisFlag(r[1] | r[2] << 1 | r[3] << 2 | r[4] << 3)
-        return P.Feedback(frame_id - 0x200, r[0], flags, r[5], r[6] * 0.001)
+        flags = P.AxisFlag(r[2] | r[3] << 1 | r[4] << 2 | r[5] << 3)
+        return P.Feedback(frame_id - 0x200, r[1], flags, r[6], r[7] / 128.0)
     if frame_id == P.ID_STATUS:
-        return P.Status(r[0], P.State(r[1]), P.Fault(r[2]), r[3], r[5], r[6], r[7], r[8])
+        return P.Status(r[1], P.State(r[2]), P.Fault(r[3]), r[4], r[5], r[6], r[7])
     assert frame_id == P.ID_EFFORT
-    return P.Effort(r[0], tuple(v * 0.05 for v in r[1:]))
+    return P.Effort(r[1], tuple(v * 0.1 for v in r[2:8]))
 
 
 def write_vectors(path: Path, per_message: int = 200, seed: int = 20240611) -> int:
@@ -70,8 +70,7 @@ def write_vectors(path: Path, per_message: int = 200, seed: int = 20240611) -> i
             raw = {s.name: _random_raw(s, rng) for s in message.signals}
             frame_id, data = P.encode(_message_from_raw(message.frame_id, raw))
             assert frame_id == message.frame_id
-            if frame_id in P.HOST_IDS:
-                raw[message.signals[0].name] = data[0]  # the CRC signal carries Python's CRC
+            raw[message.signals[0].name] = data[0]  # the CRC signal carries Python's CRC
             # The raw values must be what the bytes carry (cantools as the referee).
             assert message.decode(data, decode_choices=False, scaling=False) == raw
             pairs = " ".join(f"{k}={v}" for k, v in raw.items())
@@ -111,13 +110,13 @@ def test_generated_c_matches_python_fast_path(tmp_path: Path) -> None:
     out = _build_and_run(tmp_path, vectors)
     print(out)
     assert f"vectors: {n}, failed: 0" in out
-    host = 200 * len(P.HOST_IDS)
-    assert f"host-frame CRCs checked: {host}, failed: 0" in out
+    assert f"frame CRCs checked: {n}, failed: 0" in out
 
 
-# On C28x `unsigned int` is 16 bits, so the generated `1u << 23` (sign extension of the 24-bit
-# positions) is undefined there; the C28x port widens such shifts to `1ul`. The patched source
-# must still compile cleanly and pass the same vectors.
+# On C28x `unsigned int` is 16 bits, so a generated `1u << 16..31` (the sign extension of a
+# signed signal wider than 16 bits) would be undefined there; the C28x port widens such shifts to
+# `1ul`. Protocol v2 has none (the 20-bit positions are unsigned; v1's signed 24-bit ones had
+# six); the check stays for the next DBC change, and the patched source must still pass.
 _WIDE_SHIFT = re.compile(r"\b1u << (1[6-9]|2[0-9]|3[01])\b")
 
 
@@ -125,7 +124,7 @@ def test_c28x_shift_patch(tmp_path: Path) -> None:
     _generate(tmp_path)
     source = (tmp_path / "hexa.c").read_text()
     hits = _WIDE_SHIFT.findall(source)
-    assert hits == ["23"] * 6, f"unexpected wide shifts in generated C: {hits}"
+    assert hits == [], f"unexpected wide shifts in generated C: {hits}"
     (tmp_path / "hexa.c").write_text(_WIDE_SHIFT.sub(r"1ul << \1", source))
     vectors = tmp_path / "vectors.txt"
     n = write_vectors(vectors, per_message=50, seed=7)

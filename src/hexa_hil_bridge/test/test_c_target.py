@@ -160,7 +160,7 @@ def run_scenario(twin: Twin, cycles: int = 5000) -> None:
             assert twin.receive(*p.encode(p.Heartbeat(c, M.ESTOP))) == "counter"
             mode = M.ESTOP
         if cycle % 10 == 0 and not hb_gap:
-            version = 2 if cycle == 2300 else p.PROTOCOL_VERSION
+            version = 1 if cycle == 2300 else p.PROTOCOL_VERSION  # once a v1 host
             twin.heartbeat(mode, version)
         if 2000 <= cycle < 2040:
             _bad_frames(twin, cycle)

@@ -289,7 +289,7 @@ def test_torque_applied_only_when_enabled():
 # ---------------------------------------------------------------- rejections
 
 
-def _raw_heartbeat(counter, mode_raw, version=1):
+def _raw_heartbeat(counter, mode_raw, version=p.PROTOCOL_VERSION):
     body = bytes(((mode_raw << 4) | counter, version))
     return p.ID_HEARTBEAT, bytes((p.frame_crc(p.ID_HEARTBEAT, body),)) + body
 
@@ -329,7 +329,7 @@ def test_rejections_are_counted_and_never_applied():
     status = [m for m in host.decoded(20) if isinstance(m, p.Status)]
     assert status[-1].rejected == fw.rejected
     # A protocol-version mismatch is rejected and a fault of its own.
-    assert host.heartbeat(M.ENABLE, version=2) == "version"
+    assert host.heartbeat(M.ENABLE, version=1) == "version"  # a protocol v1 host
     host.command((1.0,) * 6)
     host.step()
     assert fw.faults_word & F.VERSION_MISMATCH and fw.state == S.FAULT
@@ -440,7 +440,7 @@ def test_frame_rates_counters_and_flags():
     effort = [m for m in host.decoded(20) if isinstance(m, p.Effort)][-1]
     assert effort.efforts[:3] == pytest.approx((10.0, -10.0, 1.0), abs=0.026)
     # position on the wire is the encoder count
-    assert last[0].position_counts == p.wrap24(fw.counts[0])
+    assert last[0].position_counts == p.wrap_position(fw.counts[0])
     # status and effort interleave (effort half a period after status)
     per_cycle = [
         sum(isinstance(p.decode(i, d), (p.Status, p.Effort)) for i, d in c) for c in host.sent
@@ -531,7 +531,8 @@ def test_small_encoder_noise_is_noise_not_a_fault():
     positions = {
         m.position_counts for m in host.decoded(100) if isinstance(m, p.Feedback) and m.axis == 1
     }
-    assert len(positions) > 10 and max(positions) - min(positions) <= 40
+    near = {p.wrap_position(c + (1 << 19)) - (1 << 19) for c in positions}  # about 0, signed
+    assert len(near) > 10 and max(near) - min(near) <= 40
 
 
 def test_config_validation():

@@ -23,8 +23,8 @@ DLC.update({P.ID_STATUS: 8, P.ID_EFFORT: 8})
 counters = st.integers(0, 15)
 u8 = st.integers(0, 255)
 cmd_efforts = st.integers(-32768, 32767).map(lambda r: r * 0.001)
-velocities = st.integers(-32768, 32767).map(lambda r: r * 0.001)
-fb_efforts = st.integers(-512, 511).map(lambda r: r * 0.05)
+velocities = st.integers(-2048, 2047).map(lambda r: r / 128.0)
+fb_efforts = st.integers(-128, 127).map(lambda r: r * 0.1)
 
 heartbeats = st.builds(P.Heartbeat, counters, st.sampled_from(P.Mode), u8)
 commands = st.builds(
@@ -35,7 +35,7 @@ feedbacks = st.builds(
     st.integers(0, 5),
     counters,
     st.integers(0, 15).map(P.AxisFlag),
-    st.integers(-(1 << 23), (1 << 23) - 1),
+    st.integers(0, (1 << 20) - 1),
     velocities,
 )
 statuses = st.builds(
@@ -43,7 +43,6 @@ statuses = st.builds(
     counters,
     st.sampled_from(P.State),
     st.integers(0, 0xFFFF).map(P.Fault),
-    counters,
     u8,
     u8,
     u8,
@@ -172,7 +171,7 @@ def test_enum_and_reserved_out_of_range_are_range_errors() -> None:
             with pytest.raises(P.RangeError):
                 decode(P.ID_HEARTBEAT, frame)
     for state in range(5, 16):
-        frame = bytes((state << 4, 0, 0, 0, 0, 0, 0, 0))
+        frame = _with_crc(P.ID_STATUS, bytes((state << 4, 0, 0, 0, 0, 0, 0)))
         for decode in (P.decode, P.decode_cantools):
             with pytest.raises(P.RangeError):
                 decode(P.ID_STATUS, frame)
@@ -181,8 +180,9 @@ def test_enum_and_reserved_out_of_range_are_range_errors() -> None:
             frame = _with_crc(frame_id, bytes((reserved << 4,)) + bytes(6))
             with pytest.raises(P.RangeError):
                 P.decode(frame_id, frame)
-        with pytest.raises(P.RangeError):
-            P.decode(P.ID_STATUS, bytes((0x10, 0, 0, reserved << 4, 0, 0, 0, 0)))
+        for decode in (P.decode, P.decode_cantools):
+            with pytest.raises(P.RangeError):  # the effort frame's reserved bits
+                decode(P.ID_EFFORT, _with_crc(P.ID_EFFORT, bytes(6) + bytes((reserved << 4,))))
     # The version is not checked by the codec: the target flags VERSION_MISMATCH itself.
     hb = P.decode(P.ID_HEARTBEAT, _with_crc(P.ID_HEARTBEAT, bytes((0x11, 2))))
     assert hb == P.Heartbeat(1, P.Mode.ENABLE, 2)
@@ -202,15 +202,15 @@ def test_enum_and_reserved_out_of_range_are_range_errors() -> None:
         P.Command(0, 0, (math.inf, 0.0, 0.0)),
         P.Command(0, 0, (0.0, 0.0)),  # type: ignore[arg-type]
         P.Feedback(6, 0, P.AxisFlag(0), 0, 0.0),
-        P.Feedback(0, 0, P.AxisFlag(0), 1 << 23, 0.0),
-        P.Feedback(0, 0, P.AxisFlag(0), -(1 << 23) - 1, 0.0),
-        P.Feedback(0, 0, P.AxisFlag(0), 0, 40.0),
+        P.Feedback(0, 0, P.AxisFlag(0), 1 << 20, 0.0),
+        P.Feedback(0, 0, P.AxisFlag(0), -1, 0.0),
+        P.Feedback(0, 0, P.AxisFlag(0), 0, 16.0),
         P.Feedback(0, 0, 16, 0, 0.0),  # type: ignore[arg-type]
-        P.Status(0, 5, P.Fault(0), 0, 0, 0, 0, 0),  # type: ignore[arg-type]
-        P.Status(0, P.State.IDLE, 1 << 16, 0, 0, 0, 0, 0),  # type: ignore[arg-type]
-        P.Status(0, P.State.IDLE, P.Fault(0), 16, 0, 0, 0, 0),
-        P.Status(0, P.State.IDLE, P.Fault(0), 0, 256, 0, 0, 0),
-        P.Effort(0, (25.6, 0.0, 0.0, 0.0, 0.0, 0.0)),
+        P.Status(0, 5, P.Fault(0), 0, 0, 0, 0),  # type: ignore[arg-type]
+        P.Status(0, P.State.IDLE, 1 << 16, 0, 0, 0, 0),  # type: ignore[arg-type]
+        P.Status(16, P.State.IDLE, P.Fault(0), 0, 0, 0, 0),
+        P.Status(0, P.State.IDLE, P.Fault(0), 256, 0, 0, 0),
+        P.Effort(0, (12.8, 0.0, 0.0, 0.0, 0.0, 0.0)),
         P.Effort(0, (0.0,) * 5),
     ],
 )
@@ -227,20 +227,21 @@ def test_encode_rejects_non_messages() -> None:
 
 
 def test_edges_and_rounding() -> None:
-    # The int10 efforts: -25.6 and 25.55 are the ends; rounding to 0.05 N·m like cantools.
-    e = P.Effort(3, (-25.6, 25.55, 0.024, 0.026, -0.026, 1.0))
+    # The int8 efforts: -12.8 and 12.7 are the ends; rounding to 0.1 N·m like cantools.
+    e = P.Effort(3, (-12.8, 12.7, 0.04, 0.06, -0.06, 1.0))
     frame = P.encode(e)
     assert frame == P.encode_cantools(e)
     decoded = P.decode(*frame)
     assert isinstance(decoded, P.Effort)
-    assert decoded.efforts == (-512 * 0.05, 511 * 0.05, 0.0, 0.05, -0.05, 20 * 0.05)
+    assert decoded.efforts == (-128 * 0.1, 127 * 0.1, 0.0, 0.1, -0.1, 10 * 0.1)
     # Command: the int16 ends.
     c = P.decode(*P.encode(P.Command(1, 0, (-32.768, 32.767, -0.0004))))
     assert isinstance(c, P.Command) and c.efforts == (-32.768, 32.767, 0.0)
-    # Feedback: the position is the signed 24-bit wire value.
-    f = P.decode(*P.encode(P.Feedback(5, 1, P.AxisFlag.SATURATED, -(1 << 23), -32.768)))
-    assert f == P.Feedback(5, 1, P.AxisFlag.SATURATED, -(1 << 23), -32.768)
-    assert P.encode(P.Feedback(0, 0, P.AxisFlag(0), -1, 0.0))[1] == bytes((0, 255, 255, 255, 0, 0))
+    # Feedback: the position is the 20-bit wire value, the velocity in 1/128 rad/s.
+    f = P.decode(*P.encode(P.Feedback(5, 1, P.AxisFlag.SATURATED, (1 << 20) - 1, -16.0)))
+    assert f == P.Feedback(5, 1, P.AxisFlag.SATURATED, (1 << 20) - 1, -16.0)
+    data = P.encode(P.Feedback(0, 0, P.AxisFlag(0), P.wrap_position(-1), 0.0))[1]
+    assert data[1:] == bytes((0, 255, 255, 15, 0)) and data[0] == P.frame_crc(0x200, data[1:])
 
 
 def test_counter_ok_cases() -> None:
@@ -270,28 +271,28 @@ def test_counts_and_radians() -> None:
     assert P.rad_to_counts(-2 * math.pi * 100) == -100 * P.COUNTS_PER_REV
     for c in (0, 1, -1, 123456789, -987654321):
         assert P.rad_to_counts(P.counts_to_rad(c)) == c
-    assert P.wrap24(0) == 0 and P.wrap24((1 << 23) - 1) == (1 << 23) - 1
-    assert P.wrap24(1 << 23) == -(1 << 23) and P.wrap24(1 << 24) == 0 and P.wrap24(-1) == -1
-    assert P.wrap24(-(1 << 23) - 1) == (1 << 23) - 1
+    w = P.wrap_position
+    assert w(0) == 0 and w((1 << 20) - 1) == (1 << 20) - 1
+    assert w(1 << 20) == 0 and w(-1) == (1 << 20) - 1 and w(5 * (1 << 20) + 7) == 7
 
 
 @pytest.mark.parametrize("direction", [1, -1])
 def test_position_unwrapper_many_wraps(direction: int) -> None:
     rng = random.Random(42 + direction)
-    true = 12345 * direction
+    true = 12345  # a first wire value is the angle within the turn
     unwrapper = P.PositionUnwrapper()
-    assert unwrapper.update(P.wrap24(true)) == true
-    wraps_before = true >> 24
+    assert unwrapper.update(P.wrap_position(true)) == true
+    wraps_before = true >> 20
     for _ in range(20000):
-        # Mostly forward (or backward) steps up to just under 8 turns, some the other way.
-        step = rng.randint(-(1 << 21), (1 << 23) - 1) * direction
+        # Mostly forward (or backward) steps up to just under half a turn, some the other way.
+        step = rng.randint(-(1 << 17), (1 << 19) - 1) * direction
         true += step
-        assert unwrapper.update(P.wrap24(true)) == true
-    assert abs((true >> 24) - wraps_before) > 1000  # many 24-bit wraps
+        assert unwrapper.update(P.wrap_position(true)) == true
+    assert abs((true >> 20) - wraps_before) > 1000  # many 20-bit wraps
     # Back the other way, at full speed.
     for _ in range(5000):
-        true -= ((1 << 23) - 1) * direction
-        assert unwrapper.update(P.wrap24(true)) == true
+        true -= ((1 << 19) - 1) * direction
+        assert unwrapper.update(P.wrap_position(true)) == true
     unwrapper.reset()
     assert unwrapper.update(5) == 5
 
@@ -300,10 +301,11 @@ def test_position_unwrapper_peek_then_accept_is_update() -> None:
     rng = random.Random(7)
     for initial in (None, 50 * P.COUNTS_PER_REV + 777):
         a, b = P.PositionUnwrapper(initial), P.PositionUnwrapper(initial)
-        true = 0 if initial is None else initial
-        for _ in range(3000):
-            true += rng.randint(-(1 << 23) + 1, (1 << 23) - 1)
-            wire = P.wrap24(true) + rng.choice((0, 1 << 24, -(1 << 24)))  # wrapped first
+        true = 12345 if initial is None else initial
+        for i in range(3000):
+            if i:  # (the first frame: the angle within the turn, or near ``initial``)
+                true += rng.randint(-(1 << 19) + 1, (1 << 19) - 1)
+            wire = P.wrap_position(true) + rng.choice((0, 1 << 20, -(1 << 20)))  # wrapped first
             before = b.peek(wire)
             assert b.peek(wire) == before  # peeking takes nothing
             b.accept(wire, before)
@@ -311,21 +313,21 @@ def test_position_unwrapper_peek_then_accept_is_update() -> None:
 
 
 def test_position_unwrapper_initial_counts() -> None:
-    start = 50 * P.COUNTS_PER_REV + 777  # beyond the 24-bit range
+    start = 50 * P.COUNTS_PER_REV + 777  # beyond the 20-bit range
     unwrapper = P.PositionUnwrapper(initial_counts=start)
-    assert unwrapper.update(P.wrap24(start + 1000)) == start + 1000
-    assert unwrapper.update(P.wrap24(start - 10)) == start - 10
+    assert unwrapper.update(P.wrap_position(start + 1000)) == start + 1000
+    assert unwrapper.update(P.wrap_position(start - 10)) == start - 10
     unwrapper.reset()
-    assert unwrapper.update(P.wrap24(start)) == start
-    # An int outside the 24-bit range is wrapped first.
-    assert P.PositionUnwrapper().update(1 << 24) == 0
+    assert unwrapper.update(P.wrap_position(start)) == start
+    # An int outside the 20-bit range is wrapped first.
+    assert P.PositionUnwrapper().update(1 << 20) == 0
 
 
 def _fuzz(rng: random.Random, frames: list[tuple[int, bytes]]) -> dict[str, int]:
     stats = {"decoded": 0, "errors": 0, "cmd_frames": 0, "cmd_crc_ok": 0, "cmd_decoded": 0}
     for frame_id, data in frames:
         crc_ok = (
-            frame_id in P.HOST_IDS
+            frame_id in ALL_IDS
             and len(data) == DLC[frame_id]
             and data[0] == P.frame_crc(frame_id, data[1:])
         )
@@ -340,8 +342,7 @@ def _fuzz(rng: random.Random, frames: list[tuple[int, bytes]]) -> dict[str, int]
         # Anything else propagates and fails the test.
         stats["decoded"] += 1
         assert frame_id in ALL_IDS and len(data) == DLC[frame_id]
-        if frame_id in P.HOST_IDS:
-            assert crc_ok, f"host frame 0x{frame_id:03X} {data.hex()} decoded with a bad CRC"
+        assert crc_ok, f"frame 0x{frame_id:03X} {data.hex()} decoded with a bad CRC"
         if frame_id in COMMAND_IDS:
             stats["cmd_decoded"] += 1
         assert P.encode(msg) == (frame_id, data)
@@ -386,7 +387,7 @@ def test_fuzz_protocol_ids_any_length_cantools_agrees() -> None:
         frame_id = rng.choice(ids)
         n = DLC[frame_id] if rng.random() < 0.8 else rng.randint(0, 8)
         data = bytearray(rng.randbytes(n))
-        if frame_id in P.HOST_IDS and n == DLC[frame_id] and rng.random() < 0.5:
+        if n == DLC[frame_id] and rng.random() < 0.5:
             data[0] = P.frame_crc(frame_id, data[1:])
         outcomes: list[object] = []
         for decode in (P.decode, P.decode_cantools):

@@ -224,16 +224,16 @@ def _frames(rng: random.Random, n: int) -> list[tuple[int, bytes]]:
         for a in range(6):
             counts[a] += rng.choice([rng.randrange(-3000, 3000), 0, 1 << 22, rng.randrange(-9, 9)])
             flags = p.AxisFlag(rng.randrange(16))
-            vel = rng.randrange(-32768, 32768) * 0.001
-            out.append(p.encode(p.Feedback(a, counter, flags, p.wrap24(counts[a]), vel)))
+            vel = rng.randrange(-2048, 2048) / 128.0
+            out.append(p.encode(p.Feedback(a, counter, flags, p.wrap_position(counts[a]), vel)))
             r = rng.random()
             if r < 0.03:
                 arb, data = out.pop()
                 out.append((arb, data[: rng.randrange(9)]))  # wrong length
-            elif r < 0.05:
+            elif r < 0.05:  # (random bytes: nearly always a CRC error)
                 out.append((0x200 + rng.randrange(6), bytes(rng.randrange(256) for _ in range(6))))
         if rng.random() < 0.2:
-            out.append(p.encode(p.Status(counter, p.State.ENABLED, p.Fault(0), 0, 0, 0, 0, 1)))
+            out.append(p.encode(p.Status(counter, p.State.ENABLED, p.Fault(0), 0, 0, 0, 1)))
             out.append(p.encode(p.Effort(counter, tuple([0.5] * 6))))
         if rng.random() < 0.05:
             out.append(p.encode(p.Heartbeat(counter, p.Mode.ENABLE)))

@@ -1,14 +1,14 @@
 /*
- * hexa CAN protocol v1: checks the cantools-generated C codec (hexa.h/hexa.c, generated from
+ * hexa CAN protocol v2: checks the cantools-generated C codec (hexa.h/hexa.c, generated from
  * protocol/hexa.dbc) against test vectors written by the Python fast-path codec, and checks the
- * firmware's CRC-8/AUTOSAR (firmware_c/hexa_bytes.c) against the CRC bytes Python put into the
- * host frames.
+ * firmware's CRC-8/AUTOSAR (firmware_c/hexa_bytes.c) against the CRC bytes Python put into
+ * every frame.
  *
  * Usage: vectors_main VECTORS_FILE
  * Each line of VECTORS_FILE: <id hex> <dlc> <bytes hex> <n> <signal>=<raw int> ... (n pairs);
  * lines starting with '#' are comments. For every vector: pack the raw signal values with the
  * generated *_pack() and compare byte for byte; unpack the expected bytes with *_unpack() and
- * compare every raw signal value; for host frames (0x080, 0x100, 0x101) recompute the CRC.
+ * compare every raw signal value; recompute the CRC of every frame.
  * Prints a summary; exits 0 only if everything matched.
  *
  * hexa_crc8() and hexa_frame_crc() mask to 8 bits everywhere, so they also work where CHAR_BIT
@@ -36,7 +36,7 @@ typedef struct {
     X(cmd_a_effort_drive_a1) X(cmd_a_effort_drive_b1) X(cmd_a_effort_drive_a2)
 #define CMD_B_FIELDS(X) X(cmd_b_crc) X(cmd_b_counter) X(cmd_b_reserved) \
     X(cmd_b_effort_drive_b2) X(cmd_b_effort_drive_a3) X(cmd_b_effort_drive_b3)
-#define FB_FIELDS(k, X) X(fb##k##_counter) X(fb##k##_enabled) X(fb##k##_fault) \
+#define FB_FIELDS(k, X) X(fb##k##_crc) X(fb##k##_counter) X(fb##k##_enabled) X(fb##k##_fault) \
     X(fb##k##_brake) X(fb##k##_saturated) X(fb##k##_position) X(fb##k##_velocity)
 #define FB0_FIELDS(X) FB_FIELDS(0, X)
 #define FB1_FIELDS(X) FB_FIELDS(1, X)
@@ -44,10 +44,10 @@ typedef struct {
 #define FB3_FIELDS(X) FB_FIELDS(3, X)
 #define FB4_FIELDS(X) FB_FIELDS(4, X)
 #define FB5_FIELDS(X) FB_FIELDS(5, X)
-#define STATUS_FIELDS(X) X(st_counter) X(st_state) X(st_faults) X(st_last_cmd_counter) \
-    X(st_reserved) X(st_rejected_frames) X(st_tec) X(st_rec) X(st_boot_count)
-#define EFFORT_FIELDS(X) X(eff_counter) X(eff_applied_0) X(eff_applied_1) X(eff_applied_2) \
-    X(eff_applied_3) X(eff_applied_4) X(eff_applied_5)
+#define STATUS_FIELDS(X) X(st_crc) X(st_counter) X(st_state) X(st_faults) \
+    X(st_rejected_frames) X(st_tec) X(st_rec) X(st_boot_count)
+#define EFFORT_FIELDS(X) X(eff_crc) X(eff_counter) X(eff_applied_0) X(eff_applied_1) \
+    X(eff_applied_2) X(eff_applied_3) X(eff_applied_4) X(eff_applied_5) X(eff_reserved)
 
 #define COUNT_FIELD(f) +1
 #define SET_FIELD(f)                      \
@@ -224,15 +224,12 @@ int main(int argc, char **argv)
             p += used;
         }
         errors = check_vector(id, pairs, n, bytes, dlc, line);
-        if (id == HEXA_HOST_HEARTBEAT_FRAME_ID || id == HEXA_HOST_CMD_A_FRAME_ID ||
-            id == HEXA_HOST_CMD_B_FRAME_ID) {
-            crc_checked++;
-            if (hexa_frame_crc((uint16_t)id, bytes, dlc) != bytes[0]) {
-                fprintf(stderr, "line %d: C CRC 0x%02X != Python CRC 0x%02X\n", line,
-                        (unsigned)hexa_frame_crc((uint16_t)id, bytes, dlc), bytes[0]);
-                crc_failed++;
-                errors++;
-            }
+        crc_checked++;
+        if (hexa_frame_crc((uint16_t)id, bytes, dlc) != bytes[0]) {
+            fprintf(stderr, "line %d: C CRC 0x%02X != Python CRC 0x%02X\n", line,
+                    (unsigned)hexa_frame_crc((uint16_t)id, bytes, dlc), bytes[0]);
+            crc_failed++;
+            errors++;
         }
         vectors++;
         if (errors != 0) {
@@ -240,7 +237,7 @@ int main(int argc, char **argv)
         }
     }
     fclose(f);
-    printf("vectors: %d, failed: %d; host-frame CRCs checked: %d, failed: %d; "
+    printf("vectors: %d, failed: %d; frame CRCs checked: %d, failed: %d; "
            "crc8(\"123456789\") = 0xDF\n",
            vectors, failed, crc_checked, crc_failed);
     return (failed == 0 && vectors > 0) ? 0 : 1;
