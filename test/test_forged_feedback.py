@@ -4,11 +4,12 @@ hil_bridge and the C target (its own process) share a ``hexa_ipc`` channel with 
 which puts 100,000 random frames on it at about 5,000 per second: random payloads on the
 target's ids (feedback 0x200-0x205, status 0x280, effort 0x281) and on other ids, of random
 length. The target stands still (not enabled, brake on), so its true positions do not change.
-What must hold: the bridge stays up and counts what it dropped; afterwards the genuine feedback
-gives exactly the positions of before (no multi-turn shift: a forged frame never reaches the
-multi-turn tracker: it fails its CRC, or, with the 1/256 chance of a valid one, a step larger
-than a drive can move in a cycle is dropped), and the boot count of the target's status is the
-true one again.
+What must hold: no drive state published during the flood carries a forged value (the target
+stands still, so any state off its positions would); the bridge stays up and counts what it
+dropped; afterwards the genuine feedback gives exactly the positions of before (no multi-turn
+shift: a forged frame never reaches the multi-turn tracker: it fails its CRC, or, with the
+1/256 chance of a valid one, its counter or the plausibility check drops it), and the boot count
+of the target's status is the true one again.
 """
 
 from __future__ import annotations
@@ -69,6 +70,7 @@ def test_a_flood_of_forged_frames_leaves_the_positions_as_they_were(tmp_path: Pa
         c.wait(lambda: len(states) > 50 and diag.get("target_boot_count") == "1", "the bridge",
                detail=lambda: diag)  # fmt: skip
         before = list(states[-1].position)
+        states.clear()
         stop, sent = threading.Event(), [0]
         thread = threading.Thread(target=flood, args=(stop, sent), daemon=True)
         thread.start()
@@ -80,6 +82,17 @@ def test_a_flood_of_forged_frames_leaves_the_positions_as_they_were(tmp_path: Pa
             thread.join(timeout=5.0)
         assert sent[0] == N_FRAMES
         c.check_alive()
+        # The target stands still: any published state off its positions carried a forged
+        # frame (one that passed the CRC, 1 in 256, the counter and the plausibility check).
+        during = len(states)
+        forged = sum(
+            1
+            for st in states
+            if max(abs(a - b) for a, b in zip(st.position, before, strict=True)) > 1e-9
+        )
+        # (with this seed some two dozen random frames pass the CRC; the counter and the
+        # plausibility check drop every one of them)
+        assert during > 5000 and forged == 0, (forged, during)
         c.spin(1.0)  # genuine frames only from here
         states.clear()
         c.wait(lambda: len(states) > 50, "drive states after the flood")
@@ -95,4 +108,5 @@ def test_a_flood_of_forged_frames_leaves_the_positions_as_they_were(tmp_path: Pa
         dropped += int(diag["rx_counter_errors"])
         assert dropped > 10_000, diag  # it saw the flood, and counted what it dropped
         counted = {k: diag[k] for k in ("rx_malformed", "rx_implausible", "rx_counter_errors")}
-        print(f"flood: {sent[0]} frames; bridge counted {counted}")
+        print(f"flood: {sent[0]} frames; bridge counted {counted}; {forged} of {during} "
+              "drive states published during the flood carried a forged value")  # fmt: skip
