@@ -22,8 +22,11 @@ import time
 from pathlib import Path
 
 from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.qos import DurabilityPolicy, QoSProfile
 from rosproc import session
 from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+from std_srvs.srv import SetBool
 
 from hexa_hil_bridge.ipc_bus import IpcBus
 
@@ -34,9 +37,9 @@ TARGET_IDS = (0x200, 0x201, 0x202, 0x203, 0x204, 0x205, 0x280, 0x281)
 N_FRAMES, RATE = 100_000, 5_000.0
 
 
-def flood(stop: threading.Event, sent: list[int]) -> None:
+def flood(stop: threading.Event, sent: list[int], channel: str = CHANNEL) -> None:
     rng = random.Random(13)
-    bus = IpcBus(channel=CHANNEL)
+    bus = IpcBus(channel=channel)
     try:
         start = time.monotonic()
         for k in range(N_FRAMES):
@@ -110,3 +113,69 @@ def test_a_flood_of_forged_frames_leaves_the_positions_as_they_were(tmp_path: Pa
         counted = {k: diag[k] for k in ("rx_malformed", "rx_implausible", "rx_counter_errors")}
         print(f"flood: {sent[0]} frames; bridge counted {counted}; {forged} of {during} "
               "drive states published during the flood carried a forged value")  # fmt: skip
+
+
+def test_a_flood_with_the_loop_enabled_ends_in_a_safe_stop(tmp_path: Path) -> None:
+    """The same flood with the whole loop running and ENABLED (all_in_one: ik_service holding
+    the pose, controller, hil_bridge, the C target in its own process): the bridge reports the
+    flood (MALFORMED_BURST, the frames counted) and stops commanding, the board brakes (leaves
+    ENABLED), no published drive state jumps (the platform holds still), nothing crashes, and
+    the positions afterwards are those of before."""
+    channel = f"hexa_forge_loop_{os.getpid()}"
+    cmd = [sys.executable, "-m", "hexa_bringup.all_in_one", "--channel", channel,
+           "--nodes", "ik_service,controller,hil_bridge,target_sim"]  # fmt: skip
+    with session(tmp_path, {"all_in_one": cmd}, DOMAIN_ID + 1, "forged_loop_test") as c:
+        states: list[JointState] = []
+        diag: dict[str, str] = {}
+        controller: list[str] = []
+
+        def on_diag(msg: DiagnosticArray) -> None:
+            for st in msg.status:
+                if st.name == "hexa/hil_bridge":
+                    diag.clear()
+                    diag.update({kv.key: kv.value for kv in st.values})
+
+        latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        c.node.create_subscription(JointState, "/hexa/drive_states", states.append, 100)
+        c.node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, 10)
+        c.node.create_subscription(String, "/hexa/controller/state",
+                                   lambda m: controller.append(m.data), latched)  # fmt: skip
+        c.wait(lambda: len(states) > 50 and controller, "the loop", timeout=60.0)
+        res = c.call(SetBool, "/hexa/controller/enable", SetBool.Request(data=True))
+        assert res.success, res.message
+        c.wait(lambda: diag.get("target_state") == "ENABLED", "the target ENABLED",
+               detail=lambda: diag)  # fmt: skip
+        before = list(states[-1].position)
+        states.clear()
+        stop, sent = threading.Event(), [0]
+        thread = threading.Thread(target=flood, args=(stop, sent, channel), daemon=True)
+        thread.start()
+        try:
+            c.wait(lambda: not thread.is_alive(), "the flood", timeout=120.0,
+                   detail=lambda: sent[0])  # fmt: skip
+        finally:
+            stop.set()
+            thread.join(timeout=5.0)
+        c.check_alive()
+        # The platform held still (then braked): a forged value that got through would show as
+        # a jump of up to 0.1 rad (the plausibility bound); the loop's own motion is far below.
+        during = len(states)
+        worst = max(
+            max(abs(a - b) for a, b in zip(st.position, before, strict=True)) for st in states
+        )
+        assert during > 5000 and worst < 2e-3, (during, worst)
+        c.spin(1.0)
+        diag.clear()
+        c.wait(lambda: bool(diag), "the bridge's diagnostics")
+        assert "MALFORMED_BURST" in diag["bridge_faults"], diag  # reported, and latched
+        assert diag["commanding"] == "False" and diag["target_state"] != "ENABLED", diag
+        assert int(diag["rx_malformed"]) > 50_000, diag
+        states.clear()
+        c.wait(lambda: len(states) > 50, "drive states after the flood")
+        after = max(
+            abs(a - b) for st in states[-50:] for a, b in zip(st.position, before, strict=True)
+        )
+        assert after < 2e-3, after
+        print(f"flood with the loop enabled: {during} states meanwhile, worst deviation "
+              f"{worst * 1e3:.3f} mrad; bridge {diag['bridge_faults']}, target "
+              f"{diag['target_state']}, malformed {diag['rx_malformed']}")  # fmt: skip
