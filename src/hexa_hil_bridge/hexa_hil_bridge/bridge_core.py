@@ -45,6 +45,9 @@ def frame_bits(dlc: int) -> int:
 _FRAME_BITS = tuple(frame_bits(n) for n in range(9))  # per data length 0..8 (on_frame)
 _FB_BASE = p.ID_FEEDBACK[0]  # feedback ids are _FB_BASE + axis, axis 0..5
 _FB_FIELDS = p.feedback_fields  # the feedback layout of the fast codec, CRC checked
+#: a feedback frame's counter must be 1.._FB_MAX_GAP ahead of the last on its id (up to two frames
+#: lost); after _FB_RESYNC misses in a row on an id (a longer outage) the next one is taken
+_FB_MAX_GAP, _FB_RESYNC = 3, 3
 _AXIS_FLAGS = p._AXIS_FLAGS
 
 
@@ -128,6 +131,7 @@ class DriveState:
 @dataclass
 class _Link:
     last_counter: dict[int, int | None] = field(default_factory=dict)
+    counter_misses: dict[int, int] = field(default_factory=dict)  #: feedback id -> in a row
     unwrap: list[p.PositionUnwrapper] = field(
         default_factory=lambda: [p.PositionUnwrapper() for _ in range(6)]
     )
@@ -261,12 +265,9 @@ class BridgeCore:
                 self._malformed(stamp, "CRC error")
                 return None
             counter, flag_bits, position, vel = fields
-            link = self._link
-            last = link.last_counter.get(arbitration_id)
-            if last is not None and not 1 <= ((counter - last) & 0xF) <= 15:  # p.counter_ok
-                st.rx_counter_errors += 1  # repeated frame: ignore it
+            if not self._feedback_counter(arbitration_id, counter):
                 return None
-            link.last_counter[arbitration_id] = counter
+            link = self._link
             link.last_rx = stamp
             self._silent = 0
             return self._feedback(axis, _AXIS_FLAGS[flag_bits], position, vel, stamp)
@@ -279,11 +280,15 @@ class BridgeCore:
             self._malformed(stamp, "malformed frame")
             return None
         link = self._link
-        last = link.last_counter.get(arbitration_id)
-        if last is not None and not p.counter_ok(last, msg.counter, max_gap=15):
-            st.rx_counter_errors += 1  # repeated frame: ignore it
-            return None
-        link.last_counter[arbitration_id] = msg.counter
+        if isinstance(msg, p.Feedback):
+            if not self._feedback_counter(arbitration_id, msg.counter):
+                return None
+        else:
+            last = link.last_counter.get(arbitration_id)
+            if last is not None and not p.counter_ok(last, msg.counter, max_gap=15):
+                st.rx_counter_errors += 1  # repeated frame: ignore it
+                return None
+            link.last_counter[arbitration_id] = msg.counter
         link.last_rx = stamp
         self._silent = 0
         if isinstance(msg, p.Feedback):
@@ -298,6 +303,24 @@ class BridgeCore:
         elif isinstance(msg, p.Effort):
             link.efforts = tuple(msg.efforts)
         return None
+
+    def _feedback_counter(self, arbitration_id: int, counter: int) -> bool:
+        """Whether a feedback frame's counter is taken: 1.._FB_MAX_GAP ahead of the last on its
+        id (a repeat or a jump is counted and dropped: a forged frame that passed the CRC, or an
+        outage, after which the _FB_RESYNC-th frame in a row is taken as the new start)."""
+        link = self._link
+        last = link.last_counter.get(arbitration_id)
+        if last is not None:
+            gap = (counter - last) & 0xF
+            if not 1 <= gap <= _FB_MAX_GAP:
+                misses = link.counter_misses.get(arbitration_id, 0) + 1
+                if gap == 0 or misses < _FB_RESYNC:
+                    link.counter_misses[arbitration_id] = misses
+                    self.stats.rx_counter_errors += 1
+                    return False
+        link.counter_misses[arbitration_id] = 0
+        link.last_counter[arbitration_id] = counter
+        return True
 
     def _feedback(
         self, a: int, flags: p.AxisFlag, position_counts: int, velocity: float, stamp: float

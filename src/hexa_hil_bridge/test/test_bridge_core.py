@@ -305,3 +305,31 @@ def test_a_resync_rebuilds_a_moved_multi_turn_count(core: BridgeCore) -> None:
         s = [core.on_frame(a, d, t) for a, d in feedback_frames(k % 16, true)][-1]
         k, t = k + 1, t + DT
     assert s is not None and s.positions == pytest.approx([p.counts_to_rad(c) for c in true])
+
+
+def test_a_feedback_counter_jump_is_dropped_until_it_repeats_as_a_new_start(
+    core: BridgeCore,
+) -> None:
+    """Up to two lost frames (a gap of 3) are fine; a jump (a forged frame that passed the
+    CRC) is dropped; after an outage, the third jumping frame in a row is the new start."""
+    counts = [1000] * 6
+
+    def one(counter: int, t: float) -> None:
+        a, d = feedback_frames(counter, counts)[0]
+        core.on_frame(a, d, t)
+
+    one(0, 0.0)
+    one(3, 0.002)  # two lost: taken
+    assert core.stats.rx_counter_errors == 0
+    one(3, 0.004)  # repeated
+    one(10, 0.006)  # a jump of 7: dropped
+    assert core.stats.rx_counter_errors == 2
+    one(4, 0.008)  # the next genuine one: taken (the jump moved nothing)
+    assert core.stats.rx_counter_errors == 2
+    one(12, 0.010)
+    one(13, 0.012)  # two jumps in a row: dropped
+    assert core.stats.rx_counter_errors == 4
+    one(14, 0.014)  # the third in a row, 1 ahead of the last dropped: but a gap of 10 from 4
+    assert core.stats.rx_counter_errors == 4  # taken as the new start
+    one(15, 0.016)
+    assert core.stats.rx_counter_errors == 4
