@@ -4,8 +4,9 @@ hil_bridge and the C target (its own process) share a ``hexa_ipc`` channel with 
 which puts 100,000 random frames on it at about 5,000 per second: random payloads on the
 target's ids (feedback 0x200-0x205, status 0x280, effort 0x281) and on other ids, of random
 length. The target stands still (not enabled, brake on), so its true positions do not change.
-What must hold: no drive state published during the flood carries a forged value (the target
-stands still, so any state off its positions would); the bridge stays up and counts what it
+What must hold: at most one or two drive states published during the flood carry a forged
+value (the target stands still, so any state off its positions would; a frame passes the CRC-8
+with 1/256); the bridge stays up and counts what it
 dropped; afterwards the genuine feedback gives exactly the positions of before (no multi-turn
 shift: a forged frame never reaches the multi-turn tracker: it fails its CRC, or, with the
 1/256 chance of a valid one, its counter or the plausibility check drops it), and the boot count
@@ -69,20 +70,26 @@ def run_flood(c: Client, channel: str) -> int:
     return sent[0]
 
 
+def watch(c: Client) -> tuple[list[JointState], dict[str, str]]:
+    """The drive states this client receives, and the bridge's newest diagnostics values."""
+    states: list[JointState] = []
+    diag: dict[str, str] = {}
+
+    def on_diag(msg: DiagnosticArray) -> None:
+        for st in msg.status:
+            if st.name == "hexa/hil_bridge":
+                diag.clear()
+                diag.update({kv.key: kv.value for kv in st.values})
+
+    c.node.create_subscription(JointState, "/hexa/drive_states", states.append, 100)
+    c.node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, 10)
+    return states, diag
+
+
 def test_a_flood_of_forged_frames_leaves_the_positions_as_they_were(tmp_path: Path) -> None:
     cmd = [sys.executable, str(HELPER), "--max-seconds", "120", "--channel", CHANNEL]
     with session(tmp_path, {"bridge+target": cmd}, DOMAIN_ID, "forged_feedback_test") as c:
-        states: list[JointState] = []
-        diag: dict[str, str] = {}
-
-        def on_diag(msg: DiagnosticArray) -> None:
-            for st in msg.status:
-                if st.name == "hexa/hil_bridge":
-                    diag.clear()
-                    diag.update({kv.key: kv.value for kv in st.values})
-
-        c.node.create_subscription(JointState, "/hexa/drive_states", states.append, 100)
-        c.node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, 10)
+        states, diag = watch(c)
         c.wait(lambda: len(states) > 50 and diag.get("target_boot_count") == "1", "the bridge",
                detail=lambda: diag)  # fmt: skip
         before = list(states[-1].position)
@@ -125,25 +132,16 @@ def test_a_flood_with_the_loop_enabled_ends_in_a_safe_stop(tmp_path: Path) -> No
     """The same flood with the whole loop running and ENABLED (all_in_one: ik_service holding
     the pose, controller, hil_bridge, the C target in its own process): the bridge reports the
     flood (MALFORMED_BURST, the frames counted) and stops commanding, the board brakes (leaves
-    ENABLED), no published drive state jumps (the platform holds still), nothing crashes, and
-    the positions afterwards are those of before."""
+    ENABLED), at most the one frame that can get through (see above) shows in a drive state
+    (the platform holds still), nothing crashes, and the positions afterwards are those of
+    before."""
     channel = f"hexa_forge_loop_{os.getpid()}"
     cmd = [sys.executable, "-m", "hexa_bringup.all_in_one", "--channel", channel,
            "--nodes", "ik_service,controller,hil_bridge,target_sim"]  # fmt: skip
     with session(tmp_path, {"all_in_one": cmd}, DOMAIN_ID + 1, "forged_loop_test") as c:
-        states: list[JointState] = []
-        diag: dict[str, str] = {}
+        states, diag = watch(c)
         controller: list[str] = []
-
-        def on_diag(msg: DiagnosticArray) -> None:
-            for st in msg.status:
-                if st.name == "hexa/hil_bridge":
-                    diag.clear()
-                    diag.update({kv.key: kv.value for kv in st.values})
-
         latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        c.node.create_subscription(JointState, "/hexa/drive_states", states.append, 100)
-        c.node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, 10)
         c.node.create_subscription(String, "/hexa/controller/state",
                                    lambda m: controller.append(m.data), latched)  # fmt: skip
         c.wait(lambda: len(states) > 50 and controller, "the loop", timeout=60.0)
