@@ -13,8 +13,14 @@ A thin node around the ROS-free core (:mod:`hexa_kinematics.motion`, :func:`inve
 - ``/hexa/drive_setpoints`` (sensor_msgs/JointState, position + velocity) streamed at
   ``control_rate`` from a thread sleeping to absolute deadlines (rclpy timers drop ticks); when idle
   it holds the last setpoint;
+- actions ``/hexa/move_to_pose`` (hexa_msgs_py/MoveToPose) and ``/hexa/follow_path``
+  (FollowPath): the same goals with feedback, cancel (a braking stop) and a result that says how
+  the goal ended and what was measured;
 - ``/hexa/goal_status`` (actionlib_msgs/GoalStatus: ACTIVE = accepted, REJECTED with the reason in
-  ``text``, SUCCEEDED = reached, PREEMPTED);
+  ``text``, SUCCEEDED = the measured pose came within the tolerance, PREEMPTED = a newer goal or
+  canceled, ABORTED with the reason), for topic and action goals alike: with ``confirm_arrival``
+  every end is decided by :class:`~hexa_kinematics.goal_outcome.GoalOutcomes` from the FK of
+  ``/hexa/drive_states`` and ``/hexa/controller/state``;
 - state estimation: ``/hexa/drive_states`` -> ``/hexa/platform_pose`` (PoseStamped, FK warm-started
   from the last solution) and ``/hexa/markers`` (visualization_msgs/MarkerArray);
 - ``/diagnostics``: loop statistics, goals, FK health.
