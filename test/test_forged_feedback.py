@@ -86,24 +86,30 @@ def watch(c: Client) -> tuple[list[JointState], dict[str, str]]:
     return states, diag
 
 
+def flood_watching(
+    c: Client, channel: str, states: list[JointState]
+) -> tuple[list[float], list[float]]:
+    """The flood, with the drive states received meanwhile: (the positions just before it,
+    each state's largest deviation from them, rad). Checks every frame went out and the
+    processes under test are still up."""
+    before = list(states[-1].position)
+    states.clear()
+    assert run_flood(c, channel) == N_FRAMES
+    c.check_alive()
+    devs = [max(abs(a - b) for a, b in zip(st.position, before, strict=True)) for st in states]
+    return before, devs
+
+
 def test_a_flood_of_forged_frames_leaves_the_positions_as_they_were(tmp_path: Path) -> None:
     cmd = [sys.executable, str(HELPER), "--max-seconds", "120", "--channel", CHANNEL]
     with session(tmp_path, {"bridge+target": cmd}, DOMAIN_ID, "forged_feedback_test") as c:
         states, diag = watch(c)
         c.wait(lambda: len(states) > 50 and diag.get("target_boot_count") == "1", "the bridge",
                detail=lambda: diag)  # fmt: skip
-        before = list(states[-1].position)
-        states.clear()
-        assert run_flood(c, CHANNEL) == N_FRAMES
-        c.check_alive()
+        before, devs = flood_watching(c, CHANNEL, states)
         # The target stands still: any published state off its positions carried a forged
         # frame (one that passed the CRC, 1 in 256, the counter and the plausibility check).
-        during = len(states)
-        forged = sum(
-            1
-            for st in states
-            if max(abs(a - b) for a, b in zip(st.position, before, strict=True)) > 1e-9
-        )
+        during, forged = len(devs), sum(d > 1e-9 for d in devs)
         # With this seed some two dozen random frames pass the CRC (1 in 256); the counter (3 of
         # 16 pass) and the plausibility check drop them all but, in some runs, one: a frame 0.068
         # rad from the true position on one axis, which then shows in one state. A CRC-8 is no
@@ -149,15 +155,11 @@ def test_a_flood_with_the_loop_enabled_ends_in_a_safe_stop(tmp_path: Path) -> No
         assert res.success, res.message
         c.wait(lambda: diag.get("target_state") == "ENABLED", "the target ENABLED",
                detail=lambda: diag)  # fmt: skip
-        before = list(states[-1].position)
-        states.clear()
-        assert run_flood(c, channel) == N_FRAMES
-        c.check_alive()
+        before, devs = flood_watching(c, channel, states)
         # The platform held still (then braked): a forged value that got through would show as
         # a jump of up to 0.1 rad (the plausibility bound); the loop's own motion is far below.
         # As above, one frame of this seed's flood can get through in a run (one state).
-        during = len(states)
-        devs = [max(abs(a - b) for a, b in zip(st.position, before, strict=True)) for st in states]
+        during = len(devs)
         worst, jumped = max(devs), sum(d > 2e-3 for d in devs)
         assert during > 5000 and jumped <= 2 and worst < 0.1, (during, jumped, worst)
         c.spin(1.0)
