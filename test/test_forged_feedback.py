@@ -1,25 +1,27 @@
-"""Forged target frames on the bus do not corrupt the drive positions (issue: hardening, 1).
+"""Forged target frames on the bus do not corrupt the drive states (issue: hardening, 1).
 
 hil_bridge and the C target (its own process) share a ``hexa_ipc`` channel with this test,
 which puts 100,000 random frames on it at about 5,000 per second: random payloads on the
 target's ids (feedback 0x200-0x205, status 0x280, effort 0x281) and on other ids, of random
-length. The target stands still (not enabled, brake on), so its true positions do not change.
-What must hold: at most one or two drive states published during the flood carry a forged
-value (the target stands still, so any state off its positions would; a frame passes the CRC-8
-with 1/256); the bridge stays up and counts what it
-dropped; afterwards the genuine feedback gives exactly the positions of before (no multi-turn
-shift: a forged frame never reaches the multi-turn tracker: it fails its CRC, or, with the
-1/256 chance of a valid one, its counter or the plausibility check drops it), and the boot count
-of the target's status is the true one again.
+length. The target stands still (not enabled, brake on), so its true drive states do not
+change. What must hold: no drive state published during the flood carries a forged value
+(position, velocity or effort); the bridge stays up and counts what it dropped; afterwards the
+genuine feedback gives exactly the positions of before, and the boot count of the target's
+status is the true one. Some two dozen random frames of a flood pass the CRC-8 (1 in 256); the
+bridge drops them on their counter (a feedback frame must be one ahead of the last on its axis,
+a status or effort frame is taken only once the next continues its counter) or on the motion
+(docs/protocol.md, "Plausibility"; the odds that one gets through are there too).
 """
 
 from __future__ import annotations
 
+import math
 import os
 import random
 import sys
 import threading
 import time
+from collections.abc import Sequence
 from pathlib import Path
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -86,6 +88,11 @@ def watch(c: Client) -> tuple[list[JointState], dict[str, str]]:
     return states, diag
 
 
+def same(a: Sequence[float], b: Sequence[float]) -> bool:
+    """Equal float sequences, NaN equal to NaN (efforts before the first report)."""
+    return all(x == y or (math.isnan(x) and math.isnan(y)) for x, y in zip(a, b, strict=True))
+
+
 def flood_watching(
     c: Client, channel: str, states: list[JointState]
 ) -> tuple[list[float], list[float]]:
@@ -106,15 +113,16 @@ def test_a_flood_of_forged_frames_leaves_the_positions_as_they_were(tmp_path: Pa
         states, diag = watch(c)
         c.wait(lambda: len(states) > 50 and diag.get("target_boot_count") == "1", "the bridge",
                detail=lambda: diag)  # fmt: skip
+        true = states[-1]
         before, devs = flood_watching(c, CHANNEL, states)
-        # The target stands still: any published state off its positions carried a forged
-        # frame (one that passed the CRC, 1 in 256, the counter and the plausibility check).
-        during, forged = len(devs), sum(d > 1e-9 for d in devs)
-        # With this seed some two dozen random frames pass the CRC (1 in 256); the counter (3 of
-        # 16 pass) and the plausibility check drop them all but, in some runs, one: a frame 0.068
-        # rad from the true position on one axis, which then shows in one state. A CRC-8 is no
-        # authentication; what it must never do is move the multi-turn count (checked below).
-        assert during > 5000 and forged <= 2, (forged, during)
+        # The target stands still: any published state off its drive states carried a forged
+        # frame (one that passed the CRC, the counter and the plausibility checks).
+        during = len(devs)
+        forged = sum(
+            d > 1e-9 or list(st.velocity) != list(true.velocity) or not same(st.effort, true.effort)
+            for d, st in zip(devs, states, strict=True)
+        )
+        assert during > 5000 and forged == 0, (forged, during)
         c.spin(1.0)  # genuine frames only from here
         states.clear()
         c.wait(lambda: len(states) > 50, "drive states after the flood")
@@ -138,9 +146,8 @@ def test_a_flood_with_the_loop_enabled_ends_in_a_safe_stop(tmp_path: Path) -> No
     """The same flood with the whole loop running and ENABLED (all_in_one: ik_service holding
     the pose, controller, hil_bridge, the C target in its own process): the bridge reports the
     flood (MALFORMED_BURST, the frames counted) and stops commanding, the board brakes (leaves
-    ENABLED), at most the one frame that can get through (see above) shows in a drive state
-    (the platform holds still), nothing crashes, and the positions afterwards are those of
-    before."""
+    ENABLED), no forged frame shows in a drive state (the platform holds still), nothing
+    crashes, and the positions afterwards are those of before."""
     channel = f"hexa_forge_loop_{os.getpid()}"
     cmd = [sys.executable, "-m", "hexa_bringup.all_in_one", "--channel", channel,
            "--nodes", "ik_service,controller,hil_bridge,target_sim"]  # fmt: skip
@@ -157,11 +164,11 @@ def test_a_flood_with_the_loop_enabled_ends_in_a_safe_stop(tmp_path: Path) -> No
                detail=lambda: diag)  # fmt: skip
         before, devs = flood_watching(c, channel, states)
         # The platform held still (then braked): a forged value that got through would show as
-        # a jump of up to 0.1 rad (the plausibility bound); the loop's own motion is far below.
-        # As above, one frame of this seed's flood can get through in a run (one state).
+        # a jump of a few mrad or more, or as a speed; the loop's own motion is far below both.
         during = len(devs)
         worst, jumped = max(devs), sum(d > 2e-3 for d in devs)
-        assert during > 5000 and jumped <= 2 and worst < 0.1, (during, jumped, worst)
+        fastest = max(abs(v) for st in states for v in st.velocity)
+        assert during > 5000 and jumped == 0 and fastest < 0.5, (during, jumped, worst, fastest)
         c.spin(1.0)
         diag.clear()
         c.wait(lambda: bool(diag), "the bridge's diagnostics")
@@ -175,5 +182,6 @@ def test_a_flood_with_the_loop_enabled_ends_in_a_safe_stop(tmp_path: Path) -> No
         )
         assert after < 2e-3, after
         print(f"flood with the loop enabled: {during} states meanwhile, {jumped} off by more "
-              f"than 2 mrad (worst {worst * 1e3:.3f} mrad); bridge {diag['bridge_faults']}, target "
+              f"than 2 mrad (worst {worst * 1e3:.3f} mrad, fastest {fastest:.3f} rad/s); "
+              f"bridge {diag['bridge_faults']}, target "
               f"{diag['target_state']}, malformed {diag['rx_malformed']}")  # fmt: skip

@@ -45,10 +45,37 @@ def frame_bits(dlc: int) -> int:
 _FRAME_BITS = tuple(frame_bits(n) for n in range(9))  # per data length 0..8 (on_frame)
 _FB_BASE = p.ID_FEEDBACK[0]  # feedback ids are _FB_BASE + axis, axis 0..5
 _FB_FIELDS = p.feedback_fields  # the feedback layout of the fast codec, CRC checked
-#: a feedback frame's counter must be 1.._FB_MAX_GAP ahead of the last on its id (up to two frames
-#: lost); after _FB_RESYNC misses in a row on an id (a longer outage) the next one is taken
-_FB_MAX_GAP, _FB_RESYNC = 3, 3
+#: a status or effort frame's counter must be 1.._MAX_GAP ahead of the last on its id (up to two
+#: frames lost); after _RESYNC misses in a row on an id (a longer outage) it is a new start
+_MAX_GAP, _RESYNC = 3, 3
+#: a feedback frame received more than this many cycles after the last taken on its axis starts
+#: the axis again (its counter is not compared: 16 frames may have been lost)
+_FB_STALE_CYCLES = 8
 _AXIS_FLAGS = p._AXIS_FLAGS
+_V_LSB = 1.0 / 128.0  # rad/s, the wire velocity's resolution
+_V_WIRE = 15.99  # rad/s; a wire velocity this large may be clipped: no consistency check
+_Q_LSB = 2.0 * math.pi / p.COUNTS_PER_REV  # rad, the wire position's resolution
+
+
+def _step_rad(wire: int, wire_before: int) -> float:
+    """The shortest step (rad, within half a turn) between two 20-bit wire positions."""
+    return p.counts_to_rad(((wire - wire_before + 0x80000) & 0xFFFFF) - 0x80000)
+
+
+def _consistent(cfg: BridgeConfig, gap: int, dq: float, v0: float, v1: float) -> bool:
+    """Whether a feedback frame ``gap`` frames after the last taken on its axis agrees with it:
+    velocity ``v0`` → ``v1`` (rad/s) within max_drive_acceleration, the position step ``dq``
+    (rad) within what the two velocities say (docs/protocol.md, "Plausibility")."""
+    acc = cfg.max_drive_acceleration
+    if not acc or not abs(v0) < _V_WIRE:
+        return True  # off, or the velocity before unknown (none yet: NaN; clipped on the wire)
+    dt = gap / cfg.cycle_hz
+    dv = abs(v1 - v0)
+    if dv > acc * dt + 2.0 * _V_LSB:
+        return False
+    if abs(v1) >= _V_WIRE:
+        return True  # reached the wire's limit from near it; the true speed may be higher
+    return abs(dq - 0.5 * dt * (v0 + v1)) <= dt * (dv + 0.25 * acc * dt + _V_LSB) + 2.0 * _Q_LSB
 
 
 class BridgeError(ValueError):
@@ -79,6 +106,11 @@ class BridgeConfig:
     #: rad/s; a position step between two feedback frames faster than this is implausible (a
     #: corrupted or forged frame whose CRC passed): dropped, and counted as malformed
     max_drive_speed: float = 50.0
+    #: rad/s²; with it a feedback frame must also be consistent with the last one on its axis:
+    #: velocity changed by at most this times the time between them, position moved by what the
+    #: two velocities say (docs/protocol.md, "Plausibility"); 0 turns the check off (a board
+    #: whose velocity filter lags the position by more than 1.5 cycles needs a larger value)
+    max_drive_acceleration: float = 1000.0
 
     def __post_init__(self) -> None:
         rules = (
@@ -89,6 +121,11 @@ class BridgeConfig:
             ("malformed_limit", 1 <= self.malformed_limit <= 100000, "an integer in [1, 100000]"),
             ("max_effort", 0.0 < self.max_effort <= 32.767, "in (0, 32.767] N·m (wire range)"),
             ("max_drive_speed", 0.0 < self.max_drive_speed <= 1000.0, "in (0, 1000] rad/s"),
+            (
+                "max_drive_acceleration",
+                0.0 <= self.max_drive_acceleration <= 1.0e6,
+                "in [0, 1e6] rad/s² (0: no consistency check)",
+            ),
         )
         for name, ok, rule in rules:
             if not ok:
@@ -105,7 +142,9 @@ class Stats:
     rx_malformed: int = 0  #: decode failed (unknown id, length, CRC, range)
     rx_host_ids: int = 0  #: frames on host ids seen on the bus (another host? a loop-back?)
     rx_counter_errors: int = 0  #: target frames with a repeated or jumping counter
-    rx_implausible: int = 0  #: feedback dropped: its position jumped faster than max_drive_speed
+    #: feedback dropped: its position jumped faster than max_drive_speed, or it disagreed with
+    #: the last frame of its axis beyond max_drive_acceleration
+    rx_implausible: int = 0
     rx_error_frames: int = 0
     commands_rejected: int = 0  #: malformed effort commands refused by set_command
     cycles: int = 0
@@ -131,7 +170,12 @@ class DriveState:
 @dataclass
 class _Link:
     last_counter: dict[int, int | None] = field(default_factory=dict)
-    counter_misses: dict[int, int] = field(default_factory=dict)  #: feedback id -> in a row
+    counter_misses: dict[int, int] = field(default_factory=dict)  #: id -> misses in a row
+    #: status/effort frame per id waiting for the next to continue its counter (_continued)
+    pending: dict[int, p.Status | p.Effort] = field(default_factory=dict)
+    fb_counter: list[int | None] = field(default_factory=lambda: [None] * 6)  #: per axis
+    #: per axis: (counter, wire position, velocity) of a frame waiting for the next to continue it
+    fb_held: list[tuple[int, int, float] | None] = field(default_factory=lambda: [None] * 6)
     unwrap: list[p.PositionUnwrapper] = field(
         default_factory=lambda: [p.PositionUnwrapper() for _ in range(6)]
     )
@@ -209,6 +253,11 @@ class BridgeCore:
         link.last_fb_time[:] = [None] * 6
         link.fresh.clear()
 
+    def frames_dropped(self) -> None:
+        """The caller dropped received frames (a backlog): the feedback counters may have
+        wrapped, so each axis starts again with its next two consecutive frames."""
+        self._link.fb_counter[:] = [None] * 6
+
     def reset(self) -> None:
         """Explicit fault reset: clear the bridge's latched faults and send FAULT_RESET once."""
         self.faults = BridgeFault.NONE
@@ -265,12 +314,7 @@ class BridgeCore:
                 self._malformed(stamp, "CRC error")
                 return None
             counter, flag_bits, position, vel = fields
-            if not self._feedback_counter(arbitration_id, counter):
-                return None
-            link = self._link
-            link.last_rx = stamp
-            self._silent = 0
-            return self._feedback(axis, _AXIS_FLAGS[flag_bits], position, vel, stamp)
+            return self._feedback(axis, counter, _AXIS_FLAGS[flag_bits], position, vel, stamp)
         if arbitration_id in p.HOST_IDS:
             st.rx_host_ids += 1  # our own frames echoed, or a second host: ignore, count
             return None
@@ -281,18 +325,14 @@ class BridgeCore:
             return None
         link = self._link
         if isinstance(msg, p.Feedback):
-            if not self._feedback_counter(arbitration_id, msg.counter):
-                return None
-        else:
-            last = link.last_counter.get(arbitration_id)
-            if last is not None and not p.counter_ok(last, msg.counter, max_gap=15):
-                st.rx_counter_errors += 1  # repeated frame: ignore it
-                return None
-            link.last_counter[arbitration_id] = msg.counter
-        link.last_rx = stamp
-        self._silent = 0
-        if isinstance(msg, p.Feedback):
-            return self._feedback(msg.axis, msg.flags, msg.position_counts, msg.velocity, stamp)
+            return self._feedback(
+                msg.axis, msg.counter, msg.flags, msg.position_counts, msg.velocity, stamp
+            )
+        assert isinstance(msg, (p.Status, p.Effort))  # host ids were filtered out above
+        taken = self._continued(arbitration_id, msg, stamp)
+        if taken is None:
+            return None
+        msg = taken
         if isinstance(msg, p.Status):
             link.status = msg
             if link.boot_count is None:
@@ -304,43 +344,61 @@ class BridgeCore:
             link.efforts = tuple(msg.efforts)
         return None
 
-    def _feedback_counter(self, arbitration_id: int, counter: int) -> bool:
-        """Whether a feedback frame's counter is taken: 1.._FB_MAX_GAP ahead of the last on its
-        id (a repeat or a jump is counted and dropped: a forged frame that passed the CRC, or an
-        outage, after which the _FB_RESYNC-th frame in a row is taken as the new start)."""
-        link = self._link
-        last = link.last_counter.get(arbitration_id)
-        if last is not None:
-            gap = (counter - last) & 0xF
-            if not 1 <= gap <= _FB_MAX_GAP:
-                misses = link.counter_misses.get(arbitration_id, 0) + 1
-                if gap == 0 or misses < _FB_RESYNC:
-                    link.counter_misses[arbitration_id] = misses
-                    self.stats.rx_counter_errors += 1
-                    return False
-        link.counter_misses[arbitration_id] = 0
-        link.last_counter[arbitration_id] = counter
-        return True
-
     def _feedback(
-        self, a: int, flags: p.AxisFlag, position_counts: int, velocity: float, stamp: float
+        self,
+        a: int,
+        counter: int,
+        flags: p.AxisFlag,
+        position_counts: int,
+        velocity: float,
+        stamp: float,
     ) -> DriveState | None:
-        """One accepted feedback frame of axis ``a``; the drive state when the set is complete."""
+        """One CRC-checked feedback frame of axis ``a``; the drive state when the set is complete.
+
+        Taken only if its counter is one ahead of the last frame taken on the axis and the motion
+        explains it (position step within max_drive_speed, and :func:`_consistent`). Any other
+        counter (frames lost, the target rebooted, or a forged frame) is held: the next frame
+        is taken if it is one ahead of the held one and consistent with it. A forged frame
+        whose CRC passed never gets through that way: the genuine frame after it cannot be one
+        ahead of it without it repeating the last one taken. Dropped frames are counted and
+        never reach the multi-turn count, the positions or a drive state."""
         st = self.stats
         link = self._link
-        unwrap = link.unwrap[a]
+        cfg = self.config
+        last_counter = link.fb_counter[a]
         last_t = link.last_fb_time[a]
+        if last_t is not None and stamp - last_t > _FB_STALE_CYCLES / cfg.cycle_hz:
+            last_counter = None  # the 4-bit counter may have wrapped since: start again
+        v0 = link.velocities[a]
+        if last_counter is None or (counter - last_counter) & 0xF != 1:
+            held = link.fb_held[a]
+            if (
+                held is None
+                or (counter - held[0]) & 0xF != 1
+                or not _consistent(cfg, 1, _step_rad(position_counts, held[1]), held[2], velocity)
+            ):
+                # wait for the next frame to continue this one (a repeat never can)
+                repeat = counter == last_counter
+                link.fb_held[a] = None if repeat else (counter, position_counts, velocity)
+                if last_counter is not None:  # (the first frame of an axis just starts)
+                    st.rx_counter_errors += 1
+                return None
+            v0 = math.nan  # a new start after the held frame: only the speed bound below
+        link.fb_held[a] = None
+        unwrap = link.unwrap[a]
         counts = unwrap.peek(position_counts)
         q = p.counts_to_rad(counts)
         if last_t is not None:
-            cfg = self.config
+            dq = q - link.positions[a]
+            # the allowed step grows with the time since the last good frame
             allowed = cfg.max_drive_speed * max(stamp - last_t, 2.0 / cfg.cycle_hz)
-            if abs(q - link.positions[a]) > allowed:
-                # Dropped, not taken: it never reaches the multi-turn count, the positions or a
-                # drive state (the allowed step grows with the time since the last good frame).
+            if abs(dq) > allowed or not _consistent(cfg, 1, dq, v0, velocity):
                 st.rx_implausible += 1
-                self._malformed(stamp, "implausible position step")
+                self._malformed(stamp, "implausible feedback (position or velocity step)")
                 return None
+        link.fb_counter[a] = counter
+        link.last_rx = stamp
+        self._silent = 0
         unwrap.accept(position_counts, counts)
         st.rx_feedback += 1
         link.last_fb_time[a] = stamp
@@ -351,6 +409,38 @@ class BridgeCore:
         fresh.add(a)
         if len(fresh) == 6:
             return self._complete_set(stamp)
+        return None
+
+    def _continued(
+        self, arbitration_id: int, msg: p.Status | p.Effort, stamp: float
+    ) -> p.Status | p.Effort | None:
+        """Status and effort frames are taken one frame late: a frame counts once the next on
+        its id continues its counter (1.._MAX_GAP ahead). Returns the frame so confirmed, if
+        any. A forged frame that passed the CRC and the counter clashes with the genuine one
+        before or after it: both are dropped (the next genuine frame comes a period later)."""
+        link = self._link
+        pending = link.pending.pop(arbitration_id, None)
+        if pending is not None:
+            if 1 <= (msg.counter - pending.counter) & 0xF <= _MAX_GAP:
+                link.last_counter[arbitration_id] = pending.counter
+                link.counter_misses[arbitration_id] = 0
+                link.pending[arbitration_id] = msg
+                link.last_rx = stamp
+                self._silent = 0
+                return pending
+        else:
+            last = link.last_counter.get(arbitration_id)
+            # one more lost than for feedback: the frame before may have been dropped in a clash
+            if last is None or 1 <= (msg.counter - last) & 0xF <= _MAX_GAP + 1:
+                link.pending[arbitration_id] = msg
+                return None
+        # A clash, or a counter off the last taken: dropped. After _RESYNC in a row (the
+        # target rebooted, or a long outage) the frame is a new start.
+        self.stats.rx_counter_errors += 1
+        misses = link.counter_misses.get(arbitration_id, 0) + 1
+        link.counter_misses[arbitration_id] = misses
+        if misses >= _RESYNC:
+            link.pending[arbitration_id] = msg
         return None
 
     def _complete_set(self, stamp: float) -> DriveState:

@@ -204,6 +204,8 @@ class BridgeRunner:
             return frames
         self.rx_backlog_dropped += excess
         self.rx_backlog_events += 1
+        with self.lock:
+            self.core.frames_dropped()
         on_frame = self.on_frame
         if on_frame is not None:
             for frame in frames[:excess]:

@@ -112,18 +112,23 @@ def test_malformed_commands_are_rejected_and_change_nothing(core: BridgeCore, ba
 def test_feedback_sets_and_unwrapping() -> None:
     # Axis 0 turns forward through several 20-bit wraps (one turn each) at 1000 rad/s, the
     # fastest plausible speed configurable; the state stays continuous.
-    core = BridgeCore(BridgeConfig(max_drive_speed=1000.0))
+    # (no consistency check: the wire velocity cannot say 1000 rad/s)
+    core = BridgeCore(BridgeConfig(max_drive_speed=1000.0, max_drive_acceleration=0.0))
     core.activate()
     step = 330_000  # counts per cycle: 1.98 rad in 2 ms
     prev = None
-    for k in range(250):
-        counts = [k * step, 0, 0, 0, 0, -k * step]
+    for k in range(251):
+        j = max(k - 1, 0)  # frames 0 and 1 the same: frame 0 waits for 1, which starts the axes
+        counts = [j * step, 0, 0, 0, 0, -j * step]
         states = [core.on_frame(a, d, k * DT) for a, d in feedback_frames(k % 16, counts)]
         assert all(s is None for s in states[:5])
         s = states[5]
+        if k == 0:  # an axis starts with two consecutive frames: the first waits
+            assert s is None and core.stats.rx_counter_errors == 0
+            continue
         assert s is not None
-        assert s.positions[0] == pytest.approx(p.counts_to_rad(k * step))
-        assert s.positions[5] == pytest.approx(p.counts_to_rad(-k * step))
+        assert s.positions[0] == pytest.approx(p.counts_to_rad(j * step))
+        assert s.positions[5] == pytest.approx(p.counts_to_rad(-j * step))
         if prev is not None:
             assert s.stamp > prev
         prev = s.stamp
@@ -131,10 +136,11 @@ def test_feedback_sets_and_unwrapping() -> None:
 
 
 def test_repeated_target_frames_are_ignored(core: BridgeCore) -> None:
-    f = feedback_frames(3, [5] * 6)
-    for arb, data in f:
-        core.on_frame(arb, data, 0.0)
-    assert core.on_frame(*f[0], 0.001) is None
+    for counter in (2, 3):
+        for arb, data in feedback_frames(counter, [5] * 6):
+            core.on_frame(arb, data, 0.0)
+    assert core.stats.states_published == 1
+    assert core.on_frame(*feedback_frames(3, [5] * 6)[0], 0.001) is None
     assert core.stats.rx_counter_errors == 1
 
 
@@ -190,11 +196,51 @@ def test_malformed_burst(core: BridgeCore) -> None:
 
 
 def test_reboot_is_detected(core: BridgeCore) -> None:
-    core.on_frame(*status_frame(0, boot=4), 0.0)
-    core.on_frame(*status_frame(1, boot=4), 0.04)
-    assert not core.faults
-    core.on_frame(*status_frame(0, boot=5), 0.08)
-    assert core.faults & BridgeFault.TARGET_REBOOTED
+    for k in range(3):
+        core.on_frame(*status_frame(k, boot=4), k * 0.04)
+    assert not core.faults and core.target_status is not None
+    assert core.target_status.counter == 1  # a status frame counts once the next continues it
+    # the rebooted target's counters start again at 0: a few frames to resynchronise
+    for k in range(6):
+        core.on_frame(*status_frame(k, boot=5), 0.12 + k * 0.04)
+        if core.faults:
+            break
+    assert core.faults & BridgeFault.TARGET_REBOOTED and k <= 4
+
+
+def test_a_forged_status_or_effort_frame_is_never_taken(core: BridgeCore) -> None:
+    """A frame whose CRC passed and whose counter fits, between two genuine ones: its counter
+    clashes with the genuine frame after it, so it is dropped (the genuine one before it too)."""
+    fb = iter(range(1000))
+
+    def efforts(_t: float) -> tuple[float, ...]:
+        k = next(fb)
+        s = [core.on_frame(a, d, k * DT) for a, d in feedback_frames(k % 16, [0] * 6)][-1]
+        assert s is not None
+        return s.efforts
+
+    for a, d in feedback_frames(15, [0] * 6):  # (each axis starts with two frames)
+        core.on_frame(a, d, -DT)
+    genuine = [p.encode(p.Effort(k, (0.5,) * 6)) for k in range(8)]
+    t = 0.0
+    for k in range(3):
+        core.on_frame(*genuine[k], t)
+        t += 0.04
+    assert efforts(t) == (0.5,) * 6  # genuine frame 1, confirmed by 2
+    for forged_counter in (3, 4, 5):  # 1, 2 or 3 ahead of the last genuine one (2)
+        core.on_frame(*p.encode(p.Effort(forged_counter, (9.9,) * 6)), t)
+        assert efforts(t) == (0.5,) * 6
+        for k in range(3, 8):
+            core.on_frame(*genuine[k], t)
+            t += 0.04
+            assert efforts(t) == (0.5,) * 6
+        genuine = [p.encode(p.Effort((k + 8) % 16, (0.5,) * 6)) for k in range(8)]
+        core.on_frame(*genuine[0], t)
+    for k, boot in ((0, 1), (1, 1), (2, 9), (2, 1), (3, 1), (4, 1)):  # (2, 9): forged
+        core.on_frame(*status_frame(k, boot=boot), t)
+        t += 0.04
+    assert not core.faults and core.target_status is not None
+    assert core.target_status.boot_count == 1 and core.target_status.counter == 3
 
 
 def test_random_frames_never_crash_and_never_command() -> None:
@@ -230,14 +276,40 @@ def test_deactivate_sends_a_final_disable(core: BridgeCore) -> None:
 
 def test_implausible_position_steps_count_as_malformed(core: BridgeCore) -> None:
     # 1 cycle = 2 ms; 50 rad/s allows ~0.1 rad (~16.7k counts) per frame, doubled for one lost.
+    vel = p.counts_to_rad(1000) / DT  # 1000 counts a cycle, and the velocity says so
     for k in range(3):
-        for arb, data in feedback_frames(k, [1000 * k] * 6):
+        for arb, data in feedback_frames(k, [1000 * k] * 6, vel):
             core.on_frame(arb, data, k * DT)
-    assert core.stats.rx_implausible == 0
-    jump = [2000, 2000, 2000, 2000, 2000, 2000 + (1 << 18)]  # one flipped high bit on axis 5
-    for arb, data in feedback_frames(3, jump):
+    assert core.stats.rx_implausible == 0 and core.stats.states_published == 2
+    jump = [3000, 3000, 3000, 3000, 3000, 3000 + (1 << 18)]  # one flipped high bit on axis 5
+    for arb, data in feedback_frames(3, jump, vel):
         core.on_frame(arb, data, 3 * DT)
     assert core.stats.rx_implausible == 1 and core.stats.rx_malformed == 1
+
+
+def test_feedback_the_motion_cannot_explain_is_dropped(core: BridgeCore) -> None:
+    """Within max_drive_speed, but against the last frame of the axis: a velocity jump beyond
+    max_drive_acceleration (1000 rad/s², 2 rad/s a cycle), or a position step the two
+    velocities do not explain."""
+    vel = 3.0
+    step = p.rad_to_counts(vel * DT)
+    for k in range(3):
+        for arb, data in feedback_frames(k, [step * k] * 6, vel):
+            core.on_frame(arb, data, k * DT)
+    assert core.stats.states_published == 2
+    a, good = feedback_frames(3, [step * 3] * 6, vel)[0]
+    for bad_counts, bad_vel in ((3 * step, vel + 2.1), (3 * step + 2000, vel), (2 * step, vel)):
+        arb, data = feedback_frames(3, [bad_counts] * 6, bad_vel)[0]
+        core.on_frame(arb, data, 3 * DT)
+    assert core.stats.rx_implausible == 3 and core.stats.rx_feedback == 12
+    for arb, data in [(a, good)] + feedback_frames(3, [step * 3] * 6, vel + 1.9)[1:]:
+        core.on_frame(arb, data, 3 * DT)  # a change of 1.9 rad/s is allowed
+    assert core.stats.rx_implausible == 3 and core.stats.states_published == 3
+    off = BridgeCore(BridgeConfig(max_drive_acceleration=0.0))  # the check turned off
+    for k in range(3):
+        for arb, data in feedback_frames(k, [step * k] * 6, vel + 5.0 * k):
+            off.on_frame(arb, data, k * DT)
+    assert off.stats.rx_implausible == 0 and off.stats.states_published == 2
 
 
 def test_bus_load_counts_worst_case_bits(core: BridgeCore) -> None:
@@ -263,12 +335,13 @@ def test_an_implausible_frame_never_reaches_the_multi_turn_count(core: BridgeCor
     assert core.last_state is not None
     # two forged sets (with a valid CRC), 3/8 and then 6/8 of a turn away: each step below half
     # the wire range, so an unwrapper that took them would be a turn off afterwards
-    before = core.stats.rx_implausible
+    before = core.stats.rx_implausible + core.stats.rx_counter_errors
     for k, off in ((5, 0x60000), (6, 0xC0000)):
         forged = [c + off for c in true]
         states = [core.on_frame(a, d, k * DT) for a, d in feedback_frames(k, forged)]
         assert states == [None] * 6
-    assert core.stats.rx_implausible == before + 12
+    # the first set as implausible, the second (2 ahead of the last taken) held, then dropped
+    assert core.stats.rx_implausible + core.stats.rx_counter_errors == before + 12
     for k in range(7, 10):
         s = [core.on_frame(a, d, k * DT) for a, d in feedback_frames(k, true)][-1]
     assert s is not None and s.positions == pytest.approx([p.counts_to_rad(c) for c in true])
@@ -278,6 +351,8 @@ def test_a_resync_rebuilds_a_moved_multi_turn_count(core: BridgeCore) -> None:
     """Forged frames that each look plausible and carry a valid CRC can walk a count away;
     resync_positions re-reads the positions from the wire values: the angles within the turn,
     as at start-up."""
+    core = BridgeCore(BridgeConfig(max_drive_acceleration=0.0))  # the walk: no velocities
+    core.activate()
     true = [123_456, 0, 400_000, 0, 0, 1_000_000]
     t = 0.0
     for k in range(3):
@@ -307,29 +382,34 @@ def test_a_resync_rebuilds_a_moved_multi_turn_count(core: BridgeCore) -> None:
     assert s is not None and s.positions == pytest.approx([p.counts_to_rad(c) for c in true])
 
 
-def test_a_feedback_counter_jump_is_dropped_until_it_repeats_as_a_new_start(
+def test_a_feedback_counter_off_by_more_than_one_waits_for_the_next_frame(
     core: BridgeCore,
 ) -> None:
-    """Up to two lost frames (a gap of 3) are fine; a jump (a forged frame that passed the
-    CRC) is dropped; after an outage, the third jumping frame in a row is the new start."""
+    """A frame one ahead of the last taken on its axis is taken; any other (frames lost, a
+    reboot, or a forged frame that passed the CRC) waits: the next frame, if one ahead of it,
+    is taken. A forged frame never is: the genuine frame after it is not one ahead of it."""
     counts = [1000] * 6
+    fb = core.stats
 
     def one(counter: int, t: float) -> None:
         a, d = feedback_frames(counter, counts)[0]
         core.on_frame(a, d, t)
 
-    one(0, 0.0)
-    one(3, 0.002)  # two lost: taken
-    assert core.stats.rx_counter_errors == 0
-    one(3, 0.004)  # repeated
-    one(10, 0.006)  # a jump of 7: dropped
-    assert core.stats.rx_counter_errors == 2
-    one(4, 0.008)  # the next genuine one: taken (the jump moved nothing)
-    assert core.stats.rx_counter_errors == 2
-    one(12, 0.010)
-    one(13, 0.012)  # two jumps in a row: dropped
-    assert core.stats.rx_counter_errors == 4
-    one(14, 0.014)  # the third in a row, 1 ahead of the last dropped: but a gap of 10 from 4
-    assert core.stats.rx_counter_errors == 4  # taken as the new start
-    one(15, 0.016)
-    assert core.stats.rx_counter_errors == 4
+    one(0, 0.000)  # the axis starts: waits
+    one(1, 0.002)  # taken
+    assert (fb.rx_feedback, fb.rx_counter_errors) == (1, 0)
+    one(3, 0.004)  # one lost: waits
+    one(4, 0.006)  # taken
+    assert (fb.rx_feedback, fb.rx_counter_errors) == (2, 1)
+    one(4, 0.007)  # repeated: dropped
+    one(7, 0.007)  # forged (3 ahead): waits
+    one(5, 0.008)  # the genuine one: taken, the forged one forgotten
+    one(6, 0.010)
+    assert (fb.rx_feedback, fb.rx_counter_errors) == (4, 3)
+    one(12, 0.040)  # after an outage of 30 ms (the counter may have wrapped): waits
+    one(13, 0.042)
+    assert (fb.rx_feedback, fb.rx_counter_errors) == (5, 3)
+    core.frames_dropped()  # the runner dropped a backlog: the next frame waits too
+    one(14, 0.044)
+    one(15, 0.046)
+    assert (fb.rx_feedback, fb.rx_counter_errors) == (6, 3)

@@ -221,10 +221,10 @@ def test_the_one_lock_read_counts_a_failing_state_handler_and_goes_on() -> None:
     runner.start(threads=False)
     try:
         runner.read()
-        for _ in range(3):
+        for _ in range(4):  # (the first set starts the axes: its frames wait for the next)
             sim.step()
         time.sleep(0.05)
-        assert runner.read() >= 18
+        assert runner.read() >= 24
     finally:
         runner.stop()
         host.shutdown()

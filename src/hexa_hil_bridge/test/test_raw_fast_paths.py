@@ -218,13 +218,17 @@ def _frames(rng: random.Random, n: int) -> list[tuple[int, bytes]]:
     """Feedback sets with repeats, skips, jumps and bad lengths; some status/effort/host ids."""
     out: list[tuple[int, bytes]] = []
     counts = [rng.randrange(-(1 << 22), 1 << 22) for _ in range(6)]
+    vels = [rng.randrange(-1000, 1000) / 128.0 for _ in range(6)]
     counter = 0
     for _ in range(n):
         counter = (counter + rng.choice([1, 1, 1, 0, 2, 7])) & 0xF
         for a in range(6):
-            counts[a] += rng.choice([rng.randrange(-3000, 3000), 0, 1 << 22, rng.randrange(-9, 9)])
+            vels[a] += rng.choice([0.0, 0.0, rng.randrange(-200, 200) / 128.0, 5.0])
+            vels[a] = max(-15.0, min(15.0, vels[a]))
+            moved = p.rad_to_counts(vels[a] * 0.002)  # as the velocity says, or not
+            counts[a] += rng.choice([moved, moved, rng.randrange(-3000, 3000), 0, 1 << 22])
             flags = p.AxisFlag(rng.randrange(16))
-            vel = rng.randrange(-2048, 2048) / 128.0
+            vel = vels[a]
             out.append(p.encode(p.Feedback(a, counter, flags, p.wrap_position(counts[a]), vel)))
             r = rng.random()
             if r < 0.03:
@@ -245,7 +249,9 @@ def test_the_feedback_fast_path_of_on_frame_equals_the_decode_path(seed: int) ->
     """A memoryview takes the general path (p.decode); bytes and bytearray the fast one."""
     rng = random.Random(seed)
     frames = _frames(rng, 300)
-    fast, fast2, general = BridgeCore(), BridgeCore(), BridgeCore()
+    # odd seeds without the consistency check, so that more frames reach the later steps
+    config = BridgeConfig() if seed % 2 == 0 else BridgeConfig(max_drive_acceleration=0.0)
+    fast, fast2, general = BridgeCore(config), BridgeCore(config), BridgeCore(config)
     for core in (fast, fast2, general):
         core.activate()
     t = 100.0
@@ -257,7 +263,7 @@ def test_the_feedback_fast_path_of_on_frame_equals_the_decode_path(seed: int) ->
         assert a == b == c, i
     assert vars(fast.stats) == vars(fast2.stats) == vars(general.stats)
     assert fast.faults == general.faults and fast.fault_reasons == general.fault_reasons
-    assert fast.stats.rx_feedback + fast.stats.rx_implausible > 1000 and fast.stats.rx_malformed > 0
+    assert fast.stats.rx_feedback + fast.stats.rx_implausible > 300 and fast.stats.rx_malformed > 0
     assert fast.stats.rx_counter_errors > 0 and fast.stats.states_published > 10
 
 
