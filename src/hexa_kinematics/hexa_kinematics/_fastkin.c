@@ -156,10 +156,10 @@ HK_INLINE double hk_atan2(double y, double x)
     static const double PI_6 = 0.52359877559829887308, PI_2 = 1.5707963267948966192;
     const double ax = fabs(x), ay = fabs(y);
     const int steep = ay > ax;
-    const double t = (steep ? ax : ay) / (steep ? ay : ax); /* tan of an angle in [0, pi/4] */
-    const int far = t > TAN_PI_12;
-    const double shifted = (SQRT3 * t - 1.0) / (t + SQRT3); /* tan(angle - pi/6) */
-    const double u = far ? shifted : t;
+    const double lo = steep ? ax : ay, hi = steep ? ay : ax; /* lo / hi: tan in [0, pi/4] */
+    const int far = lo > TAN_PI_12 * hi;
+    /* one division: lo / hi, or tan(angle - pi/6) = (sqrt3 lo - hi) / (lo + sqrt3 hi) */
+    const double u = (far ? SQRT3 * lo - hi : lo) / (far ? lo + SQRT3 * hi : hi);
     double a = atan_small(u) + (far ? PI_6 : 0.0);
     a = steep ? PI_2 - a : a;
     a = x < 0.0 ? PI_ - a : a;
@@ -187,12 +187,12 @@ HK_INLINE long ik_raw(const double *k, double px, double py, double pz, double q
         const double y = py + r10 * cx + r11 * cy;
         const double z = pz + r20 * cx + r21 * cy;
         const double d2 = x * x + y * y;
-        const double d = sqrt(d2);
-        const double cg = (R * R + d2 - rod * rod + z * z) / (2.0 * R * d);
+        const double inv_d = 1.0 / sqrt(d2);
+        const double cg = (R * R + d2 - rod * rod + z * z) * (0.5 / R) * inv_d;
         const double sg = sqrt(1.0 - cg * cg); /* NaN where |cg| >= 1: the row is invalid */
         const double ca = x * cg - y * sg, sa = y * cg + x * sg;
         const double cb = x * cg + y * sg, sb = y * cg - x * sg;
-        const double kk = R / d;
+        const double kk = R * inv_d;
         const double base_dot = x * n0 + y * n1 + z * n2;
         ok &= (long)(z > 0.0) & (long)(z < rod) & (long)(d2 >= 1e-24);
         ok &= (long)(cg > -1.0) & (long)(cg < 1.0);
@@ -275,7 +275,7 @@ static int get_doubles(PyObject *o, Py_buffer *b, Py_ssize_t n, Py_ssize_t width
     return 0;
 }
 
-#define BLOCK 128
+#define BLOCK 32
 
 #if defined(__x86_64__) && defined(__has_attribute)
 #if __has_attribute(target_clones)
