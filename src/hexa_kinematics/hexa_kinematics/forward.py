@@ -22,7 +22,8 @@ import numpy.typing as npt
 
 from .errors import UnreachableError
 from .geometry import Geometry
-from .inverse import _fast, c_constants
+from .inverse import c_constants
+from .native import fast as _fast
 from .pose import Pose, quaternion_from_matrix
 
 #: Newton stops once the largest angle step is below this (rad): quadratic convergence leaves

@@ -13,12 +13,12 @@ folded into (-pi, pi]. :func:`inverse` is pure-Python float math (a few microsec
 from __future__ import annotations
 
 import math
-import os
 from collections.abc import Sequence
 
 import numpy as np
 import numpy.typing as npt
 
+from . import native
 from .errors import UnreachableError
 from .geometry import CYCLIC_ORDER, JOINT_NAMES, Geometry
 from .pose import Pose
@@ -26,15 +26,8 @@ from .pose import Pose
 TAU = 2.0 * math.pi
 PI = math.pi
 
-try:  # the compiled fast path (see _fastkin.c); HEXA_KINEMATICS_PURE=1 turns it off
-    from . import _fastkin as _fast
-except ImportError:  # pragma: no cover - the extension is optional
-    _fast = None  # type: ignore[assignment]
-if os.environ.get("HEXA_KINEMATICS_PURE", "") not in ("", "0"):
-    _fast = None  # type: ignore[assignment]
-
-#: True when the compiled fast path of inverse() and forward() is in use.
-COMPILED = _fast is not None
+_fast = native.fast
+COMPILED = native.COMPILED  #: True when the compiled fast path is in use (re-exported)
 _ORDER_NAMES = tuple(JOINT_NAMES[i] for i in CYCLIC_ORDER)
 
 FloatArray = npt.NDArray[np.float64]
