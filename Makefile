@@ -14,7 +14,7 @@ BUILD_STAMP := install/.hexa_build.stamp
 SRC_FILES := $(shell find src -type f -not -path '*/.*' -not -path '*/__pycache__/*' -not -name '*.pyc' -not -name '*.so')
 ENV := source tools/env.sh
 
-.PHONY: venv build test lint bench workspace demo clean distclean uml test-uml golden regress
+.PHONY: venv build test lint bench bench-kinematics workspace demo clean distclean uml test-uml golden regress
 
 venv: $(VENV_STAMP)
 
@@ -39,7 +39,7 @@ $(BUILD_STAMP): $(VENV_STAMP) $(SRC_FILES) colcon.meta
 lint: $(VENV_STAMP)
 	$(ENV)
 	rc=0
-	ruff check src test tools || rc=1
+	ruff check src test tools bench || rc=1
 	mypy || rc=1
 	exit $$rc
 
@@ -48,7 +48,7 @@ lint: $(VENV_STAMP)
 test: $(BUILD_STAMP) uml
 	$(ENV)
 	rc=0
-	ruff check src test tools || rc=1
+	ruff check src test tools bench || rc=1
 	mypy || rc=1
 	pytest || rc=1
 	# Bag regression: the current code against every golden bag (tables printed; also in pytest).
@@ -64,9 +64,20 @@ test: $(BUILD_STAMP) uml
 	fi
 	exit $$rc
 
+# Every benchmark in bench/ (each prints its goals and the CPU it ran on); all run, then the
+# target fails if any failed.
 bench: $(BUILD_STAMP)
 	$(ENV)
-	python -m hexa_kinematics.bench
+	rc=0
+	for b in kinematics codec bridge host_cycle controller_loop ik_service recorder; do
+	  echo "== python -m bench.$$b"
+	  python -m bench.$$b || rc=1
+	done
+	exit $$rc
+
+bench-kinematics: $(BUILD_STAMP)
+	$(ENV)
+	python -m bench.kinematics
 
 workspace: $(BUILD_STAMP)
 	$(ENV)

@@ -1,4 +1,4 @@
-"""bench_host_cycle runs the real control process against target_sim and reports every stage.
+"""bench.host_cycle runs the real control process against target_sim and reports every stage.
 
 Only that it measures what it says (cycles profiled, four stages, the reference loop, the goal
 lines); the figures themselves are the benchmark's business, not a test's (they depend on the
@@ -13,9 +13,13 @@ import subprocess
 import sys
 from pathlib import Path
 
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))  # the benchmarks are not a package of the build: bench/ at the top
+
 
 def test_the_benchmark_profiles_every_stage_of_the_host_cycle(tmp_path: Path) -> None:
     env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join(filter(None, (str(REPO), env.get("PYTHONPATH"))))
     env.update(
         ROS_DOMAIN_ID=str(30 + os.getpid() % 60),
         ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
@@ -24,7 +28,7 @@ def test_the_benchmark_profiles_every_stage_of_the_host_cycle(tmp_path: Path) ->
     )
     out = tmp_path / "bench.json"
     proc = subprocess.run(
-        [sys.executable, "-m", "hexa_bringup.bench_host_cycle", "--seconds", "2",
+        [sys.executable, "-m", "bench.host_cycle", "--seconds", "2",
          "--json", str(out)],
         capture_output=True, text=True, timeout=120, env=env,
     )  # fmt: skip
@@ -42,6 +46,6 @@ def test_the_benchmark_profiles_every_stage_of_the_host_cycle(tmp_path: Path) ->
 
 
 def test_a_bad_duration_is_refused() -> None:
-    from hexa_bringup.bench_host_cycle import main
+    from bench.host_cycle import main
 
     assert main(["--seconds", "0"]) == 2

@@ -43,7 +43,6 @@ setup(
         "console_scripts": [
             "ik_service = hexa_kinematics.ik_service_node:main",
             "workspace = hexa_kinematics.workspace:main",
-            "bench = hexa_kinematics.bench:main",
         ],
     },
 )

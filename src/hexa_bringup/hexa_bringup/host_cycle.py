@@ -73,7 +73,7 @@ class HostCycle:
         self.bridge, self.controller, self.ik = bridge, controller, ik
         self.scheduling = "not started"  #: how the thread is scheduled (realtime.py's note)
         #: None, or a list that gets each cycle's thread CPU time per stage (ns; STAGES order):
-        #: set it to [] to measure (bench_host_cycle does)
+        #: set it to [] to measure (bench/host_cycle.py does)
         self.profile: list[tuple[int, int, int, int]] | None = None
         self.cycles = 0  #: cycles run
         self.overruns = 0  #: times the cycle fell more than one period behind and skipped ahead

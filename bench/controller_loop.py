@@ -1,4 +1,4 @@
-"""Controller loop benchmark: ``python -m hexa_controller.bench_loop`` (a command, not a test).
+"""Controller loop benchmark: ``python -m bench.controller_loop`` (a command, not a test).
 
 Runs the real ``controller`` node (its deadline thread) for ``--seconds`` at each rate, fed with
 drive states and setpoints at 500 Hz by a node in another process, and — in a separate run
@@ -18,7 +18,6 @@ each run are printed.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import resource
 import signal
@@ -29,6 +28,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from bench.common import print_header, write_json
 
 FEEDER = """
 import time, rclpy
@@ -92,9 +93,8 @@ def run(rate: float, seconds: float, reference: bool, executor: str = "events") 
     from rclpy.parameter import Parameter
     from sensor_msgs.msg import JointState
 
+    from hexa_controller.controller_node import JOINT_NAMES, ControllerNode, configure_process
     from hexa_kinematics.joint_state_cdr import JointStateDecoder
-
-    from .controller_node import JOINT_NAMES, ControllerNode, configure_process
 
     ctx = rclpy.Context()
     rclpy.init(context=ctx)
@@ -178,9 +178,8 @@ def run_floor(rate: float, seconds: float) -> dict[str, Any]:
     wanting the GIL. What is left is the kernel's (and the hypervisor's) wake-up jitter."""
     import threading
 
+    from hexa_controller.controller_node import LOOP_PRIORITY
     from hexa_kinematics.realtime import make_current_thread_realtime
-
-    from .controller_node import LOOP_PRIORITY
 
     starts: list[float] = []
     note: list[str] = []
@@ -223,7 +222,7 @@ def _goal(r: dict[str, Any]) -> bool:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="hexa_controller.bench_loop", description=__doc__)
+    ap = argparse.ArgumentParser(prog="bench.controller_loop", description=__doc__)
     ap.add_argument("--seconds", type=float, default=30.0, help="length of each run")
     ap.add_argument("--rates", default="500,1000")
     ap.add_argument(
@@ -246,6 +245,7 @@ def main(argv: list[str] | None = None) -> int:
         help="executor of the run (the nodes use EventsExecutor.spin_once)",
     )
     args = ap.parse_args(argv)
+    print_header("controller loop")
     from hexa_kinematics.dds import use_loopback
 
     use_loopback()  # DDS on this machine only
@@ -304,8 +304,7 @@ def main(argv: list[str] | None = None) -> int:
                 f"{args.repeat} runs; on the medians: {'met' if median_met else 'MISSED'}"
             )
     if args.json:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(rows, indent=2))
+        write_json(args.json, rows)
     return 0 if ok else 1
 
 

@@ -1,6 +1,6 @@
 """Benchmark of the CAN codec: fast path vs cantools, per message type, in one run.
 
-    python -m hexa_hil_bridge.bench_codec [--seconds 0.3]
+    python -m bench.codec [--seconds 0.3]
 
 Prints encodes/s and decodes/s of ``encode``/``decode`` and ``encode_cantools``/
 ``decode_cantools`` for every message type, and their ratios. The column "bare cantools" is
@@ -14,6 +14,7 @@ import argparse
 import time
 from collections.abc import Callable
 
+from bench.common import print_header
 from hexa_hil_bridge import protocol as P
 
 SAMPLES: dict[str, P.Message] = {
@@ -50,6 +51,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description="hexa CAN codec benchmark")
     parser.add_argument("--seconds", type=float, default=0.3, help="time per measurement")
     args = parser.parse_args(argv)
+    print_header("CAN codec")
     db = P.load_database()  # load the DBC outside the timing
     header = (
         f"{'message':10s} {'op':6s} {'fast /s':>12s} {'cantools /s':>12s} {'ratio':>7s}"

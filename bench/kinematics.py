@@ -1,4 +1,4 @@
-"""Kinematics benchmark: ``make bench`` (or ``python -m hexa_kinematics.bench``).
+"""Kinematics benchmark: ``make bench`` (or ``python -m bench.kinematics``).
 
 Prints, for the default geometry, each figure with its goal and a reference measured in the same
 run (ratios, not absolute numbers, are what carries across machines):
@@ -20,18 +20,16 @@ Exit status is 0 when every goal is met, 1 otherwise (``--no-fail`` always exits
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import platform
 import sys
-import time
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from .forward import (
+from bench.common import best_of, machine, write_json
+from hexa_kinematics.forward import (
     _pairs,
     _phis_from_pose,
     _vertices,
@@ -40,18 +38,11 @@ from .forward import (
     forward_py,
     pose_from_vertices,
 )
-from .geometry import Geometry
-from .inverse import COMPILED, inverse, inverse_batch, inverse_py
-from .pose import Pose, quaternion_from_rpy
+from hexa_kinematics.geometry import Geometry
+from hexa_kinematics.inverse import COMPILED, inverse, inverse_batch, inverse_py
+from hexa_kinematics.pose import Pose, quaternion_from_rpy
 
-
-def _best(fn: Callable[[], Any], repeat: int) -> float:
-    best = math.inf
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
-    return best
+_best = best_of
 
 
 def _workspace_poses(g: Geometry, n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
@@ -252,13 +243,13 @@ GOALS = [
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="hexa_kinematics.bench", description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog="bench.kinematics", description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="fewer samples (seconds, for smoke tests)")
     ap.add_argument("--json", type=Path, help="also write the results to this JSON file")
     ap.add_argument("--no-fail", action="store_true", help="exit 0 even if a goal is missed")
     args = ap.parse_args(argv)
     r = run(quick=args.quick)
-    print(f"hexa_kinematics benchmark (Python {r['python']}, numpy {r['numpy']}, default geometry)")
+    print(f"hexa_kinematics benchmark on {machine()}, numpy {r['numpy']}, default geometry")
     path = "compiled (_fastkin)" if r["compiled_fast_path"] else "pure Python (no _fastkin)"
     print(f"  single-pose fast path: {path}")
     print(
@@ -301,8 +292,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"  [{'PASS' if ok else 'MISS'}] {label}: {v:.4g} (goal {op} {goal:g})")
     r["goals_met"] = ok_all
     if args.json:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(r, indent=2))
+        write_json(args.json, r)
     return 0 if ok_all or args.no_fail else 1
 
 

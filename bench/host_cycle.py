@@ -1,8 +1,8 @@
-"""``bench_host_cycle``: CPU per cycle of the real host cycle with the real nodes, per stage.
+"""``bench.host_cycle``: CPU per cycle of the real host cycle with the real nodes, per stage.
 
 ::
 
-    python -m hexa_bringup.bench_host_cycle [--seconds 10] [--json PATH]
+    python -m bench.host_cycle [--seconds 10] [--json PATH]
 
 Runs the control process as ``make demo`` does (ik_service, controller and hil_bridge on one
 host cycle, :class:`~hexa_bringup.host_cycle.HostCycle`), with target_sim as its own process on a
@@ -20,7 +20,6 @@ figures depend on the machine, so the CPU model is printed with them.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 import threading
@@ -31,21 +30,12 @@ from typing import Any
 
 import numpy as np
 
+from bench.common import cpu_model, write_json
 from hexa_kinematics.deadline import run_at_rate
 
 GOAL_P50_US = 300.0
 GOAL_P99_US = 600.0
 RATE_HZ = 500.0
-
-
-def cpu_model() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return "unknown"
 
 
 def reference_loop(seconds: float) -> np.ndarray:
@@ -79,12 +69,11 @@ def _stats(values: np.ndarray) -> dict[str, float]:
 
 
 def run(seconds: float) -> dict[str, Any]:
+    from hexa_bringup.all_in_one import Suite
+    from hexa_bringup.demo import DEMO_IK_OVERRIDES, make_driver
+    from hexa_bringup.host_cycle import STAGES
+    from hexa_bringup.scenario import demo_scenario
     from hexa_hil_bridge.ipc_bus import register
-
-    from .all_in_one import Suite
-    from .demo import DEMO_IK_OVERRIDES, make_driver
-    from .host_cycle import STAGES
-    from .scenario import demo_scenario
 
     register()
     channel = f"hexa_bench_{os.getpid()}"
@@ -208,12 +197,12 @@ def print_result(r: dict[str, Any]) -> None:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="bench_host_cycle", description=__doc__.split("\n\n")[0])
+    ap = argparse.ArgumentParser(prog="bench.host_cycle", description=__doc__.split("\n\n")[0])
     ap.add_argument("--seconds", type=float, default=10.0, help="measured time (default 10 s)")
     ap.add_argument("--json", type=Path, default=None, help="also write the figures as JSON")
     a = ap.parse_args(argv)
     if not 1.0 <= a.seconds <= 600.0:
-        print("bench_host_cycle: --seconds must be in 1..600", file=sys.stderr)
+        print("bench.host_cycle: --seconds must be in 1..600", file=sys.stderr)
         return 2
     from hexa_kinematics.dds import use_loopback
 
@@ -221,7 +210,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     r = run(a.seconds)
     print_result(r)
     if a.json is not None:
-        a.json.write_text(json.dumps(r, indent=2))
+        write_json(a.json, r)
     return 0
 
 

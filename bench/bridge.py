@@ -1,4 +1,4 @@
-"""Bridge benchmark: ``python -m hexa_hil_bridge.bench_bridge`` (a command, not a timed test).
+"""Bridge benchmark: ``python -m bench.bridge`` (a command, not a timed test).
 
 On a python-can ``virtual`` bus in one process, a sender thread offers feedback frames (sets of
 the six TARGET_FB frames, as the target sends them every cycle) at increasing rates to the real
@@ -15,7 +15,6 @@ Measured per offered rate:
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 import threading
@@ -25,7 +24,8 @@ from typing import Any
 
 import can
 
-from . import protocol as p
+from bench.common import print_header, write_json
+from hexa_hil_bridge import protocol as p
 
 
 def _sets(n: int) -> list[list[can.Message]]:
@@ -104,7 +104,7 @@ def bridge(rate: float, seconds: float, channel: str) -> dict[str, Any]:
     from rclpy.parameter import Parameter
     from sensor_msgs.msg import JointState
 
-    from .hil_bridge_node import HilBridgeNode
+    from hexa_hil_bridge.hil_bridge_node import HilBridgeNode
 
     ctx = rclpy.Context()
     rclpy.init(context=ctx)
@@ -179,7 +179,7 @@ def bridge(rate: float, seconds: float, channel: str) -> dict[str, Any]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="hexa_hil_bridge.bench_bridge", description=__doc__)
+    ap = argparse.ArgumentParser(prog="bench.bridge", description=__doc__)
     ap.add_argument("--seconds", type=float, default=3.0, help="per offered rate")
     ap.add_argument("--rates", default="1000,2000,4000,8000", help="offered frames/s, comma list")
     ap.add_argument("--json", type=Path, help="also write the results here")
@@ -189,7 +189,7 @@ def main(argv: list[str] | None = None) -> int:
     use_loopback()  # DDS on this machine only
     rows = []
     ok_all = True
-    print("hil_bridge benchmark on the python-can virtual bus (one process)")
+    print_header("hil_bridge (python-can virtual bus, one process)")
     print(
         f"{'offered/s':>9} {'sent':>7} {'bridge rx':>9} {'loss':>5} {'sets':>6} {'states rx':>9} "
         f"{'publish p50/p99 us':>19} {'subscriber p50/p99 us':>22} | reference p50/p99 us, rx"
@@ -213,8 +213,7 @@ def main(argv: list[str] | None = None) -> int:
         "the published count when DDS drops under load; the bridge's own count is 'published')"
     )
     if args.json:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(rows, indent=2))
+        write_json(args.json, rows)
     return 0 if ok_all else 1
 
 

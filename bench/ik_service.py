@@ -1,4 +1,4 @@
-"""ik_service benchmark: ``python -m hexa_kinematics.bench_ik_service`` (a command, not a test).
+"""ik_service benchmark: ``python -m bench.ik_service`` (a command, not a test).
 
 The real ``ik_service`` node and a client node share one process and one executor (their traffic
 still goes through DDS). Measured:
@@ -13,13 +13,14 @@ still goes through DDS). Measured:
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from bench.common import print_header, write_json
 
 #: GIL hand-over interval for processes with a real-time thread (Python's default is 5 ms: a
 #: thread waking at its deadline could wait that long while another thread runs Python code).
@@ -53,11 +54,10 @@ def run(rate: float, seconds: float, calls: int) -> dict[str, Any]:
     from sensor_msgs.msg import JointState
     from std_srvs.srv import Trigger
 
+    from hexa_kinematics.geometry import Geometry
+    from hexa_kinematics.ik_service_node import IkServiceNode, pose_to_msg
+    from hexa_kinematics.pose import Pose
     from hexa_msgs_py.srv import SolveIK
-
-    from .geometry import Geometry
-    from .ik_service_node import IkServiceNode, pose_to_msg
-    from .pose import Pose
 
     ctx = rclpy.Context()
     rclpy.init(context=ctx)
@@ -165,12 +165,13 @@ def run(rate: float, seconds: float, calls: int) -> dict[str, Any]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="hexa_kinematics.bench_ik_service", description=__doc__)
+    ap = argparse.ArgumentParser(prog="bench.ik_service", description=__doc__)
     ap.add_argument("--seconds", type=float, default=10.0, help="stream measurement per rate")
     ap.add_argument("--calls", type=int, default=500, help="service calls")
     ap.add_argument("--rates", default="500,1000")
     ap.add_argument("--json", type=Path)
     args = ap.parse_args(argv)
+    print_header("ik_service")
     from hexa_kinematics.dds import use_loopback
 
     use_loopback()  # DDS on this machine only
@@ -202,8 +203,7 @@ def main(argv: list[str] | None = None) -> int:
             f"(max {r['goal_to_first_setpoint_client_max_us']:.0f})"
         )
     if args.json:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(rows, indent=2))
+        write_json(args.json, rows)
     return 0
 
 

@@ -1,4 +1,4 @@
-"""Recorder benchmark: ``python -m hexa_hil_bridge.bench_recorder`` (a command, not a test).
+"""Recorder benchmark: ``python -m bench.recorder`` (a command, not a test).
 
 Three parts (``--parts writer,dds,suite``; all by default):
 
@@ -54,10 +54,10 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
+from bench.common import REPO, module_cmd, subprocess_env, write_json
+from hexa_hil_bridge.can_record import canframe_cdr
+from hexa_hil_bridge.mcap_writer import McapBagWriter, message_definition
 from hexa_kinematics.ros_main import stop_process as stop
-
-from .can_record import canframe_cdr
-from .mcap_writer import McapBagWriter, message_definition
 
 GOAL_MSGS_PER_S = 100_000.0
 CLK_TCK = os.sysconf("SC_CLK_TCK")
@@ -463,7 +463,8 @@ def dds_run(
     d.mkdir()
     env = ros_env(domain_id, d / "ros_log")
     load = os.getloadavg()[0]
-    me = [sys.executable, "-m", "hexa_hil_bridge.bench_recorder"]
+    me = module_cmd("recorder")
+    env = subprocess_env(env)
     sub: subprocess.Popen[Any]
     if subscriber == "recorder":
         sub = start(recorder_cmd(d / "bag", [topic]), env, d / "recorder.out")
@@ -631,14 +632,10 @@ rclpy.try_shutdown()
 def find_helper(explicit: Path | None) -> Path:
     if explicit is not None:
         return explicit
-    rel = Path("test") / "helpers" / "bridge_with_sim.py"
-    for base in (Path.cwd(), *Path.cwd().parents, *Path(__file__).resolve().parents):
-        if (base / rel).is_file():
-            return base / rel
-    raise SystemExit(
-        "bench_recorder: test/helpers/bridge_with_sim.py not found: run from the repository or "
-        "give --helper"
-    )
+    helper = REPO / "test" / "helpers" / "bridge_with_sim.py"
+    if helper.is_file():
+        return helper
+    raise SystemExit(f"bench.recorder: {helper} not found: give --helper")
 
 
 def suite_cmds(helper: Path, seconds: float, bridge_record: Path | None) -> dict[str, list[str]]:
@@ -816,7 +813,7 @@ def bench_suite(
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(
-        prog="hexa_hil_bridge.bench_recorder",
+        prog="bench.recorder",
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
@@ -857,7 +854,7 @@ def main(argv: list[str] | None = None) -> int:
     helper = find_helper(args.helper) if "suite" in parts else None
     load = os.getloadavg()
     print(
-        f"bench_recorder: Python {sys.version.split()[0]}, {os.cpu_count()} CPUs, load average "
+        f"bench.recorder: Python {sys.version.split()[0]}, {os.cpu_count()} CPUs, load average "
         f"{load[0]:.2f} {load[1]:.2f} {load[2]:.2f}, {time.strftime('%Y-%m-%d %H:%M')}"
     )
     results: dict[str, Any] = {"load_average_start": load, "args": {
@@ -892,8 +889,7 @@ def main(argv: list[str] | None = None) -> int:
     results["load_average_end"] = load
     print(f"load average at the end: {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}")
     if args.json:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(results, indent=2, default=str))
+        write_json(args.json, results)
     return 0 if ok else 1
 
 
