@@ -20,7 +20,7 @@ from hexa_hil_bridge import protocol as P
 SAMPLES: dict[str, P.Message] = {
     "Heartbeat": P.Heartbeat(7, P.Mode.ENABLE),
     "Command": P.Command(0, 3, (1.234, -5.678, 0.5)),
-    "Feedback": P.Feedback(2, 9, P.AxisFlag.ENABLED, -1234567, 3.141),
+    "Feedback": P.Feedback(2, 9, P.AxisFlag.ENABLED, P.wrap_position(-1234567), 3.141),
     "Status": P.Status(1, P.State.ENABLED, P.Fault.REBOOTED, 2, 0, 0, 17),
     "Effort": P.Effort(4, (1.0, -2.5, 3.1, 0.0, -12.8, 12.7)),
 }

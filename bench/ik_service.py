@@ -66,6 +66,8 @@ def run(rate: float, seconds: float, calls: int) -> dict[str, Any]:
         parameter_overrides=[
             Parameter("control_rate", value=rate),
             Parameter("marker_rate", value=0.0),
+            # no drives here: a goal ends when its setpoints do, not on a measured arrival
+            Parameter("confirm_arrival", value=False),
         ],
     )
     client = rclpy.create_node("bench_client", context=ctx)
