@@ -33,7 +33,7 @@ from mcap.records import Attachment, Channel, Chunk, Footer, Header, Message, Me
 from mcap.stream_reader import StreamReader, breakup_chunk
 from mcap.writer import CompressionType, Writer
 
-from .mcap_writer import RecorderError, rosbag2_metadata_yaml
+from .bag_format import RecorderError, rosbag2_metadata_yaml
 
 __all__ = ["MAGIC", "RecoverError", "RecoveryReport", "is_unfinished", "recover",
            "recover_unfinished"]  # fmt: skip

@@ -9,7 +9,7 @@ the flags and the compiler: ``$HEXA_CACHE_DIR``, else ``$XDG_CACHE_HOME/hexa``, 
 * :func:`build` builds (or finds) both and returns their paths; :func:`executable_path`.
 * :class:`CFirmware`: the C firmware in lockstep through ctypes, with the public surface of
   :class:`~hexa_hil_bridge.firmware.Firmware` that tests and lockstep runs use.
-* :func:`config_items` / :func:`write_config`: a :class:`~.target_sim.TargetConfig` as the
+* :func:`config_items` / :func:`write_config`: a :class:`~.target_config.TargetConfig` as the
   ``key = value`` text the C side reads (the executable's ``--config FILE``; the wrapper passes
   the same pairs through ctypes), so both read target_sim.yaml through the same dataclasses.
 
@@ -37,7 +37,7 @@ from typing import Any
 from . import protocol as p
 from .firmware import FaultInjection, FirmwareConfigError
 from .plant import NUM_AXES, home_angles
-from .target_sim import TargetConfig
+from .target_config import TargetConfig
 
 __all__ = [
     "CFLAGS",

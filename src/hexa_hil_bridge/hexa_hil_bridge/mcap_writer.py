@@ -43,6 +43,9 @@ import mcap
 import yaml
 from mcap.writer import CompressionType, Writer
 
+from .bag_format import RecorderError, rosbag2_metadata_yaml
+from .bag_recover import recover_unfinished
+
 __all__ = [
     "SEPARATOR",
     "McapBagWriter",
@@ -69,13 +72,6 @@ _COMPRESSION = {
     "": CompressionType.NONE,
 }
 _INFINITE = {"sec": 9223372036, "nsec": 854775807}  # rmw's "infinite"/default duration
-
-
-class RecorderError(Exception):
-    """Recording failed (unwritable path, full disk, missing message definition, ...).
-
-    Raised once; the writer has then stopped and drops everything given to it afterwards.
-    """
 
 
 # --------------------------------------------------------------------------------------------
@@ -214,53 +210,6 @@ class _Topic:
     qos: list[dict[str, Any]]
     count: int = 0  # in the current file
     channel_id: int = 0  # in the current file
-
-
-def rosbag2_metadata_yaml(
-    file_name: str,
-    topics: Sequence[tuple[str, str, list[dict[str, Any]], int]],
-    first_ns: int,
-    last_ns: int,
-    custom_data: Mapping[str, str],
-) -> str:
-    """The ``serialized_metadata`` of a file's ``rosbag2`` record (rosbag2 metadata v9), for
-    ``topics`` given as (name, ``pkg/msg/Type``, offered QoS profiles, message count)."""
-    count = sum(t[3] for t in topics)
-    duration = max(0, last_ns - first_ns)
-    info = {
-        "version": 9,
-        "storage_identifier": "mcap",
-        "duration": {"nanoseconds": duration},
-        "starting_time": {"nanoseconds_since_epoch": first_ns},
-        "message_count": count,
-        "topics_with_message_count": [
-            {
-                "topic_metadata": {
-                    "name": name,
-                    "type": type_name,
-                    "serialization_format": "cdr",
-                    "offered_qos_profiles": qos,
-                    "type_description_hash": "",
-                },
-                "message_count": n,
-            }
-            for name, type_name, qos, n in topics
-        ],
-        "compression_format": "",
-        "compression_mode": "",
-        "relative_file_paths": [file_name],
-        "files": [
-            {
-                "path": file_name,
-                "starting_time": {"nanoseconds_since_epoch": first_ns},
-                "duration": {"nanoseconds": duration},
-                "message_count": count,
-            }
-        ],
-        "custom_data": dict(custom_data),
-        "ros_distro": "jazzy",
-    }
-    return yaml.safe_dump({"rosbag2_bagfile_information": info}, sort_keys=False)
 
 
 def _create_locked(path: Path) -> IO[bytes]:
@@ -547,8 +496,6 @@ class McapBagWriter:
 
     def _first_open(self) -> None:
         """Recover what a killed writer left, then start after the existing files of the stem."""
-        from .bag_recover import recover_unfinished  # imports this module
-
         # only this writer's own stem: another program's unfinished file may be live (a writer
         # that takes no flock, e.g. ros2 bag record) and is not ours to rewrite
         for report in recover_unfinished(self.directory, f"{self.stem}_*.mcap"):

@@ -7,7 +7,7 @@
   replays call it directly: deterministic for a given configuration and seed.
 * real time: :meth:`TargetSim.start` / :meth:`TargetSim.stop` run the same step on a thread of
   its own, from absolute deadlines ``t0 + k/rate`` (``time.monotonic()``, sleep to the deadline;
-  no rclpy here, DESIGN.md section 4). Each cycle k has its time on the wall clock, and it
+  no rclpy here, docs/architecture.md §3). Each cycle k has its time on the wall clock, and it
   stands in for a DSP that keeps its cycle: it takes only the host frames stamped at or before
   that time (later ones wait for their cycle), and it sends its frames stamped with that time
   (on a bus that keeps the sender's stamps, e.g. python-can virtual with
@@ -44,7 +44,7 @@ import sys
 import threading
 import time
 from collections import deque
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import FrameType
@@ -53,21 +53,18 @@ from typing import Any
 import can
 
 from hexa_kinematics.realtime import check_priority, make_current_thread_realtime
-from hexa_kinematics.yaml_config import check_mapping, read_yaml
 
-from . import protocol as p
-from .firmware import REJECT_REASONS, FaultInjection, Firmware, FirmwareConfig
+from .firmware import REJECT_REASONS, Firmware
 from .ipc_bus import INTERFACE as IPC_INTERFACE
 from .ipc_bus import register as register_ipc
-from .plant import Plant, PlantParams
+from .plant import Plant
+from .target_config import TargetConfig, TargetConfigError
 
 # Linux <linux/can/error.h>: error-class bits in the id of an error frame, data[1] and counters.
 _CAN_ERR_CRTL = 0x004
 _CAN_ERR_BUSOFF = 0x040
 _CAN_ERR_CNT = 0x200
 _CAN_ERR_CRTL_PASSIVE = 0x10 | 0x20  # RX_PASSIVE | TX_PASSIVE
-
-_TOP_KEYS = ("rate_hz", "initial_positions_deg", "plant", "firmware", "faults")
 
 
 #: cycles the real-time loop runs back to back after waking late (50 ms at 500 Hz); beyond: skip
@@ -78,62 +75,6 @@ CATCH_UP_CYCLES = 25
 #: target_sim program asks for it only with --realtime-priority (in User-Mode Linux, one CPU, a
 #: FIFO target starved the bridge process until the target's command watchdog fired)
 REALTIME_PRIORITY = 60
-
-
-class TargetConfigError(ValueError):
-    """The target_sim configuration (YAML or arguments) is invalid."""
-
-
-@dataclass(frozen=True)
-class TargetConfig:
-    """Everything a TargetSim needs; the YAML file has the same sections."""
-
-    rate_hz: float = float(p.CYCLE_HZ)
-    initial_positions_deg: tuple[float, ...] | None = None  # None: home of the default geometry
-    plant: PlantParams = field(default_factory=PlantParams)
-    firmware: FirmwareConfig = field(default_factory=FirmwareConfig)
-    faults: FaultInjection = field(default_factory=FaultInjection)
-
-    def __post_init__(self) -> None:
-        r = self.rate_hz
-        if isinstance(r, bool) or not isinstance(r, (int, float)) or not 1.0 <= r <= 10000.0:
-            raise TargetConfigError(f"rate_hz: must be a number in 1..10000 Hz, got {r!r}")
-        q0 = self.initial_positions_deg
-        if q0 is not None:
-            try:
-                values = tuple(float(x) for x in q0)
-            except (TypeError, ValueError):
-                raise TargetConfigError("initial_positions_deg: need null or six angles") from None
-            if len(values) != 6 or not all(math.isfinite(x) for x in values):
-                raise TargetConfigError("initial_positions_deg: need null or six finite angles")
-            object.__setattr__(self, "initial_positions_deg", values)
-
-    @classmethod
-    def from_mapping(cls, data: Mapping[str, Any] | None) -> TargetConfig:
-        """Build from the parsed YAML; unknown keys are errors (they are typos)."""
-        if data is None:
-            return cls()
-        check_mapping(data, _TOP_KEYS, TargetConfigError, what="<root>")
-        kwargs: dict[str, Any] = {}
-        if "rate_hz" in data:
-            kwargs["rate_hz"] = data["rate_hz"]
-        if "initial_positions_deg" in data:
-            kwargs["initial_positions_deg"] = data["initial_positions_deg"]
-        try:
-            kwargs["plant"] = PlantParams.from_mapping(data.get("plant"))
-            kwargs["firmware"] = FirmwareConfig.from_mapping(data.get("firmware"))
-            kwargs["faults"] = FaultInjection.from_mapping(data.get("faults"))
-        except ValueError as exc:
-            raise TargetConfigError(str(exc)) from None
-        return cls(**kwargs)
-
-    @classmethod
-    def from_yaml(cls, path: str | Path) -> TargetConfig:
-        data = read_yaml(path, TargetConfigError)
-        try:
-            return cls.from_mapping(data)
-        except TargetConfigError as exc:
-            raise TargetConfigError(f"{path}: {exc}") from None
 
 
 @dataclass

@@ -1,6 +1,6 @@
 """Geometry of the ring-driven 6-DOF parallel mechanism.
 
-Conventions (DESIGN.md section 2, REP-103): metres and radians. ``hexa_base`` has its origin at the
+Conventions (docs/mechanism.md, REP-103): metres and radians. ``hexa_base`` has its origin at the
 ring centre, z up; the six carriages move on the ring of radius ``R`` in the plane ``z = 0``.
 ``hexa_platform`` has its origin at the centroid of the triangle ``C1 C2 C3`` (side ``a``), z along
 the platform normal, ``C1`` on its +y axis and ``C2``, ``C3`` at azimuths 210 and 330 degrees.
@@ -16,16 +16,11 @@ from pathlib import Path
 from typing import Any
 
 from .errors import GeometryError
+from .inverse import inverse
+from .joints import CYCLIC_ORDER, JOINT_NAMES
 from .pose import Pose
 
-JOINT_NAMES: tuple[str, ...] = (
-    "drive_a1",
-    "drive_b1",
-    "drive_a2",
-    "drive_b2",
-    "drive_a3",
-    "drive_b3",
-)
+__all__ = ["CYCLIC_ORDER", "JOINT_NAMES", "VERTEX_AZIMUTHS", "Geometry", "default_geometry_path"]
 
 #: Azimuths of the platform vertices C1, C2, C3 in the platform frame (rad).
 VERTEX_AZIMUTHS: tuple[float, float, float] = (
@@ -34,9 +29,6 @@ VERTEX_AZIMUTHS: tuple[float, float, float] = (
     math.radians(330.0),
 )
 
-#: Cyclic order of the carriages on the ring, counter-clockwise, as drive indices:
-#: B1, A3, B2, A1, B3, A2 (home azimuths 0, 60, 120, 180, 240, 300 degrees).
-CYCLIC_ORDER: tuple[int, ...] = (1, 4, 3, 0, 5, 2)
 
 _KEYS = {
     "ring_radius": "R, m: radius of the carriage ring",
@@ -164,8 +156,6 @@ class Geometry:
         object.__setattr__(self, "home_angles", tuple(home))
 
         # The home pose must itself satisfy every constraint (gap, cone, drive limits).
-        from .inverse import inverse  # local import: inverse depends on this module
-
         try:
             inverse(self, Pose((0.0, 0.0, self.home_height), (0.0, 0.0, 0.0, 1.0)))
         except ValueError as exc:
@@ -179,7 +169,8 @@ class Geometry:
     # ------------------------------------------------------------------ constructors
     @classmethod
     def default(cls) -> Geometry:
-        """The table-top default of DESIGN.md: R = 0.25 m, l = 0.35 m, a = 0.20 m, gap 15 deg."""
+        """The table-top default (docs/mechanism.md §7): R = 0.25 m, l = 0.35 m, a = 0.20 m, gap
+        15 deg."""
         return cls()
 
     @classmethod

@@ -1,4 +1,4 @@
-"""Closed-form inverse kinematics (DESIGN.md section 2).
+"""Closed-form inverse kinematics (docs/mechanism.md).
 
 Per vertex ``Ci = p + Rot ci``: ``rho_i = sqrt(l^2 - z_i^2)`` (needs ``0 < z_i < l``),
 ``d_i = |(x_i, y_i)|`` (needs ``d_i > 0``), ``beta_i = atan2(y_i, x_i)``,
@@ -14,14 +14,18 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 import numpy.typing as npt
 
 from . import native
 from .errors import UnreachableError
-from .geometry import CYCLIC_ORDER, JOINT_NAMES, Geometry
+from .joints import CYCLIC_ORDER, JOINT_NAMES
 from .pose import Pose
+
+if TYPE_CHECKING:  # the IK reads a Geometry's fields; geometry.py imports this module
+    from .geometry import Geometry
 
 TAU = 2.0 * math.pi
 PI = math.pi

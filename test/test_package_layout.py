@@ -1,0 +1,96 @@
+"""The layout the tree promises (docs/architecture.md): no import circle between the modules of
+the shipped packages, and no benchmark inside them (they live in bench/ at the top).
+
+An import inside a function counts: it hides a circle, it does not break it. Imports under
+``if TYPE_CHECKING:`` do not (they never run).
+"""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def _modules() -> dict[str, Path]:
+    """Module name -> file, for every package src/<pkg>/<pkg>/ (not the tests)."""
+    out = {}
+    for f in sorted(REPO.glob("src/*/*/*.py")):
+        pkg = f.parent.name
+        if f.parent.parent.name == pkg:
+            out[pkg if f.stem == "__init__" else f"{pkg}.{f.stem}"] = f
+    return out
+
+
+def _imports(name: str, path: Path, known: set[str]) -> set[str]:
+    """The modules of ``known`` that module ``name`` imports anywhere in its code."""
+    pkg = name.split(".")[0]
+    tree = ast.parse(path.read_text(), str(path))
+    skipped = {
+        id(node)
+        for branch in ast.walk(tree)
+        if isinstance(branch, ast.If) and "TYPE_CHECKING" in ast.unparse(branch.test)
+        for stmt in branch.body
+        for node in ast.walk(stmt)
+    }
+    found: set[str] = set()
+    for node in ast.walk(tree):
+        if id(node) in skipped:
+            continue
+        if isinstance(node, ast.ImportFrom):
+            base = (f"{pkg}.{node.module}" if node.module else pkg) if node.level else node.module
+            if base:
+                found.add(base)
+                found.update(f"{base}.{alias.name}" for alias in node.names)
+        elif isinstance(node, ast.Import):
+            found.update(alias.name for alias in node.names)
+    return {m for m in found if m in known and m not in (name, pkg)}
+
+
+def _cycles(graph: dict[str, set[str]]) -> list[list[str]]:
+    state: dict[str, int] = {}
+    stack: list[str] = []
+    found: list[list[str]] = []
+
+    def visit(u: str) -> None:
+        state[u] = 1
+        stack.append(u)
+        for v in sorted(graph[u]):
+            if state.get(v) == 1:
+                found.append(stack[stack.index(v) :] + [v])
+            elif v not in state:
+                visit(v)
+        stack.pop()
+        state[u] = 2
+
+    for m in sorted(graph):
+        if m not in state:
+            visit(m)
+    return found
+
+
+def test_the_cycle_finder_finds_a_hidden_circle(tmp_path: Path) -> None:
+    (tmp_path / "a.py").write_text("from .b import x\n")
+    (tmp_path / "b.py").write_text(
+        "from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n    from .c import y\n"
+        "def f():\n    from .a import z  # a function-level import still closes the circle\n"
+    )
+    (tmp_path / "c.py").write_text("from .b import w\n")
+    known = {"p.a", "p.b", "p.c"}
+    graph = {m: _imports(m, tmp_path / f"{m[2:]}.py", known) for m in known}
+    assert graph == {"p.a": {"p.b"}, "p.b": {"p.a"}, "p.c": {"p.b"}}
+    assert _cycles(graph) == [["p.a", "p.b", "p.a"]]
+
+
+def test_no_import_circle_in_the_packages() -> None:
+    mods = _modules()
+    assert len(mods) > 50, sorted(mods)  # the packages were found
+    graph = {name: _imports(name, path, set(mods)) for name, path in mods.items()}
+    assert _cycles(graph) == []
+
+
+def test_no_benchmark_ships_in_a_package() -> None:
+    shipped = sorted(str(f.relative_to(REPO)) for f in REPO.glob("src/*/*/bench*.py"))
+    assert shipped == [], "benchmarks belong in bench/ at the top"
+    assert (REPO / "bench" / "kinematics.py").is_file()
