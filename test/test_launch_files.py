@@ -1,7 +1,7 @@
 """The launch files of hexa_bringup parse and name only executables, parameters, files that exist.
 
-``launch``/``launch_ros`` are not installable here (DESIGN.md §4), so each launch file is imported
-with small stand-ins for ``launch``, ``launch.actions``, ``launch.conditions``,
+``launch``/``launch_ros`` are not installable here (docs/architecture.md §3), so each launch file is
+imported with small stand-ins for ``launch``, ``launch.actions``, ``launch.conditions``,
 ``launch.launch_description_sources``, ``launch.substitutions``, ``launch_ros.actions``,
 ``launch_ros.substitutions``, ``launch_ros.parameter_descriptions`` and ``ament_index_python``
 (installed into ``sys.modules`` only while the file loads). They keep the real signatures (an

@@ -3,7 +3,7 @@
 #
 #   tools/uml_vcan_run.sh [--timeout SECONDS] [--mem SIZE] [--verbose] [--] CMD [ARGS...]
 #
-# The host kernel has no CAN support (no AF_CAN, no vcan; see docs DESIGN.md section 4), so this
+# The host kernel has no CAN support (no AF_CAN, no vcan; see docs docs/architecture.md §3), so this
 # boots Debian's UML kernel (/usr/bin/linux.uml, package user-mode-linux) with the host's own
 # files as its root file system (hostfs, read-write), loads the CAN modules, creates vcan0 (with
 # the CAN FD MTU of 72) and runs CMD there, in the caller's working directory and with the

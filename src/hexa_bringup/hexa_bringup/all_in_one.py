@@ -17,7 +17,7 @@ uses :class:`~hexa_hil_bridge.fast_virtual.FastVirtualBus`: the same bus without
 frame). Leave ``target_sim`` out of ``--nodes`` to drive a target started elsewhere (a real
 board on ``--interface socketcan --channel can0``).
 
-How it runs (DESIGN.md section 4): when hil_bridge and controller both run here, one thread
+How it runs (docs/architecture.md §3): when hil_bridge and controller both run here, one thread
 drives the bridge, the controller and ik_service's setpoint stream in a fixed order every cycle
 (:class:`~hexa_bringup.host_cycle.HostCycle`: read → setpoint → update → write, as
 ros2_control does) instead of their own deadline threads; ``--separate-loops`` keeps each node's

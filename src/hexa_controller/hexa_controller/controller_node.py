@@ -2,8 +2,8 @@
 
 Subscribes ``/hexa/drive_setpoints`` and ``/hexa/drive_states`` (sensor_msgs/JointState), publishes
 ``/hexa/drive_commands`` (JointState, effort in N·m) from a thread sleeping to absolute deadlines
-(rclpy timers drop ticks, DESIGN.md §4). The newest setpoint and state are handed to the thread
-under a lock, so the loop never waits for DDS.
+(rclpy timers drop ticks, docs/architecture.md §3). The newest setpoint and state are handed to the
+thread under a lock, so the loop never waits for DDS.
 
 Timing (docs/control.md, "The node's loop"): the cycle thread runs at SCHED_FIFO priority
 :data:`LOOP_PRIORITY` where permitted (else normal scheduling, noted on /diagnostics; see

@@ -2,12 +2,12 @@
 
 Two threads: python-can's Notifier receives frames and hands them to the core (a complete feedback
 set goes straight to ``on_state``, for the lowest latency), and a cycle thread sleeping to absolute
-deadlines sends the core's frames every cycle (DESIGN.md §4: rclpy timers drop ticks). The cycle
-thread carries the heartbeat and the commands that feed the target's watchdogs (20 ms on the
-real firmware), so it asks for SCHED_FIFO at ``priority`` where permitted, as the controller's
+deadlines sends the core's frames every cycle (docs/architecture.md §3: rclpy timers drop ticks).
+The cycle thread carries the heartbeat and the commands that feed the target's watchdogs (20 ms on
+the real firmware), so it asks for SCHED_FIFO at ``priority`` where permitted, as the controller's
 loop does (:func:`hexa_kinematics.realtime.make_current_thread_realtime`; how it came out:
-:attr:`BridgeRunner.scheduling`). One lock serialises every call into the core. The
-``hil_bridge`` node is this plus ROS topics.
+:attr:`BridgeRunner.scheduling`). One lock serialises every call into the core. The ``hil_bridge``
+node is this plus ROS topics.
 
 ``start(threads=False)`` starts neither thread: an outside cycle (the all-in-one runner's
 :class:`~hexa_bringup.host_cycle.HostCycle`, ros2_control style) then calls :meth:`read` (take

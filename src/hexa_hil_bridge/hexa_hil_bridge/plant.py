@@ -59,7 +59,7 @@ COUNTS_PER_REV = 1 << 20
 TWO_PI = 2.0 * math.pi
 
 #: Home drive angles (rad) of the default geometry, drive order A1, B1, A2, B2, A3, B3
-#: (DESIGN.md section 2); used when hexa_kinematics is not importable.
+#: (docs/mechanism.md); used when hexa_kinematics is not importable.
 _FALLBACK_HOME = tuple(math.radians(d) for d in (180.0, 0.0, 300.0, 120.0, 60.0, 240.0))
 
 

@@ -1,4 +1,4 @@
-# Geometry of the hexa mechanism (DESIGN.md section 2): the table-top default.
+# Geometry of the hexa mechanism (docs/mechanism.md): the table-top default.
 # Lengths in metres; angles in degrees in this file (radians everywhere in code and on ROS topics).
 # Loaded by hexa_kinematics.Geometry.from_yaml(); unknown or missing keys are errors.
 

@@ -2,7 +2,7 @@
 
 The nodes' fixed-rate loops (the controller's cycle, ik_service's setpoint stream, the bridge's
 cycle) and the all-in-one host cycle use it instead of rclpy timers, which drop ticks when late
-(DESIGN.md section 4). A cycle that starts more than one period late skips the missed deadlines
+(docs/architecture.md §3). A cycle that starts more than one period late skips the missed deadlines
 instead of running a burst, and reports how many it skipped.
 """
 

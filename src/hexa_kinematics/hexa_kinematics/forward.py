@@ -1,4 +1,4 @@
-"""Numerical forward kinematics (DESIGN.md section 2).
+"""Numerical forward kinematics (docs/mechanism.md).
 
 For each carriage pair ``i``: ``Ni = (Ai + Bi) / 2``, ``hi = |Ai Bi| / 2``,
 ``ri = sqrt(l^2 - hi^2)`` and ``Ci = Ni + ri (cos phi_i ei + sin phi_i z)``, with ``ei = ui x z``

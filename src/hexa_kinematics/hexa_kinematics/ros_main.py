@@ -3,8 +3,8 @@
 - ``sys.setswitchinterval(0.0002)``: the GIL is handed over every 5 ms by default, so a real-time
   thread waking at its deadline would wait that long while the executor thread runs Python code.
 - ``EventsExecutor.spin_once`` in a loop: far less Python per event than SingleThreadedExecutor,
-  so the deadline threads get the GIL on time (DESIGN.md §4: its ``spin()`` is broken here, its
-  ``spin_once`` works; MultiThreadedExecutor stalls).
+  so the deadline threads get the GIL on time (docs/architecture.md §3: its ``spin()`` is broken
+  here, its ``spin_once`` works; MultiThreadedExecutor stalls).
 - Jazzy's try/finally shutdown; Ctrl-C and SIGTERM end the loop cleanly: our own handlers
   (not rclpy's, which invalidates the context at once, while the nodes' deadline threads still
   publish and log "publisher's context is invalid") end the spin loop, ``stop(node)`` stops

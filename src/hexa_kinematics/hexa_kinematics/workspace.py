@@ -1,6 +1,6 @@
 """Workspace analysis of the ring-driven 6-DOF parallel mechanism (ROS-free).
 
-Conventions (DESIGN.md section 2, REP-103): positions are of the ``hexa_platform`` origin (the
+Conventions (docs/mechanism.md, REP-103): positions are of the ``hexa_platform`` origin (the
 platform centroid) in ``hexa_base`` (origin at the ring centre, z up), in metres; angles are in
 radians in code and in degrees in the report (keys ending in ``_deg``). A pose is feasible when
 :func:`hexa_kinematics.inverse_batch` accepts it, i.e. every constraint holds: vertex heights in

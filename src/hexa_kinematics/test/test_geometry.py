@@ -26,7 +26,7 @@ def test_default_matches_design(geometry: hk.Geometry) -> None:
     assert geometry.rod_length == 0.35
     assert geometry.platform_side == 0.20
     assert math.isclose(geometry.min_carriage_gap, math.radians(15.0))
-    # DESIGN.md: home height sqrt(l^2 - R^2 - a^2/3) ~ 0.21602 m
+    # docs/mechanism.md: home height sqrt(l^2 - R^2 - a^2/3) ~ 0.21602 m
     assert math.isclose(
         geometry.home_height, math.sqrt(0.35**2 - 0.25**2 - 0.2**2 / 3), rel_tol=1e-15
     )

@@ -18,7 +18,7 @@ def deg(q: tuple[float, ...] | np.ndarray) -> list[float]:
 
 
 def test_home_carriage_positions(geometry: hk.Geometry) -> None:
-    # DESIGN.md: B1 0, A3 60, B2 120, A1 180, B3 240, A2 300 degrees.
+    # docs/mechanism.md: B1 0, A3 60, B2 120, A1 180, B3 240, A2 300 degrees.
     q = hk.inverse(geometry, geometry.home_pose())
     expected = {
         "drive_a1": 180,

@@ -1,7 +1,7 @@
 """Tests of the workspace analysis (hexa_kinematics.workspace), run in --quick mode.
 
 Expected values come from reasoning independent of the code under test where possible:
-closed-form bounds of DESIGN.md section 2, the scalar (pure-Python) inverse kinematics instead of
+closed-form bounds of docs/mechanism.md, the scalar (pure-Python) inverse kinematics instead of
 the batch one, and symmetry arguments.
 """
 
@@ -212,7 +212,7 @@ def test_volume_converges_and_matches_monte_carlo(
 
 
 def test_geometry_option_without_joint_cone(tmp_path: Path) -> None:
-    """DESIGN.md's rough scan (no joint cone limit) found roll up to about 39 deg at home."""
+    """the design's first rough scan (no joint cone limit) found roll up to about 39 deg at home."""
     cfg = tmp_path / "geometry.yaml"
     cfg.write_text(
         "ring_radius: 0.25\nrod_length: 0.35\nplatform_side: 0.20\n"
