@@ -166,40 +166,56 @@ HK_INLINE double hk_atan2(double y, double x)
     return copysign(a, y); /* the sign of y, -0.0 included, as libm's atan2 */
 }
 
-/* The six angles of one pose, before unwrapping (in (-pi, pi]), for a unit quaternion; 1 if the
- * rod, height and cone checks hold. Branch-free, so that the batch loop over it vectorises. */
-HK_INLINE long ik_raw(const double *k, double px, double py, double pz, double qx,
-                          double qy, double qz, double qw, double *raw)
+/* The rotation of a unit quaternion: its first two columns r and its third, the normal n. */
+#define HK_ROTATION(qx, qy, qz, qw)                                                        \
+    const double r00 = 1.0 - 2.0 * ((qy) * (qy) + (qz) * (qz));                            \
+    const double r10 = 2.0 * ((qx) * (qy) + (qw) * (qz));                                  \
+    const double r20 = 2.0 * ((qx) * (qz) - (qw) * (qy));                                  \
+    const double r01 = 2.0 * ((qx) * (qy) - (qw) * (qz));                                  \
+    const double r11 = 1.0 - 2.0 * ((qx) * (qx) + (qz) * (qz));                            \
+    const double r21 = 2.0 * ((qy) * (qz) + (qw) * (qx));                                  \
+    const double n0 = 2.0 * ((qx) * (qz) + (qw) * (qy));                                   \
+    const double n1 = 2.0 * ((qy) * (qz) - (qw) * (qx));                                   \
+    const double n2 = 1.0 - 2.0 * ((qx) * (qx) + (qy) * (qy))
+
+/* Leg i (vertex C_i) of a pose: its two angles before unwrapping (in (-pi, pi]) into *qa, *qb;
+ * 1 if its rod, height and cone checks hold. Branch-free: the batch loops over it vectorise. */
+HK_INLINE long ik_leg(const double *k, int i, double px, double py, double pz, double r00,
+                      double r10, double r20, double r01, double r11, double r21, double n0,
+                      double n1, double n2, double *qa, double *qb)
 {
-    const double r00 = 1.0 - 2.0 * (qy * qy + qz * qz), r10 = 2.0 * (qx * qy + qw * qz);
-    const double r20 = 2.0 * (qx * qz - qw * qy), r01 = 2.0 * (qx * qy - qw * qz);
-    const double r11 = 1.0 - 2.0 * (qx * qx + qz * qz), r21 = 2.0 * (qy * qz + qw * qx);
-    const double n0 = 2.0 * (qx * qz + qw * qy), n1 = 2.0 * (qy * qz - qw * qx);
-    const double n2 = 1.0 - 2.0 * (qx * qx + qy * qy);
     const double R = k[K_R], rod = k[K_ROD], cone_min = k[K_CONE_MIN];
+    const double cx = k[K_V1X + 2 * i], cy = k[K_V1Y + 2 * i];
+    const double x = px + r00 * cx + r01 * cy;
+    const double y = py + r10 * cx + r11 * cy;
+    const double z = pz + r20 * cx + r21 * cy;
+    const double d2 = x * x + y * y;
+    const double inv_d = 1.0 / sqrt(d2);
+    const double cg = (R * R + d2 - rod * rod + z * z) * (0.5 / R) * inv_d;
+    const double sg = sqrt(1.0 - cg * cg); /* NaN where |cg| >= 1: the row is invalid */
+    const double ca = x * cg - y * sg, sa = y * cg + x * sg;
+    const double cb = x * cg + y * sg, sb = y * cg - x * sg;
+    const double kk = R * inv_d;
+    const double base_dot = x * n0 + y * n1 + z * n2;
+    long ok = (long)(z > 0.0) & (long)(z < rod) & (long)(d2 >= 1e-24);
+    ok &= (long)(cg > -1.0) & (long)(cg < 1.0);
+    ok &= (long)(z >= cone_min) & (long)(base_dot - kk * (ca * n0 + sa * n1) >= cone_min) &
+          (long)(base_dot - kk * (cb * n0 + sb * n1) >= cone_min);
+    *qa = hk_atan2(sa, ca);
+    *qb = hk_atan2(sb, cb);
+    return ok;
+}
+
+/* The six angles of one pose, before unwrapping, for a unit quaternion; 1 if every leg's
+ * checks hold (the batch runs the same ik_leg per leg over a block of rows: the same bits). */
+HK_INLINE long ik_raw(const double *k, double px, double py, double pz, double qx,
+                      double qy, double qz, double qw, double *raw)
+{
+    HK_ROTATION(qx, qy, qz, qw);
     long ok = 1;
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC unroll 3
-#endif
     for (int i = 0; i < 3; i++) {
-        const double cx = k[K_V1X + 2 * i], cy = k[K_V1Y + 2 * i];
-        const double x = px + r00 * cx + r01 * cy;
-        const double y = py + r10 * cx + r11 * cy;
-        const double z = pz + r20 * cx + r21 * cy;
-        const double d2 = x * x + y * y;
-        const double inv_d = 1.0 / sqrt(d2);
-        const double cg = (R * R + d2 - rod * rod + z * z) * (0.5 / R) * inv_d;
-        const double sg = sqrt(1.0 - cg * cg); /* NaN where |cg| >= 1: the row is invalid */
-        const double ca = x * cg - y * sg, sa = y * cg + x * sg;
-        const double cb = x * cg + y * sg, sb = y * cg - x * sg;
-        const double kk = R * inv_d;
-        const double base_dot = x * n0 + y * n1 + z * n2;
-        ok &= (long)(z > 0.0) & (long)(z < rod) & (long)(d2 >= 1e-24);
-        ok &= (long)(cg > -1.0) & (long)(cg < 1.0);
-        ok &= (long)(z >= cone_min) & (long)(base_dot - kk * (ca * n0 + sa * n1) >= cone_min) &
-              (long)(base_dot - kk * (cb * n0 + sb * n1) >= cone_min);
-        raw[2 * i] = hk_atan2(sa, ca);
-        raw[2 * i + 1] = hk_atan2(sb, cb);
+        ok &= ik_leg(k, i, px, py, pz, r00, r10, r20, r01, r11, r21, n0, n1, n2, &raw[2 * i],
+                     &raw[2 * i + 1]);
     }
     return ok;
 }
@@ -314,14 +330,32 @@ static void ik_block(const double *restrict k, const double *restrict P,
             rf[c][j] = ref[j * ref_step + c];
         }
     }
-    for (int j = 0; j < m; j++) {
+    double rot[9][BLOCK], raw[6][BLOCK];
+    long good_in[BLOCK];
+    for (int j = 0; j < m; j++) { /* the normalised quaternion's rotation, and the input checks */
         const double x = qx[j], y = qy[j], z = qz[j], w = qw[j];
         const double nrm = sqrt(x * x + y * y + z * z + w * w);
+        const double ux = x / nrm, uy = y / nrm, uz = z / nrm, uw = w / nrm;
+        HK_ROTATION(ux, uy, uz, uw);
+        rot[0][j] = r00, rot[1][j] = r10, rot[2][j] = r20, rot[3][j] = r01, rot[4][j] = r11;
+        rot[5][j] = r21, rot[6][j] = n0, rot[7][j] = n1, rot[8][j] = n2;
+        good_in[j] = (long)(fabs(px[j] + py[j] + pz[j]) < INFINITY) &
+                     (long)(fabs(nrm - 1.0) <= 1e-2);
+    }
+    for (int i = 0; i < 3; i++) { /* one leg at a time over the block: a small loop body */
+        for (int j = 0; j < m; j++) {
+            good_in[j] &= ik_leg(k, i, px[j], py[j], pz[j], rot[0][j], rot[1][j], rot[2][j],
+                                 rot[3][j], rot[4][j], rot[5][j], rot[6][j], rot[7][j],
+                                 rot[8][j], &raw[2 * i][j], &raw[2 * i + 1][j]);
+        }
+    }
+    for (int j = 0; j < m; j++) {
         double a[6], total = 0.0;
-        long good = (long)(fabs(px[j] + py[j] + pz[j]) < INFINITY) &
-                    (long)(fabs(nrm - 1.0) <= 1e-2);
+        long good = good_in[j];
         long turn = 0;
-        good &= ik_raw(k, px[j], py[j], pz[j], x / nrm, y / nrm, z / nrm, w / nrm, a);
+        for (int c = 0; c < 6; c++) {
+            a[c] = raw[c][j];
+        }
         const long before_angles = good; /* input and IK checks: only such a row may go scalar */
         for (int c = 0; c < 6; c++) { /* ik_finish's unwrapping */
             const double dq = rf[c][j] - a[c];
