@@ -94,3 +94,33 @@ def test_no_benchmark_ships_in_a_package() -> None:
     shipped = sorted(str(f.relative_to(REPO)) for f in REPO.glob("src/*/*/bench*.py"))
     assert shipped == [], "benchmarks belong in bench/ at the top"
     assert (REPO / "bench" / "kinematics.py").is_file()
+
+
+ROOTS = {
+    "hexa_kinematics": "KinematicsError",
+    "hexa_controller": "ControllerConfigError",
+    "hexa_hil_bridge": "HilBridgeError",
+    "hexa_bringup": "BringupError",
+}
+
+
+def test_every_error_of_a_package_derives_from_its_root() -> None:
+    bases: dict[str, dict[str, list[str]]] = {pkg: {} for pkg in ROOTS}
+    for name, path in _modules().items():
+        pkg = name.split(".")[0]
+        if pkg not in ROOTS:
+            continue
+        for node in ast.parse(path.read_text()).body:
+            if isinstance(node, ast.ClassDef) and node.name.endswith("Error"):
+                bases[pkg][node.name] = [ast.unparse(b).split(".")[-1] for b in node.bases]
+    for pkg, root in ROOTS.items():
+        assert root in bases[pkg], (pkg, sorted(bases[pkg]))
+
+        def reaches(cls: str, seen: frozenset[str] = frozenset(), pkg: str = pkg) -> bool:
+            if cls == ROOTS[pkg]:
+                return True
+            return any(b in bases[pkg] and b not in seen and reaches(b, seen | {cls})
+                       for b in bases[pkg].get(cls, []))  # fmt: skip
+
+        strays = sorted(c for c in bases[pkg] if not reaches(c))
+        assert strays == [], f"{pkg}: errors outside {root}: {strays}"

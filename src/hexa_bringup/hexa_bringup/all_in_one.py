@@ -45,12 +45,14 @@ import threading
 from collections.abc import Sequence
 from typing import Any
 
+from .errors import BringupError
+
 NODE_NAMES = ("ik_service", "controller", "hil_bridge", "target_sim", "recorder")
 DEFAULT_NODES = ("ik_service", "controller", "hil_bridge", "target_sim")
 SWITCH_INTERVAL = 0.00005  #: s, sys.setswitchinterval of the all-in-one process
 
 
-class SuiteError(ValueError):
+class SuiteError(BringupError, ValueError):
     """The requested set of nodes or the bus is invalid (the message says what is allowed)."""
 
 

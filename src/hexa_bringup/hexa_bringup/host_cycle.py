@@ -38,12 +38,14 @@ from typing import Any
 from hexa_kinematics.deadline import run_at_rate
 from hexa_kinematics.realtime import make_current_thread_realtime
 
+from .errors import BringupError
+
 LOOP_PRIORITY = 50  #: SCHED_FIFO priority of the cycle thread (as the controller's own loop)
 STAGES = ("read", "setpoint", "update", "write")  #: the stages of :attr:`HostCycle.profile`
 PROFILE_MAX = 500_000  #: cycles a profile keeps at most (about 17 min at 500 Hz)
 
 
-class HostCycleError(ValueError):
+class HostCycleError(BringupError, ValueError):
     """The nodes cannot share one cycle (the message says why)."""
 
 

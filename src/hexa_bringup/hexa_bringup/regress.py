@@ -50,6 +50,7 @@ from hexa_kinematics.goal_outcome import MeasuredGoals
 from hexa_kinematics.goal_stream import GoalStream, Waypoint
 from hexa_kinematics.motion import MotionError, MotionLimits
 
+from .errors import BringupError
 from .lockstep import REQUESTS_TOPIC, STATE_TOPIC, apply_request
 from .msgs import typestore
 
@@ -70,7 +71,7 @@ DEFAULT_TOLERANCES: dict[str, float] = {
 GOALS = ("/hexa/goal_pose", "/hexa/goal_path", "/hexa/goal_trajectory")
 
 
-class RegressError(Exception):
+class RegressError(BringupError):
     """The bag or an argument cannot be used (exit status 2)."""
 
 

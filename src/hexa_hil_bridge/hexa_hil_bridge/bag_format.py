@@ -8,10 +8,12 @@ from typing import Any
 
 import yaml
 
+from .errors import HilBridgeError
+
 __all__ = ["RecorderError", "rosbag2_metadata_yaml"]
 
 
-class RecorderError(Exception):
+class RecorderError(HilBridgeError):
     """Recording failed (unwritable path, full disk, missing message definition, ...).
 
     Raised once; the writer has then stopped and drops everything given to it afterwards.

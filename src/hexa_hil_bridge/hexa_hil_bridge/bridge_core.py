@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 from hexa_kinematics.geometry import JOINT_NAMES  # the one list of drive names of the suite
 
 from . import protocol as p
+from .errors import HilBridgeError
 
 __all__ = ["JOINT_NAMES", "BridgeConfig", "BridgeCore", "BridgeError", "BridgeFault", "DriveState"]
 
@@ -78,7 +79,7 @@ def _consistent(cfg: BridgeConfig, gap: int, dq: float, v0: float, v1: float) ->
     return abs(dq - 0.5 * dt * (v0 + v1)) <= dt * (dv + 0.25 * acc * dt + _V_LSB) + 2.0 * _Q_LSB
 
 
-class BridgeError(ValueError):
+class BridgeError(HilBridgeError, ValueError):
     """A command or parameter given to the bridge is malformed; the message says what is allowed."""
 
 

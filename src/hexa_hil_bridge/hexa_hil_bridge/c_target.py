@@ -35,6 +35,7 @@ from pathlib import Path
 from typing import Any
 
 from . import protocol as p
+from .errors import HilBridgeError
 from .firmware import FaultInjection, FirmwareConfigError
 from .plant import NUM_AXES, home_angles
 from .target_config import TargetConfig
@@ -82,7 +83,7 @@ REJECT_NAMES = ("unknown_id", "length", "crc", "counter", "range", "version")
 _RX_RESULTS: tuple[str | None, ...] = (None, *REJECT_NAMES, "dropped", "boot")
 
 
-class BuildError(RuntimeError):
+class BuildError(HilBridgeError, RuntimeError):
     """The C target could not be generated or compiled (the message has the compiler output)."""
 
 

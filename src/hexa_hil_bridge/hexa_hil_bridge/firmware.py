@@ -68,6 +68,7 @@ from typing import Any
 from hexa_kinematics.yaml_config import check_mapping
 
 from . import protocol as p
+from .errors import HilBridgeError
 from .plant import NUM_AXES, Plant, VelocityEstimator
 
 REJECT_REASONS = ("unknown_id", "length", "crc", "counter", "range", "version")
@@ -80,7 +81,7 @@ _ERROR_FAULTS = {
 }
 
 
-class FirmwareConfigError(ValueError):
+class FirmwareConfigError(HilBridgeError, ValueError):
     """A firmware or fault-injection parameter is unknown or out of range."""
 
 

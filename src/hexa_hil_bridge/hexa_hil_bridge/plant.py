@@ -54,6 +54,8 @@ from typing import Any
 
 from hexa_kinematics.yaml_config import check_mapping
 
+from .errors import HilBridgeError
+
 NUM_AXES = 6
 COUNTS_PER_REV = 1 << 20
 TWO_PI = 2.0 * math.pi
@@ -63,7 +65,7 @@ TWO_PI = 2.0 * math.pi
 _FALLBACK_HOME = tuple(math.radians(d) for d in (180.0, 0.0, 300.0, 120.0, 60.0, 240.0))
 
 
-class PlantConfigError(ValueError):
+class PlantConfigError(HilBridgeError, ValueError):
     """A plant parameter is missing, unknown or out of its physical range."""
 
 

@@ -40,6 +40,8 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Union
 
+from .errors import HilBridgeError
+
 if TYPE_CHECKING:  # pragma: no cover - typing only; cantools is imported lazily
     import cantools.database.can
 
@@ -123,7 +125,7 @@ _TWO_PI = 2.0 * math.pi
 # --------------------------------------------------------------------------------------------
 
 
-class ProtocolError(ValueError):
+class ProtocolError(HilBridgeError, ValueError):
     """Base of every codec error: a frame that does not decode, or a value that cannot be sent."""
 
 

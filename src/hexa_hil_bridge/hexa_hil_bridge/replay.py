@@ -23,6 +23,8 @@ from pathlib import Path
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
 
+from .errors import HilBridgeError
+
 __all__ = [
     "BagInfo",
     "BagMessage",
@@ -40,7 +42,7 @@ __all__ = [
 MAX_SLEEP_S = 0.05
 
 
-class ReplayError(ValueError):
+class ReplayError(HilBridgeError, ValueError):
     """Bad bag or bad arguments (missing file, rate <= 0, offset beyond the bag, ...)."""
 
 

@@ -12,6 +12,7 @@ from typing import Any
 from hexa_kinematics.yaml_config import check_mapping, read_yaml
 
 from . import protocol as p
+from .errors import HilBridgeError
 from .firmware import FaultInjection, FirmwareConfig
 from .plant import PlantParams
 
@@ -20,7 +21,7 @@ __all__ = ["TargetConfig", "TargetConfigError"]
 _TOP_KEYS = ("rate_hz", "initial_positions_deg", "plant", "firmware", "faults")
 
 
-class TargetConfigError(ValueError):
+class TargetConfigError(HilBridgeError, ValueError):
     """The target_sim configuration (YAML or arguments) is invalid."""
 
 

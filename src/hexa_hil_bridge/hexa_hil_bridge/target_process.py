@@ -18,12 +18,13 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import IO, Any
 
+from .errors import HilBridgeError
 from .ipc_bus import INTERFACE as IPC_INTERFACE
 from .ipc_bus import channel_dir
 from .target_sim import REALTIME_PRIORITY
 
 
-class TargetProcessError(RuntimeError):
+class TargetProcessError(HilBridgeError, RuntimeError):
     """The target process exited, or did not come up in time."""
 
 

@@ -136,7 +136,7 @@ PARAMETERS: dict[str, tuple[Any, str]] = {
 }
 
 
-class ConfigError(ValueError):
+class ConfigError(KinematicsError):
     """A parameter of the node is invalid (the message names it and the rule)."""
 
 

@@ -14,6 +14,8 @@ import struct
 from dataclasses import dataclass
 from typing import Any
 
+from .errors import KinematicsError
+
 __all__ = [
     "PathCdrError",
     "PathPose",
@@ -29,7 +31,7 @@ _STAMP = struct.Struct("<iI")
 _POSE = struct.Struct("<7d")
 
 
-class PathCdrError(ValueError):
+class PathCdrError(KinematicsError):
     """The bytes are not a little-endian CDR nav_msgs/Path (too short, bad lengths)."""
 
 
