@@ -30,6 +30,12 @@ setup(
             "recorder = hexa_hil_bridge.recorder_node:main",
             "replay = hexa_hil_bridge.replay_node:main",
             "recover = hexa_hil_bridge.bag_recover:main",
-        ]
+        ],
+        # python-can's documented way to add interfaces: can.Bus(interface="hexa_ipc") works in
+        # any program once the package is installed, without importing it first
+        "can.interface": [
+            "hexa_ipc = hexa_hil_bridge.ipc_bus:IpcBus",
+            "hexa_virtual = hexa_hil_bridge.fast_virtual:FastVirtualBus",
+        ],
     },
 )

@@ -130,3 +130,28 @@ def test_across_processes_round_trip(tmp_path: Path) -> None:
     finally:
         p.wait(timeout=20)
     assert p.returncode == 0
+
+
+def test_the_interfaces_come_from_the_entry_points(tmp_path: Path) -> None:
+    """A program that never imports hexa_hil_bridge opens both buses by name (python-can reads
+    the package's can.interface entry points), and the fallback does not replace them."""
+    code = textwrap.dedent(
+        """
+        import sys, can
+        assert "hexa_hil_bridge" not in sys.modules
+        print(can.interfaces.BACKENDS["hexa_ipc"], can.interfaces.BACKENDS["hexa_virtual"])
+        with can.Bus(interface="hexa_ipc", channel="ep") as a, can.Bus(interface="hexa_virtual",
+                                                                        channel="ep") as b:
+            print(type(a).__name__, type(b).__name__)
+        """
+    )
+    env = dict(os.environ, XDG_RUNTIME_DIR=str(tmp_path))
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=60, env=env
+    )
+    assert out.returncode == 0, out.stderr
+    assert "('hexa_hil_bridge.ipc_bus', 'IpcBus')" in out.stdout
+    assert "IpcBus FastVirtualBus" in out.stdout
+    before = dict(can.interfaces.BACKENDS)
+    register()
+    assert can.interfaces.BACKENDS == before
