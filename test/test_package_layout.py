@@ -14,18 +14,19 @@ REPO = Path(__file__).resolve().parents[1]
 
 
 def _modules() -> dict[str, Path]:
-    """Module name -> file, for every package src/<pkg>/<pkg>/ (not the tests)."""
+    """Module name -> file, for every package src/<pkg>/<pkg>/ and its subpackages."""
     out = {}
-    for f in sorted(REPO.glob("src/*/*/*.py")):
-        pkg = f.parent.name
-        if f.parent.parent.name == pkg:
-            out[pkg if f.stem == "__init__" else f"{pkg}.{f.stem}"] = f
+    for top in sorted(REPO.glob("src/*")):
+        root = top / top.name
+        for f in sorted(root.rglob("*.py")) if (root / "__init__.py").is_file() else []:
+            parts = (top.name, *f.relative_to(root).with_suffix("").parts)
+            out[".".join(parts[:-1] if parts[-1] == "__init__" else parts)] = f
     return out
 
 
 def _imports(name: str, path: Path, known: set[str]) -> set[str]:
     """The modules of ``known`` that module ``name`` imports anywhere in its code."""
-    pkg = name.split(".")[0]
+    here = name.split(".") if path.name == "__init__.py" else name.split(".")[:-1]
     tree = ast.parse(path.read_text(), str(path))
     skipped = {
         id(node)
@@ -39,13 +40,19 @@ def _imports(name: str, path: Path, known: set[str]) -> set[str]:
         if id(node) in skipped:
             continue
         if isinstance(node, ast.ImportFrom):
-            base = (f"{pkg}.{node.module}" if node.module else pkg) if node.level else node.module
+            if node.level:  # relative: the package of the module, then up one per extra dot
+                parent = ".".join(here[: len(here) - node.level + 1])
+                base = f"{parent}.{node.module}" if node.module else parent
+            else:
+                base = node.module
             if base:
                 found.add(base)
                 found.update(f"{base}.{alias.name}" for alias in node.names)
         elif isinstance(node, ast.Import):
             found.update(alias.name for alias in node.names)
-    return {m for m in found if m in known and m not in (name, pkg)}
+    # a package importing its own submodules (its __init__) is not a circle; the name itself no
+    # more than any parent package
+    return {m for m in found if m in known and m != name and not name.startswith(m + ".")}
 
 
 def _cycles(graph: dict[str, set[str]]) -> list[list[str]]:

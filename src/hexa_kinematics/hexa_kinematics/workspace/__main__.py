@@ -1,0 +1,7 @@
+"""``python -m hexa_kinematics.workspace``."""
+
+import sys
+
+from .cli import main
+
+sys.exit(main())
