@@ -94,7 +94,7 @@ def run(rate: float, seconds: float, reference: bool, executor: str = "events") 
     from sensor_msgs.msg import JointState
 
     from hexa_controller.controller_node import JOINT_NAMES, ControllerNode, configure_process
-    from hexa_kinematics.joint_state_cdr import JointStateDecoder
+    from hexa_runtime.joint_state_cdr import JointStateDecoder
 
     ctx = rclpy.Context()
     rclpy.init(context=ctx)
@@ -179,7 +179,7 @@ def run_floor(rate: float, seconds: float) -> dict[str, Any]:
     import threading
 
     from hexa_controller.controller_node import LOOP_PRIORITY
-    from hexa_kinematics.realtime import make_current_thread_realtime
+    from hexa_runtime.realtime import make_current_thread_realtime
 
     starts: list[float] = []
     note: list[str] = []
@@ -246,7 +246,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     args = ap.parse_args(argv)
     print_header("controller loop")
-    from hexa_kinematics.dds import use_loopback
+    from hexa_runtime.dds import use_loopback
 
     use_loopback()  # DDS on this machine only
     rows = []

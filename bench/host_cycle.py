@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 
 from bench.common import cpu_model, write_json
-from hexa_kinematics.deadline import run_at_rate
+from hexa_runtime.deadline import run_at_rate
 
 GOAL_P50_US = 300.0
 GOAL_P99_US = 600.0
@@ -204,7 +204,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not 1.0 <= a.seconds <= 600.0:
         print("bench.host_cycle: --seconds must be in 1..600", file=sys.stderr)
         return 2
-    from hexa_kinematics.dds import use_loopback
+    from hexa_runtime.dds import use_loopback
 
     use_loopback()  # DDS on this machine only
     r = run(a.seconds)

@@ -174,7 +174,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--json", type=Path)
     args = ap.parse_args(argv)
     print_header("ik_service")
-    from hexa_kinematics.dds import use_loopback
+    from hexa_runtime.dds import use_loopback
 
     use_loopback()  # DDS on this machine only
     sys.setswitchinterval(REALTIME_SWITCH_INTERVAL)  # as the node's main() does

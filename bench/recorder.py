@@ -34,7 +34,7 @@ Three parts (``--parts writer,dds,suite``; all by default):
 Every figure is repeated (``--repeats``) and reported as median [min-max], since the machine is
 shared. ``--json FILE`` writes everything. The command exits 1 when the writer misses its goal
 (on its best repeat, for JointState, CanFrame and the suite mix).
-DDS stays on this machine: the loopback profile (``hexa_kinematics.dds``) and ``--domain-id``
+DDS stays on this machine: the loopback profile (``hexa_runtime.dds``) and ``--domain-id``
 (default 42).
 """
 
@@ -57,7 +57,7 @@ from typing import Any
 from bench.common import REPO, module_cmd, subprocess_env, write_json
 from hexa_hil_bridge.can_record import canframe_cdr
 from hexa_hil_bridge.mcap_writer import McapBagWriter, message_definition
-from hexa_kinematics.ros_main import stop_process as stop
+from hexa_runtime.ros_main import stop_process as stop
 
 GOAL_MSGS_PER_S = 100_000.0
 CLK_TCK = os.sysconf("SC_CLK_TCK")
@@ -296,7 +296,7 @@ def bench_writer(n: int, repeats: int, tmp: Path) -> dict[str, Any]:
 
 
 def ros_env(domain_id: int, log_dir: Path) -> dict[str, str]:
-    from hexa_kinematics.dds import use_loopback
+    from hexa_runtime.dds import use_loopback
 
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), ROS_LOG_DIR=str(log_dir))
     use_loopback(env)  # DDS on this machine only

@@ -1,4 +1,4 @@
-"""Issue 14 (4): DDS binds to the loopback interface only (hexa_kinematics.dds), and the nodes
+"""Issue 14 (4): DDS binds to the loopback interface only (hexa_runtime.dds), and the nodes
 still find each other; HEXA_DDS=network is the switch."""
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ import pytest
 import rclpy
 from procs import stop
 
-from hexa_kinematics.dds import PROFILE, use_loopback
+from hexa_runtime.dds import PROFILE, use_loopback
 
 DOMAIN_ID = 7  # no other test uses it (they take 20..99): no foreign participant can join
 

@@ -44,9 +44,9 @@ fi
 # DDS stays on this machine unless HEXA_DDS=network: the Fast DDS profile allows the loopback
 # interface only, and the discovery range SYSTEM_DEFAULT lets it rule (with LOCALHOST, rmw_fastrtps
 # opens send sockets on every interface again). Every hexa entry point does the same itself
-# (hexa_kinematics/dds.py); here it reaches the user's own nodes in this shell too.
+# (hexa_runtime/dds.py); here it reaches the user's own nodes in this shell too.
 if [[ "${HEXA_DDS:-loopback}" != network && -z "${FASTRTPS_DEFAULT_PROFILES_FILE:-}" ]]; then
-    export FASTRTPS_DEFAULT_PROFILES_FILE="$HEXA_ROOT/src/hexa_kinematics/hexa_kinematics/fastdds_loopback.xml"
+    export FASTRTPS_DEFAULT_PROFILES_FILE="$HEXA_ROOT/src/hexa_runtime/hexa_runtime/fastdds_loopback.xml"
     [[ "${ROS_AUTOMATIC_DISCOVERY_RANGE:-}" == OFF ]] || export ROS_AUTOMATIC_DISCOVERY_RANGE=SYSTEM_DEFAULT
 fi
 export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-73}"

@@ -7,6 +7,7 @@
   <maintainer email="hexa@example.com">hexa maintainers</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>hexa_runtime</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>hexa_kinematics</exec_depend>
   <exec_depend>hexa_msgs_py</exec_depend>

@@ -9,6 +9,7 @@
 
   <build_depend>python3-dev</build_depend>
 
+  <exec_depend>hexa_runtime</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>

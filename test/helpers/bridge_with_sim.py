@@ -23,7 +23,7 @@ from rclpy.parameter import Parameter
 from hexa_hil_bridge.hil_bridge_node import HilBridgeNode
 from hexa_hil_bridge.ipc_bus import INTERFACE, channel_dir
 from hexa_hil_bridge.target_process import TargetProcess
-from hexa_kinematics.dds import use_loopback
+from hexa_runtime.dds import use_loopback
 
 MONITOR = Path(__file__).resolve().parent / "can_monitor.py"
 

@@ -12,8 +12,8 @@ import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
 from hexa_kinematics import Geometry, Pose, UnreachableError, condition_number, inverse
-from hexa_kinematics.dds import use_loopback
 from hexa_msgs_py.srv import SolveIK
+from hexa_runtime.dds import use_loopback
 
 SERVICE = "/hexa/solve_ik"
 

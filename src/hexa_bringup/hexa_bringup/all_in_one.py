@@ -122,7 +122,7 @@ class Suite:
         # thread competes for the GIL with many more threads (measured in the demo: 200 µs let
         # the feedback age reach tens of ms and the loop go unstable; 50 µs did not).
         sys.setswitchinterval(SWITCH_INTERVAL)
-        from hexa_kinematics.dds import use_loopback
+        from hexa_runtime.dds import use_loopback
 
         use_loopback()  # DDS on this machine only (and the target's), unless HEXA_DDS=network
         if not rclpy.ok():
@@ -265,11 +265,11 @@ class Suite:
 
     @staticmethod
     def _settle_process() -> None:
-        """After start-up: :func:`~hexa_kinematics.gc_policy.quiet_gc` (no full collections,
+        """After start-up: :func:`~hexa_runtime.gc_policy.quiet_gc` (no full collections,
         survivors frozen every second). A full collection holds the GIL throughout: 8 ms over
         the start-up objects, and 16-70 ms in the demo once the run's data had built up, which
         stalled every deadline thread of the process."""
-        from hexa_kinematics.gc_policy import quiet_gc
+        from hexa_runtime.gc_policy import quiet_gc
 
         quiet_gc()
 

@@ -913,7 +913,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if a.interface == "virtual" and a.target == "none":
         print("demo: TARGET=none needs a real bus (CAN_INTERFACE=socketcan)", file=sys.stderr)
         return 2
-    from hexa_kinematics.dds import use_loopback
+    from hexa_runtime.dds import use_loopback
 
     use_loopback()  # DDS on this machine only, for the demo's processes too
     a.out.mkdir(parents=True, exist_ok=True)

@@ -26,7 +26,7 @@ nodes see no difference; what differs is that the three nodes do not subscribe t
 topics from each other (a command published on ``/hexa/drive_commands`` by another node is not
 heard by this bridge). Without ik_service in the process the controller still takes its
 setpoints from ``/hexa/drive_setpoints``, e.g. from your own IK node. The thread asks for
-SCHED_FIFO (:mod:`hexa_kinematics.realtime`).
+SCHED_FIFO (:mod:`hexa_runtime.realtime`).
 """
 
 from __future__ import annotations
@@ -35,8 +35,8 @@ import threading
 import time
 from typing import Any
 
-from hexa_kinematics.deadline import run_at_rate
-from hexa_kinematics.realtime import make_current_thread_realtime
+from hexa_runtime.deadline import run_at_rate
+from hexa_runtime.realtime import make_current_thread_realtime
 
 from .errors import BringupError
 

@@ -22,7 +22,7 @@ from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
 
-from hexa_kinematics.yaml_config import check_mapping, read_yaml
+from hexa_runtime.yaml_config import check_mapping, read_yaml
 
 NUM_AXES = 6
 

@@ -7,9 +7,9 @@ thread under a lock, so the loop never waits for DDS.
 
 Timing (docs/control.md, "The node's loop"): the cycle thread runs at SCHED_FIFO priority
 :data:`LOOP_PRIORITY` where permitted (else normal scheduling, noted on /diagnostics; see
-:mod:`hexa_kinematics.realtime`). The subscriptions are raw: the executor thread, which holds the
+:mod:`hexa_runtime.realtime`). The subscriptions are raw: the executor thread, which holds the
 GIL the cycle thread waits for, only reads the positions and velocities out of the CDR bytes
-(:mod:`hexa_kinematics.joint_state_cdr`; other messages take the reference path, ``_ordered``).
+(:mod:`hexa_runtime.joint_state_cdr`; other messages take the reference path, ``_ordered``).
 ``main()`` sets a switch interval of :data:`SWITCH_INTERVAL` and freezes the garbage collector's
 start-up objects (:func:`configure_process`). Services: ``/hexa/controller/enable``
 (std_srvs/SetBool), ``/hexa/controller/estop`` and ``/hexa/controller/reset`` (std_srvs/Trigger).
@@ -43,11 +43,11 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from std_srvs.srv import SetBool, Trigger
 
-from hexa_kinematics.deadline import run_at_rate
-from hexa_kinematics.gc_policy import quiet_gc
-from hexa_kinematics.joint_state_cdr import JointStateDecoder, JointStateEncoder
-from hexa_kinematics.realtime import make_current_thread_realtime
-from hexa_kinematics.ros_main import run_node
+from hexa_runtime.deadline import run_at_rate
+from hexa_runtime.gc_policy import quiet_gc
+from hexa_runtime.joint_state_cdr import JointStateDecoder, JointStateEncoder
+from hexa_runtime.realtime import make_current_thread_realtime
+from hexa_runtime.ros_main import run_node
 
 from .config import ControllerConfig, ControllerConfigError
 from .supervisor import Commands, Controller, ControllerState
@@ -65,7 +65,7 @@ def configure_process() -> None:
     - ``sys.setswitchinterval(SWITCH_INTERVAL)``: a thread waiting for the GIL asks the holder to
       hand it over after this long (Python's default 5 ms, run_node's 0.2 ms). The cycle thread
       waits at most about this long for an executor callback running Python.
-    - :func:`hexa_kinematics.gc_policy.quiet_gc`: the start-up objects (rclpy, numpy, messages:
+    - :func:`hexa_runtime.gc_policy.quiet_gc`: the start-up objects (rclpy, numpy, messages:
       ~35,000) are frozen out of the collector, automatic full collections are off and the
       survivors are frozen every second, so no collection holds the GIL for long (a full one
       took 8 ms with the start-up objects, and grows with what the process keeps).

@@ -19,8 +19,8 @@ from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import JointState
 
 from hexa_controller.controller_node import JOINT_NAMES, Samples, _ordered
-from hexa_kinematics import realtime
-from hexa_kinematics.joint_state_cdr import JointStateDecoder
+from hexa_runtime import realtime
+from hexa_runtime.joint_state_cdr import JointStateDecoder
 
 DECODER = JointStateDecoder(JOINT_NAMES)
 
@@ -147,7 +147,7 @@ def node(tmp_path_factory):  # type: ignore[no-untyped-def]
     from rclpy.parameter import Parameter
 
     from hexa_controller.controller_node import ControllerNode
-    from hexa_kinematics.dds import use_loopback
+    from hexa_runtime.dds import use_loopback
 
     use_loopback()
     os.environ["ROS_LOG_DIR"] = str(tmp_path_factory.mktemp("ros_log"))

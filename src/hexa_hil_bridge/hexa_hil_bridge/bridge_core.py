@@ -23,7 +23,7 @@ from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
-from hexa_kinematics.geometry import JOINT_NAMES  # the one list of drive names of the suite
+from hexa_runtime.joints import JOINT_NAMES  # the one list of drive names of the suite
 
 from . import protocol as p
 from .errors import HilBridgeError

@@ -5,7 +5,7 @@ set goes straight to ``on_state``, for the lowest latency), and a cycle thread s
 deadlines sends the core's frames every cycle (docs/architecture.md §3: rclpy timers drop ticks).
 The cycle thread carries the heartbeat and the commands that feed the target's watchdogs (20 ms on
 the real firmware), so it asks for SCHED_FIFO at ``priority`` where permitted, as the controller's
-loop does (:func:`hexa_kinematics.realtime.make_current_thread_realtime`; how it came out:
+loop does (:func:`hexa_runtime.realtime.make_current_thread_realtime`; how it came out:
 :attr:`BridgeRunner.scheduling`). One lock serialises every call into the core. The ``hil_bridge``
 node is this plus ROS topics.
 
@@ -29,8 +29,8 @@ from typing import Any
 
 import can
 
-from hexa_kinematics.deadline import run_at_rate
-from hexa_kinematics.realtime import check_priority, make_current_thread_realtime
+from hexa_runtime.deadline import run_at_rate
+from hexa_runtime.realtime import check_priority, make_current_thread_realtime
 
 from .bridge_core import BridgeCore, DriveState
 

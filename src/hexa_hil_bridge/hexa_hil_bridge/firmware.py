@@ -65,7 +65,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, fields
 from typing import Any
 
-from hexa_kinematics.yaml_config import check_mapping
+from hexa_runtime.yaml_config import check_mapping
 
 from . import protocol as p
 from .errors import HilBridgeError

@@ -31,10 +31,10 @@ from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackRet
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool, Trigger
 
-from hexa_kinematics.joint_state_cdr import JointStateEncoder
-from hexa_kinematics.realtime import check_priority
-from hexa_kinematics.ros_main import run_node
 from hexa_msgs_py.msg import CanFrame
+from hexa_runtime.joint_state_cdr import JointStateEncoder
+from hexa_runtime.realtime import check_priority
+from hexa_runtime.ros_main import run_node
 
 from . import __version__
 from . import protocol as p

@@ -52,7 +52,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, fields
 from typing import Any
 
-from hexa_kinematics.yaml_config import check_mapping
+from hexa_runtime.yaml_config import check_mapping
 
 from .errors import HilBridgeError
 

@@ -359,7 +359,7 @@ class _Recorded:
 
 
 def main(args: list[str] | None = None) -> int:
-    from hexa_kinematics.dds import use_loopback
+    from hexa_runtime.dds import use_loopback
 
     sys.setswitchinterval(0.0002)
     use_loopback()  # DDS on this machine only, unless HEXA_DDS=network

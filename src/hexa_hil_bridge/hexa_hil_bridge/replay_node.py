@@ -112,7 +112,7 @@ def main(argv: list[str] | None = None) -> int:
     import rclpy
     from rclpy.signals import SignalHandlerOptions
 
-    from hexa_kinematics.dds import use_loopback
+    from hexa_runtime.dds import use_loopback
 
     use_loopback()  # DDS on this machine only, unless HEXA_DDS=network
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)

@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from hexa_kinematics.yaml_config import check_mapping, read_yaml
+from hexa_runtime.yaml_config import check_mapping, read_yaml
 
 from . import protocol as p
 from .errors import HilBridgeError

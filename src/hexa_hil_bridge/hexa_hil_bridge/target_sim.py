@@ -52,7 +52,7 @@ from typing import Any
 
 import can
 
-from hexa_kinematics.realtime import check_priority, make_current_thread_realtime
+from hexa_runtime.realtime import check_priority, make_current_thread_realtime
 
 from .firmware import REJECT_REASONS, Firmware
 from .ipc_bus import INTERFACE as IPC_INTERFACE
@@ -274,7 +274,7 @@ class TargetSim:
         """Run :meth:`step` at ``rate_hz`` on a thread of its own, from absolute deadlines.
 
         ``priority`` (0..99, else ValueError) > 0: the thread asks for SCHED_FIFO at that priority
-        (:func:`hexa_kinematics.realtime.make_current_thread_realtime`; refused: normal
+        (:func:`hexa_runtime.realtime.make_current_thread_realtime`; refused: normal
         scheduling). A real DSP keeps its cycle to the microsecond; a simulated one that wakes
         late reports the plant's state late, which the host sees as tracking error that is not
         the controller's. How it came out: :attr:`scheduling`."""

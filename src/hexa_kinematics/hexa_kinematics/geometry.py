@@ -15,9 +15,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from hexa_runtime.joints import CYCLIC_ORDER, JOINT_NAMES
+
 from .errors import GeometryError
 from .inverse import inverse
-from .joints import CYCLIC_ORDER, JOINT_NAMES
 from .pose import Pose
 
 __all__ = ["CYCLIC_ORDER", "JOINT_NAMES", "VERTEX_AZIMUTHS", "Geometry", "default_geometry_path"]

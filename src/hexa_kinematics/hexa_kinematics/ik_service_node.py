@@ -63,8 +63,10 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from hexa_msgs_py.action import FollowPath, MoveToPose
 from hexa_msgs_py.srv import SolveFK, SolveIK
+from hexa_runtime.deadline import run_at_rate
+from hexa_runtime.joint_state_cdr import JointStateDecoder, JointStateEncoder
+from hexa_runtime.ros_main import run_node
 
-from .deadline import run_at_rate
 from .errors import KinematicsError
 from .forward import forward, forward_all
 from .geometry import JOINT_NAMES, Geometry, default_geometry_path
@@ -72,12 +74,10 @@ from .goal_outcome import ArrivalConfig, GoalOutcomes, Outcome, OutcomeCode
 from .goal_stream import FRAME, GoalEvent, GoalStatusCode, GoalStream, Setpoint, Waypoint
 from .inverse import inverse
 from .jacobian import condition_number
-from .joint_state_cdr import JointStateDecoder, JointStateEncoder
 from .motion import MotionLimits
 from .path_cdr import PathCdrError, decode_waypoints, path_header, path_pose_count
 from .planner_pool import PlannerPool
 from .pose import Pose
-from .ros_main import run_node
 
 PARAMETERS: dict[str, tuple[Any, str]] = {
     "geometry_file": ("", "geometry YAML (empty: the package's config/geometry.yaml)"),

@@ -19,9 +19,10 @@ from typing import TYPE_CHECKING
 import numpy as np
 import numpy.typing as npt
 
+from hexa_runtime.joints import CYCLIC_ORDER, JOINT_NAMES
+
 from . import native
 from .errors import UnreachableError
-from .joints import CYCLIC_ORDER, JOINT_NAMES
 from .pose import Pose
 
 if TYPE_CHECKING:  # the IK reads a Geometry's fields; geometry.py imports this module

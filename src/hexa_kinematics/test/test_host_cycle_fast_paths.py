@@ -19,8 +19,8 @@ from rclpy.serialization import deserialize_message
 from hexa_kinematics import JOINT_NAMES
 from hexa_kinematics.goal_stream import FRAME, _hermite
 from hexa_kinematics.ik_service_node import pose_stamped_cdr, pose_to_msg
-from hexa_kinematics.joint_state_cdr import JointStateEncoder
 from hexa_kinematics.pose import Pose
+from hexa_runtime.joint_state_cdr import JointStateEncoder
 
 _U32 = struct.Struct("<I")
 

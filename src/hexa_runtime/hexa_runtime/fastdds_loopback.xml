@@ -1,6 +1,6 @@
 <?xml version="1.0" encoding="UTF-8" ?>
 <!-- hexa's DDS profile (Fast DDS): every socket on the loopback interface, discovery by
-     multicast on lo only. Installed with hexa_kinematics and used by every hexa entry point
+     multicast on lo only. Installed with hexa_runtime and used by every hexa entry point
      unless HEXA_DDS=network (docs/interfaces.md, "DDS on this machine only"). -->
 <profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <transport_descriptors>

@@ -7,11 +7,11 @@ import sys
 
 import pytest
 
-from hexa_kinematics.gc_policy import quiet_gc
+from hexa_runtime.gc_policy import quiet_gc
 
 PROBE = r"""
 import gc, time
-from hexa_kinematics.gc_policy import GEN2_THRESHOLD, gc_stats, quiet_gc
+from hexa_runtime.gc_policy import GEN2_THRESHOLD, gc_stats, quiet_gc
 t = quiet_gc(period=0.05)
 assert quiet_gc(period=0.05) is t, "idempotent"
 assert gc.get_threshold()[2] == GEN2_THRESHOLD

@@ -5,7 +5,7 @@ from __future__ import annotations
 import threading
 import time
 
-from hexa_kinematics.deadline import run_at_rate
+from hexa_runtime.deadline import run_at_rate
 
 
 def test_runs_at_the_rate_from_absolute_deadlines() -> None:

@@ -1,9 +1,9 @@
-"""hexa_kinematics.realtime.check_priority: what a SCHED_FIFO request may be (the scheduling
+"""hexa_runtime.realtime.check_priority: what a SCHED_FIFO request may be (the scheduling
 itself is tested with the threads that ask for it: controller, bridge, target_sim)."""
 
 import pytest
 
-from hexa_kinematics.realtime import check_priority
+from hexa_runtime.realtime import check_priority
 
 
 @pytest.mark.parametrize("value", [0, 1, 50, 99])

@@ -8,8 +8,8 @@ import pytest
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 
-from hexa_kinematics import JOINT_NAMES
-from hexa_kinematics.joint_state_cdr import JointStateDecoder, JointStateEncoder
+from hexa_runtime.joint_state_cdr import JointStateDecoder, JointStateEncoder
+from hexa_runtime.joints import JOINT_NAMES
 
 
 @pytest.mark.parametrize(
