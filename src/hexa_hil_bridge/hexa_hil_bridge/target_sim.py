@@ -138,7 +138,7 @@ class TargetSim:
         self.catch_up_limit = min(catch_up_cycles, int(0.5 * watchdog / self.period))
         self.firmware: Any
         if impl == "c":
-            from .c_target import CFirmware  # imports this module: not at the top
+            from .c_target import CFirmware  # (ctypes and the build only when asked for)
 
             self.firmware = CFirmware(c)  # initial positions: the config's, else home
             self.plant: Any = self.firmware.plant

@@ -24,7 +24,7 @@ from pathlib import Path
 import can
 import pytest
 
-from hexa_hil_bridge import c_target
+from hexa_hil_bridge import c_build, c_target
 from hexa_hil_bridge import protocol as p
 from hexa_hil_bridge.c_target import CFirmware
 from hexa_hil_bridge.firmware import FaultInjection, Firmware, FirmwareConfig
@@ -310,7 +310,7 @@ def test_driver_under_address_and_undefined_sanitizers(
         pytest.skip("gcc here has no ASan/UBSan runtime (libasan/libubsan)")
     src = c_target.source_dir()
     exe = tmp_path / "fuzz_main"
-    sources = [paths.codec_dir / "hexa.c", *(src / n for n in c_target.CORE_SOURCES)]
+    sources = [paths.codec_dir / "hexa.c", *(src / n for n in c_build.CORE_SOURCES)]
     cmd = [str(GCC), *c_target.CFLAGS, "-O1", "-g"]
     cmd += ["-fsanitize=address,undefined", "-fno-omit-frame-pointer"]
     cmd += ["-I", str(paths.codec_dir), "-I", str(src), "-o", str(exe)]
