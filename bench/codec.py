@@ -16,6 +16,7 @@ from collections.abc import Callable
 
 from bench.common import print_header
 from hexa_hil_bridge import protocol as P
+from hexa_hil_bridge import protocol_cantools as PC
 
 SAMPLES: dict[str, P.Message] = {
     "Heartbeat": P.Heartbeat(7, P.Mode.ENABLE),
@@ -61,20 +62,20 @@ def main(argv: list[str] | None = None) -> int:
     print("-" * len(header))
     for name, msg in SAMPLES.items():
         frame_id, data = P.encode(msg)
-        assert (frame_id, data) == P.encode_cantools(msg)
+        assert (frame_id, data) == PC.encode_cantools(msg)
         message = db.get_message_by_frame_id(frame_id)
         signals = message.decode(data, decode_choices=False)
         for op, fast, slow, bare in (
             (
                 "encode",
                 lambda m=msg: P.encode(m),
-                lambda m=msg: P.encode_cantools(m),
+                lambda m=msg: PC.encode_cantools(m),
                 lambda s=signals, mm=message: mm.encode(s),
             ),
             (
                 "decode",
                 lambda i=frame_id, d=data: P.decode(i, d),
-                lambda i=frame_id, d=data: P.decode_cantools(i, d),
+                lambda i=frame_id, d=data: PC.decode_cantools(i, d),
                 lambda d=data, mm=message: mm.decode(d),
             ),
         ):

@@ -1,4 +1,4 @@
-"""The hexa CAN protocol v2: message types, a fast codec, and the same through cantools.
+"""The hexa CAN protocol v2: constants, CRC, counters, positions and the fast codec.
 
 ROS-free. The protocol itself lives in one DBC file (``protocol/hexa.dbc``, installed to
 ``share/hexa_hil_bridge/protocol/hexa.dbc``); ``docs/protocol.md`` is generated from it.
@@ -17,11 +17,10 @@ Conventions
 * Reserved bits are sent as 0; a frame with a reserved bit set does not decode (RangeError), so
   every frame that decodes re-encodes to exactly the same bytes.
 
-Two codecs with identical results (the tests prove it byte for byte):
-
-* :func:`encode` / :func:`decode`: the fast path, precompiled ``struct``/int arithmetic, for the
-  500 Hz loop.
-* :func:`encode_cantools` / :func:`decode_cantools`: the same through cantools and the DBC.
+The message types are in :mod:`.protocol_messages` (re-exported here). Two codecs with identical
+results (the tests prove it byte for byte): :func:`encode` / :func:`decode` here, precompiled
+``struct``/int arithmetic for the 500 Hz loop, and :mod:`.protocol_cantools`, the reference
+through cantools and the DBC.
 
 Encoding rounds each value to its signal's scale exactly like cantools does
 (``round(value / scale)``, ties to even); a value whose raw integer does not fit the signal, a
@@ -31,16 +30,31 @@ only :class:`ProtocolError` subclasses for malformed input.
 
 from __future__ import annotations
 
-import enum
 import functools
 import math
 import pathlib
 import struct
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, Union
+from typing import TYPE_CHECKING, Any
 
-from .errors import HilBridgeError
+from .protocol_messages import (
+    PROTOCOL_VERSION,
+    AxisFlag,
+    Command,
+    CrcError,
+    Effort,
+    Fault,
+    Feedback,
+    Heartbeat,
+    LengthError,
+    Message,
+    Mode,
+    ProtocolError,
+    RangeError,
+    State,
+    Status,
+    UnknownIdError,
+)
 
 if TYPE_CHECKING:  # pragma: no cover - typing only; cantools is imported lazily
     import cantools.database.can
@@ -77,9 +91,7 @@ __all__ = [
     "crc8",
     "dbc_path",
     "decode",
-    "decode_cantools",
     "encode",
-    "encode_cantools",
     "encode_command",
     "encode_feedback",
     "encode_heartbeat",
@@ -94,8 +106,6 @@ __all__ = [
 # Constants
 # --------------------------------------------------------------------------------------------
 
-PROTOCOL_VERSION = 2
-"""Value of the heartbeat's protocol_version signal."""
 CYCLE_HZ = 500
 """Control cycle: commands and feedback are sent every 1/CYCLE_HZ s (2 ms)."""
 COUNTS_PER_REV = 1 << 20
@@ -119,160 +129,6 @@ _EFFORT_FB_SCALE = 0.1  # N·m per raw unit, TARGET_EFFORT (int8)
 _POS_HALF = 1 << (POSITION_BITS - 1)
 _POS_MASK = (1 << POSITION_BITS) - 1
 _TWO_PI = 2.0 * math.pi
-
-# --------------------------------------------------------------------------------------------
-# Errors
-# --------------------------------------------------------------------------------------------
-
-
-class ProtocolError(HilBridgeError, ValueError):
-    """Base of every codec error: a frame that does not decode, or a value that cannot be sent."""
-
-
-class UnknownIdError(ProtocolError):
-    """The arbitration id is not part of the protocol."""
-
-
-class LengthError(ProtocolError):
-    """The frame's length differs from the DBC's DLC for its id (or the data is not bytes)."""
-
-
-class CrcError(ProtocolError):
-    """A host frame whose CRC byte does not match :func:`frame_crc`."""
-
-
-class RangeError(ProtocolError):
-    """A value not representable in its signal, an enum value out of range, or a reserved bit."""
-
-
-# --------------------------------------------------------------------------------------------
-# Enums and flags
-# --------------------------------------------------------------------------------------------
-
-
-class Mode(enum.IntEnum):
-    """hb_mode_request: the mode the host requests (4..15 are invalid on the wire)."""
-
-    DISABLE = 0
-    ENABLE = 1
-    ESTOP = 2
-    FAULT_RESET = 3
-
-
-class State(enum.IntEnum):
-    """st_state: the target's state machine (5..15 are invalid on the wire)."""
-
-    BOOT = 0
-    IDLE = 1
-    ENABLED = 2
-    FAULT = 3
-    ESTOP = 4
-
-
-class Fault(enum.IntFlag):
-    """st_faults: latched fault bits of the target (bits 12..15 unused, kept if set)."""
-
-    COMMAND_TIMEOUT = 1 << 0
-    HEARTBEAT_TIMEOUT = 1 << 1
-    CRC_ERRORS = 1 << 2
-    COUNTER_ERRORS = 1 << 3
-    RANGE_ERRORS = 1 << 4
-    AXIS_STUCK = 1 << 5
-    ENCODER_FAULT = 1 << 6
-    REBOOTED = 1 << 7
-    BUS_ERROR = 1 << 8
-    VERSION_MISMATCH = 1 << 9
-    ESTOP = 1 << 10
-    OVERLOAD = 1 << 11
-
-
-class AxisFlag(enum.IntFlag):
-    """Feedback axis flags (bits 4..7 of byte 0 of TARGET_FB_k, shifted down by 4)."""
-
-    ENABLED = 1
-    FAULT = 2
-    BRAKE = 4
-    SATURATED = 8
-
-
-# --------------------------------------------------------------------------------------------
-# Messages
-# --------------------------------------------------------------------------------------------
-
-
-@dataclass(frozen=True, slots=True)
-class Heartbeat:
-    """HOST_HEARTBEAT (0x080, host→target, 20 ms and at once on a mode change).
-
-    counter: 4-bit rolling counter; mode: requested mode; version: protocol version (uint8).
-    """
-
-    counter: int
-    mode: Mode
-    version: int = PROTOCOL_VERSION
-
-
-@dataclass(frozen=True, slots=True)
-class Command:
-    """HOST_CMD_A/B (0x100 + group, host→target, 2 ms).
-
-    group: 0 = axes 0..2 (drive_a1, drive_b1, drive_a2) on 0x100, 1 = axes 3..5 (drive_b2,
-    drive_a3, drive_b3) on 0x101; counter: 4-bit; efforts: three joint-side torques in N·m,
-    resolution 0.001 N·m, range -32.768..32.767.
-    """
-
-    group: int
-    counter: int
-    efforts: tuple[float, float, float]
-
-
-@dataclass(frozen=True, slots=True)
-class Feedback:
-    """TARGET_FB_k (0x200 + axis, target→host, 2 ms).
-
-    axis: 0..5; counter: 4-bit; flags: axis flags; position_counts: the unsigned 20-bit wire
-    value (low 20 bits of the multi-turn count, 2**20 counts/rev: the angle within the turn;
-    see :class:`PositionUnwrapper`); velocity: rad/s, resolution 1/128, range -16..15.992.
-    """
-
-    axis: int
-    counter: int
-    flags: AxisFlag
-    position_counts: int
-    velocity: float
-
-
-@dataclass(frozen=True, slots=True)
-class Status:
-    """TARGET_STATUS (0x280, target→host, 40 ms).
-
-    counter: 4-bit; state; faults: latched fault bits; rejected: wrapping count of rejected host
-    frames (uint8); tec/rec: CAN error counters (uint8); boot_count: wrapping boot counter
-    (uint8).
-    """
-
-    counter: int
-    state: State
-    faults: Fault
-    rejected: int
-    tec: int
-    rec: int
-    boot_count: int
-
-
-@dataclass(frozen=True, slots=True)
-class Effort:
-    """TARGET_EFFORT (0x281, target→host, 40 ms).
-
-    counter: 4-bit; efforts: the applied torques of axes 0..5 in N·m (6 values), resolution
-    0.1 N·m, range -12.8..12.7.
-    """
-
-    counter: int
-    efforts: tuple[float, ...]
-
-
-Message = Union[Heartbeat, Command, Feedback, Status, Effort]  # noqa: UP007 (runtime alias, py3.10)
 
 # --------------------------------------------------------------------------------------------
 # DBC
@@ -742,155 +598,3 @@ def decode(arbitration_id: int, data: bytes | bytearray) -> Message:
 # --------------------------------------------------------------------------------------------
 # cantools path (reference; the tests check the fast path against it)
 # --------------------------------------------------------------------------------------------
-
-_CMD_SIGNALS = (
-    ("cmd_a", ("effort_drive_a1", "effort_drive_b1", "effort_drive_a2")),
-    ("cmd_b", ("effort_drive_b2", "effort_drive_a3", "effort_drive_b3")),
-)
-_FB_FLAG_SIGNALS = (("enabled", 1), ("fault", 2), ("brake", 4), ("saturated", 8))
-
-
-def _signals_of(msg: Message) -> tuple[int, dict[str, int | float]]:
-    """Arbitration id and the DBC signal values (physical units) of a message, CRC 0."""
-    if isinstance(msg, Heartbeat):
-        return ID_HEARTBEAT, {
-            "hb_crc": 0,
-            "hb_counter": msg.counter,
-            "hb_mode_request": int(msg.mode),
-            "hb_protocol_version": msg.version,
-        }
-    if isinstance(msg, Command):
-        if msg.group not in (0, 1):
-            raise RangeError(f"group={msg.group!r} is not 0 or 1")
-        if len(msg.efforts) != 3:
-            raise RangeError(f"a Command carries 3 efforts, got {len(msg.efforts)}")
-        p, names = _CMD_SIGNALS[msg.group]
-        sig: dict[str, int | float] = {f"{p}_crc": 0, f"{p}_counter": msg.counter}
-        sig[f"{p}_reserved"] = 0
-        sig.update({f"{p}_{n}": e for n, e in zip(names, msg.efforts, strict=True)})
-        return ID_COMMAND[msg.group], sig
-    if isinstance(msg, Feedback):
-        if not isinstance(msg.axis, int) or not 0 <= msg.axis <= 5:
-            raise RangeError(f"axis={msg.axis!r} is not 0..5")
-        p = f"fb{msg.axis}"
-        flags = int(msg.flags)
-        if not 0 <= flags <= 15:
-            raise RangeError(f"flags={msg.flags!r} is not 4-bit")
-        sig = {f"{p}_crc": 0, f"{p}_counter": msg.counter}
-        sig.update({f"{p}_{n}": int(bool(flags & bit)) for n, bit in _FB_FLAG_SIGNALS})
-        sig[f"{p}_position"] = msg.position_counts
-        sig[f"{p}_velocity"] = msg.velocity
-        return ID_FEEDBACK[msg.axis], sig
-    if isinstance(msg, Status):
-        return ID_STATUS, {
-            "st_crc": 0,
-            "st_counter": msg.counter,
-            "st_state": int(msg.state),
-            "st_faults": int(msg.faults),
-            "st_rejected_frames": msg.rejected,
-            "st_tec": msg.tec,
-            "st_rec": msg.rec,
-            "st_boot_count": msg.boot_count,
-        }
-    if isinstance(msg, Effort):
-        if len(msg.efforts) != 6:
-            raise RangeError(f"an Effort carries 6 efforts, got {len(msg.efforts)}")
-        sig = {"eff_crc": 0, "eff_counter": msg.counter, "eff_reserved": 0}
-        sig.update({f"eff_applied_{i}": e for i, e in enumerate(msg.efforts)})
-        return ID_EFFORT, sig
-    raise TypeError(f"not a protocol message: {type(msg).__name__}")
-
-
-def encode_cantools(msg: Message) -> tuple[int, bytes]:
-    """:func:`encode` through cantools and the DBC (slow; the reference for the tests).
-
-    Each value is rounded like cantools does and checked against the raw range of its signal
-    (so the edges behave exactly as in the fast path), then cantools packs the frame; the CRC
-    is computed over the packed bytes and written into the CRC signal.
-    """
-    arbitration_id, sig = _signals_of(msg)
-    db = load_database()
-    message = db.get_message_by_frame_id(arbitration_id)
-    for s in message.signals:
-        value = sig[s.name]
-        if isinstance(value, enum.Enum) or not isinstance(value, (int, float)):
-            raise RangeError(f"{s.name}={value!r} is not a number")
-        try:
-            raw = s.conversion.numeric_scaled_to_raw(value)
-        except (ValueError, OverflowError):
-            raise RangeError(f"{s.name}={value!r} is not a finite number") from None
-        lo, hi = (
-            (-(1 << (s.length - 1)), (1 << (s.length - 1)) - 1)
-            if s.is_signed
-            else (
-                0,
-                (1 << s.length) - 1,
-            )
-        )
-        if s.choices is not None and raw not in s.choices:
-            raise RangeError(f"{s.name}={value!r} is not one of {dict(s.choices)}")
-        if not isinstance(raw, int) or not lo <= raw <= hi:
-            raise RangeError(f"{s.name}={value!r} is not representable")
-    data = message.encode(sig, scaling=True, strict=False)
-    crc_signal = message.signals[0]  # the CRC: byte 0, sorted by start bit
-    sig[crc_signal.name] = frame_crc(arbitration_id, data[1:])
-    data = message.encode(sig, scaling=True, strict=False)
-    return arbitration_id, bytes(data)
-
-
-def decode_cantools(arbitration_id: int, data: bytes | bytearray) -> Message:
-    """:func:`decode` through cantools and the DBC (slow; the reference for the tests)."""
-    data = _as_bytes(data)
-    db = load_database()
-    try:
-        message = db.get_message_by_frame_id(arbitration_id)
-    except (KeyError, TypeError):
-        raise UnknownIdError(f"unknown arbitration id {arbitration_id!r}") from None
-    if len(data) != message.length:
-        raise LengthError(
-            f"id 0x{arbitration_id:03X}: {len(data)} data bytes, the DBC says {message.length}"
-        )
-    sig = message.decode(data, decode_choices=False, scaling=True)
-    if not isinstance(sig, dict):  # pragma: no cover - no container messages in the DBC
-        raise UnknownIdError(f"id 0x{arbitration_id:03X} is a container message")
-    crc = frame_crc(arbitration_id, data[1:])
-    if sig[message.signals[0].name] != crc:
-        raise CrcError(f"id 0x{arbitration_id:03X}: CRC mismatch, expected 0x{crc:02X}")
-    try:
-        return _message_of(arbitration_id, sig)
-    except ValueError as e:  # enum out of range
-        raise RangeError(f"id 0x{arbitration_id:03X}: {e}") from None
-
-
-def _message_of(arbitration_id: int, sig: dict[str, Any]) -> Message:
-    if arbitration_id == ID_HEARTBEAT:
-        return Heartbeat(
-            sig["hb_counter"], Mode(sig["hb_mode_request"]), sig["hb_protocol_version"]
-        )
-    if arbitration_id in ID_COMMAND:
-        group = arbitration_id - ID_COMMAND[0]
-        p, names = _CMD_SIGNALS[group]
-        if sig[f"{p}_reserved"]:
-            raise ValueError("reserved bits are not 0")
-        e = tuple(sig[f"{p}_{n}"] for n in names)
-        return Command(group, sig[f"{p}_counter"], (e[0], e[1], e[2]))
-    if arbitration_id in ID_FEEDBACK:
-        axis = arbitration_id - ID_FEEDBACK[0]
-        p = f"fb{axis}"
-        flags = sum(bit for n, bit in _FB_FLAG_SIGNALS if sig[f"{p}_{n}"])
-        return Feedback(
-            axis, sig[f"{p}_counter"], AxisFlag(flags), sig[f"{p}_position"], sig[f"{p}_velocity"]
-        )
-    if arbitration_id == ID_STATUS:
-        return Status(
-            sig["st_counter"],
-            State(sig["st_state"]),
-            Fault(sig["st_faults"]),
-            sig["st_rejected_frames"],
-            sig["st_tec"],
-            sig["st_rec"],
-            sig["st_boot_count"],
-        )
-    if sig["eff_reserved"]:
-        raise ValueError("reserved bits are not 0")
-    return Effort(sig["eff_counter"], tuple(sig[f"eff_applied_{i}"] for i in range(6)))

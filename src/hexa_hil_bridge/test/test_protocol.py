@@ -11,6 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from hexa_hil_bridge import protocol as P
+from hexa_hil_bridge import protocol_cantools as PC
 
 COMMAND_IDS = frozenset(P.ID_COMMAND)
 ALL_IDS = P.HOST_IDS | P.TARGET_IDS
@@ -56,11 +57,11 @@ messages = st.one_of(heartbeats, commands, feedbacks, statuses, efforts)
 @given(messages)
 def test_round_trip_fast_and_cantools_agree(msg: P.Message) -> None:
     fast = P.encode(msg)
-    assert fast == P.encode_cantools(msg)
+    assert fast == PC.encode_cantools(msg)
     frame_id, data = fast
     assert len(data) == DLC[frame_id]
     assert P.decode(frame_id, data) == msg
-    assert P.decode_cantools(frame_id, data) == msg
+    assert PC.decode_cantools(frame_id, data) == msg
     assert P.decode(frame_id, bytearray(data)) == msg
 
 
@@ -77,10 +78,10 @@ def test_off_grid_values_round_like_cantools(group: int, counter: int, e: tuple)
         fast = P.encode(msg)
     except P.RangeError:
         with pytest.raises(P.RangeError):
-            P.encode_cantools(msg)
+            PC.encode_cantools(msg)
         assert any(round(x / 0.001) not in range(-32768, 32768) for x in e)
         return
-    assert fast == P.encode_cantools(msg)
+    assert fast == PC.encode_cantools(msg)
     decoded = P.decode(*fast)
     assert isinstance(decoded, P.Command)
     assert all(abs(a - b) <= 0.0005 + 1e-12 for a, b in zip(decoded.efforts, e, strict=True))
@@ -94,7 +95,7 @@ def test_any_frame_decodes_identically_on_both_paths(frame_id: int, data: st.Dat
     if frame_id in P.HOST_IDS and data.draw(st.booleans()):
         payload[0] = P.frame_crc(frame_id, payload[1:])
     outcomes: list[object] = []
-    for decode in (P.decode, P.decode_cantools):
+    for decode in (P.decode, PC.decode_cantools):
         try:
             outcomes.append(decode(frame_id, bytes(payload)))
         except P.ProtocolError as e:
@@ -131,7 +132,7 @@ def test_any_flipped_bit_in_a_host_frame_is_a_crc_error(msg: P.Message) -> None:
         with pytest.raises(P.CrcError):
             P.decode(frame_id, bytes(bad))
         with pytest.raises(P.CrcError):
-            P.decode_cantools(frame_id, bytes(bad))
+            PC.decode_cantools(frame_id, bytes(bad))
 
 
 def test_wrong_length_is_a_length_error() -> None:
@@ -139,7 +140,7 @@ def test_wrong_length_is_a_length_error() -> None:
         for n in range(0, 65):
             if n == DLC[frame_id]:
                 continue
-            for decode in (P.decode, P.decode_cantools):
+            for decode in (P.decode, PC.decode_cantools):
                 with pytest.raises(P.LengthError):
                     decode(frame_id, bytes(n))
     with pytest.raises(P.LengthError):
@@ -155,7 +156,7 @@ def test_unknown_id_is_an_unknown_id_error() -> None:
             P.decode(frame_id, bytes(8))
     for frame_id in unknown[::37]:
         with pytest.raises(P.UnknownIdError):
-            P.decode_cantools(frame_id, bytes(8))
+            PC.decode_cantools(frame_id, bytes(8))
     with pytest.raises(P.UnknownIdError):
         P.decode([0x80], bytes(3))  # type: ignore[arg-type]
 
@@ -167,12 +168,12 @@ def _with_crc(frame_id: int, body: bytes) -> bytes:
 def test_enum_and_reserved_out_of_range_are_range_errors() -> None:
     for mode in range(4, 16):
         frame = _with_crc(P.ID_HEARTBEAT, bytes((mode << 4 | 3, 1)))
-        for decode in (P.decode, P.decode_cantools):
+        for decode in (P.decode, PC.decode_cantools):
             with pytest.raises(P.RangeError):
                 decode(P.ID_HEARTBEAT, frame)
     for state in range(5, 16):
         frame = _with_crc(P.ID_STATUS, bytes((state << 4, 0, 0, 0, 0, 0, 0)))
-        for decode in (P.decode, P.decode_cantools):
+        for decode in (P.decode, PC.decode_cantools):
             with pytest.raises(P.RangeError):
                 decode(P.ID_STATUS, frame)
     for reserved in range(1, 16):
@@ -180,7 +181,7 @@ def test_enum_and_reserved_out_of_range_are_range_errors() -> None:
             frame = _with_crc(frame_id, bytes((reserved << 4,)) + bytes(6))
             with pytest.raises(P.RangeError):
                 P.decode(frame_id, frame)
-        for decode in (P.decode, P.decode_cantools):
+        for decode in (P.decode, PC.decode_cantools):
             with pytest.raises(P.RangeError):  # the effort frame's reserved bits
                 decode(P.ID_EFFORT, _with_crc(P.ID_EFFORT, bytes(6) + bytes((reserved << 4,))))
     # The version is not checked by the codec: the target flags VERSION_MISMATCH itself.
@@ -218,7 +219,7 @@ def test_unrepresentable_values_are_range_errors(msg: P.Message) -> None:
     with pytest.raises(P.RangeError):
         P.encode(msg)
     with pytest.raises(P.RangeError):
-        P.encode_cantools(msg)
+        PC.encode_cantools(msg)
 
 
 def test_encode_rejects_non_messages() -> None:
@@ -230,7 +231,7 @@ def test_edges_and_rounding() -> None:
     # The int8 efforts: -12.8 and 12.7 are the ends; rounding to 0.1 N·m like cantools.
     e = P.Effort(3, (-12.8, 12.7, 0.04, 0.06, -0.06, 1.0))
     frame = P.encode(e)
-    assert frame == P.encode_cantools(e)
+    assert frame == PC.encode_cantools(e)
     decoded = P.decode(*frame)
     assert isinstance(decoded, P.Effort)
     assert decoded.efforts == (-128 * 0.1, 127 * 0.1, 0.0, 0.1, -0.1, 10 * 0.1)
@@ -390,7 +391,7 @@ def test_fuzz_protocol_ids_any_length_cantools_agrees() -> None:
         if n == DLC[frame_id] and rng.random() < 0.5:
             data[0] = P.frame_crc(frame_id, data[1:])
         outcomes: list[object] = []
-        for decode in (P.decode, P.decode_cantools):
+        for decode in (P.decode, PC.decode_cantools):
             try:
                 outcomes.append(decode(frame_id, bytes(data)))
             except P.ProtocolError as e:
