@@ -303,6 +303,9 @@ def test_an_estop_during_a_motion_aborts_it_with_zero_commands(suite: Suite) -> 
     res = suite.result(handle)
     assert res.status == 6 and res.result.code == MoveToPose.Result.CONTROLLER, res.result
     assert "ESTOP" in res.result.message, res.result.message
+    # Commands published before the e-stop can still wait in this client's queue behind the
+    # result (a loaded machine: seen once in CI): take them first, then look at what follows.
+    suite.spin(0.3)
     suite.commands.clear()
     suite.spin(0.3)
     assert suite.commands and all(all(e == 0.0 for e in c) for c in suite.commands)
