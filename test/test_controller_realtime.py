@@ -92,10 +92,12 @@ def rig(tmp_path_factory):  # type: ignore[no-untyped-def]
 
 def test_disabled_controller_commands_zero(rig: Rig) -> None:
     rig.commands.clear()
-    end = time.monotonic() + 1.0
-    while time.monotonic() < end:
+    # 200 commands: 0.4 s at 500 Hz; how long they take depends on the machine's load (a
+    # loaded CI run delivered 172 in 1 s), which is the benchmarks' business, not this test's
+    end = time.monotonic() + 10.0
+    while len(rig.commands) <= 200 and time.monotonic() < end:
         rig.ex.spin_once(timeout_sec=0.01)
-    assert len(rig.commands) > 200  # the loop publishes at 500 Hz
+    assert len(rig.commands) > 200, len(rig.commands)
     assert all(e == 0.0 for c in rig.commands for e in c.effort)
 
 
