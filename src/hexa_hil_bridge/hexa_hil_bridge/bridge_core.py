@@ -63,14 +63,14 @@ def _step_rad(wire: int, wire_before: int) -> float:
     return p.counts_to_rad(((wire - wire_before + 0x80000) & 0xFFFFF) - 0x80000)
 
 
-def _consistent(cfg: BridgeConfig, gap: int, dq: float, v0: float, v1: float) -> bool:
-    """Whether a feedback frame ``gap`` frames after the last taken on its axis agrees with it:
+def _consistent(cfg: BridgeConfig, dq: float, v0: float, v1: float) -> bool:
+    """Whether a feedback frame one frame after the last taken on its axis agrees with it:
     velocity ``v0`` → ``v1`` (rad/s) within max_drive_acceleration, the position step ``dq``
     (rad) within what the two velocities say (docs/protocol.md, "Plausibility")."""
     acc = cfg.max_drive_acceleration
     if not acc or not abs(v0) < _V_WIRE:
         return True  # off, or the velocity before unknown (none yet: NaN; clipped on the wire)
-    dt = gap / cfg.cycle_hz
+    dt = 1.0 / cfg.cycle_hz
     dv = abs(v1 - v0)
     if dv > acc * dt + 2.0 * _V_LSB:
         return False
@@ -376,7 +376,7 @@ class BridgeCore:
             if (
                 held is None
                 or (counter - held[0]) & 0xF != 1
-                or not _consistent(cfg, 1, _step_rad(position_counts, held[1]), held[2], velocity)
+                or not _consistent(cfg, _step_rad(position_counts, held[1]), held[2], velocity)
             ):
                 # wait for the next frame to continue this one (a repeat never can)
                 repeat = counter == last_counter
@@ -393,7 +393,7 @@ class BridgeCore:
             dq = q - link.positions[a]
             # the allowed step grows with the time since the last good frame
             allowed = cfg.max_drive_speed * max(stamp - last_t, 2.0 / cfg.cycle_hz)
-            if abs(dq) > allowed or not _consistent(cfg, 1, dq, v0, velocity):
+            if abs(dq) > allowed or not _consistent(cfg, dq, v0, velocity):
                 st.rx_implausible += 1
                 self._malformed(stamp, "implausible feedback (position or velocity step)")
                 return None
