@@ -53,14 +53,10 @@ _MAX_GAP, _RESYNC = 3, 3
 #: the axis again (its counter is not compared: 16 frames may have been lost)
 _FB_STALE_CYCLES = 8
 _AXIS_FLAGS = p._AXIS_FLAGS
+_signed_step = p._signed_step  # the shortest step modulo one turn (counts)
 _V_LSB = 1.0 / 128.0  # rad/s, the wire velocity's resolution
 _V_WIRE = 15.99  # rad/s; a wire velocity this large may be clipped: no consistency check
 _Q_LSB = 2.0 * math.pi / p.COUNTS_PER_REV  # rad, the wire position's resolution
-
-
-def _step_rad(wire: int, wire_before: int) -> float:
-    """The shortest step (rad, within half a turn) between two 20-bit wire positions."""
-    return p.counts_to_rad(((wire - wire_before + 0x80000) & 0xFFFFF) - 0x80000)
 
 
 def _consistent(cfg: BridgeConfig, dq: float, v0: float, v1: float) -> bool:
@@ -376,7 +372,9 @@ class BridgeCore:
             if (
                 held is None
                 or (counter - held[0]) & 0xF != 1
-                or not _consistent(cfg, _step_rad(position_counts, held[1]), held[2], velocity)
+                or not _consistent(
+                    cfg, p.counts_to_rad(_signed_step(position_counts - held[1])), held[2], velocity
+                )
             ):
                 # wait for the next frame to continue this one (a repeat never can)
                 repeat = counter == last_counter
