@@ -47,7 +47,7 @@ from hexa_runtime.deadline import run_at_rate
 from hexa_runtime.gc_policy import quiet_gc
 from hexa_runtime.joint_state_cdr import JointStateDecoder, JointStateEncoder
 from hexa_runtime.realtime import make_current_thread_realtime
-from hexa_runtime.ros_main import run_node
+from hexa_runtime.ros_main import run_node, spin_side_executor
 
 from .config import ControllerConfig, ControllerConfigError
 from .supervisor import Commands, Controller, ControllerState
@@ -210,9 +210,6 @@ class ControllerNode(Node):
         self._enable_node.create_service(SetBool, "/hexa/controller/enable", self._srv_enable)
         self._enable_executor = EventsExecutor(context=self.context)
         self._enable_executor.add_node(self._enable_node)
-        self._enable_thread = threading.Thread(
-            target=self._spin_enable, name="controller_enable", daemon=True
-        )
         self.create_service(Trigger, "/hexa/controller/estop", self._srv_estop)
         self.create_service(Trigger, "/hexa/controller/reset", self._srv_reset)
         self._bridge = bool(self.get_parameter("manage_bridge").value)
@@ -233,16 +230,13 @@ class ControllerNode(Node):
         if not external_loop:
             self._thread = threading.Thread(target=self._loop, name="controller_loop", daemon=True)
             self._thread.start()
+        self._enable_thread = threading.Thread(
+            target=spin_side_executor,
+            args=(self._enable_executor, self._stop, self.context),
+            name="controller_enable",
+            daemon=True,
+        )
         self._enable_thread.start()
-
-    def _spin_enable(self) -> None:
-        while not self._stop.is_set() and self.context.ok():
-            try:
-                self._enable_executor.spin_once(timeout_sec=0.1)
-            except Exception:  # noqa: BLE001 - shutdown (context invalid) ends the thread
-                if not self._stop.is_set() and self.context.ok():
-                    raise
-                return
 
     # ------------------------------------------------------------------ inputs (executor thread)
     def _deserialize(self, buf: bytes) -> JointState | None:

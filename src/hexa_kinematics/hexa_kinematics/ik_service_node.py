@@ -44,6 +44,7 @@ from pathlib import Path as FsPath
 from typing import Any
 
 import numpy as np
+import rclpy
 from actionlib_msgs.msg import GoalStatus
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -52,6 +53,7 @@ from geometry_msgs.msg import Pose as PoseMsg
 from nav_msgs.msg import Path
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile
 from rclpy.serialization import deserialize_message
@@ -65,7 +67,7 @@ from hexa_msgs_py.action import FollowPath, MoveToPose
 from hexa_msgs_py.srv import SolveFK, SolveIK
 from hexa_runtime.deadline import run_at_rate
 from hexa_runtime.joint_state_cdr import JointStateDecoder, JointStateEncoder
-from hexa_runtime.ros_main import run_node
+from hexa_runtime.ros_main import run_node, spin_side_executor
 
 from .errors import KinematicsError
 from .forward import forward, forward_all
@@ -227,9 +229,16 @@ class IkServiceNode(Node):
         self.create_service(SolveIK, "/hexa/solve_ik", self._srv_ik)
         self.create_service(SolveFK, "/hexa/solve_fk", self._srv_fk)
         self.create_service(Trigger, "/hexa/ik_service/hold_measured", self._srv_hold_measured)
+        # The actions live on a node of their own, spun by a SingleThreadedExecutor on a
+        # thread of its own: an execute callback awaits its outcome, and rclpy 7.1.5's
+        # EventsExecutor (this node's, for the 500 Hz drive states) busy-loops while a task
+        # awaits a Future, taking the GIL from the control cycle (docs/performance.md).
+        self._action_node = rclpy.create_node("ik_service_actions", context=self.context)
+        self._action_executor = SingleThreadedExecutor(context=self.context)
+        self._action_executor.add_node(self._action_node)
         self._action_servers = [
             ActionServer(
-                self,
+                self._action_node,
                 action_type,
                 name,
                 execute_callback=execute,
@@ -244,7 +253,7 @@ class IkServiceNode(Node):
         # The controller's state (latched): goals end when it leaves ENABLED.
         latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.create_subscription(String, "/hexa/controller/state", self._on_controller, latched)
-        self.create_timer(0.1, self._action_feedback)
+        self._action_node.create_timer(0.1, self._action_feedback)
         self._hold_first = bool(self.get_parameter("hold_first_feedback").value)
         self.held_measured = 0  #: times the held pose was set from the measured drives
         #: the controller is heard DISABLED, FAULT or ESTOP: while idle, every measured pose is
@@ -303,6 +312,13 @@ class IkServiceNode(Node):
         if not external_loop:
             self._thread = threading.Thread(target=self._stream_loop, name="ik_stream", daemon=True)
             self._thread.start()
+        self._action_thread = threading.Thread(
+            target=spin_side_executor,
+            args=(self._action_executor, self._stop, self.context),
+            name="ik_actions",
+            daemon=True,
+        )
+        self._action_thread.start()
 
     @property
     def counts(self) -> dict[str, int]:
@@ -557,6 +573,7 @@ class IkServiceNode(Node):
             entry = self._action_goals.pop(goal_id, None)
         if entry is not None and not entry[1].done():
             entry[1].set_result(outcome)
+            self._action_executor.wake()  # it does not wake for a Future set on another thread
 
     def _action_feedback(self) -> None:
         """10 Hz: feedback of the action goal being followed."""
@@ -810,6 +827,11 @@ class IkServiceNode(Node):
         self._goal_thread.join(timeout=5.0)  # a goal being planned ends first
         if self.planner_pool is not None:
             self.planner_pool.close()
+        self._action_thread.join(timeout=2.0)
+        self._action_executor.shutdown()
+        for server in self._action_servers:
+            server.destroy()
+        self._action_node.destroy_node()
 
 
 def _event_outcome(ev: GoalEvent) -> Outcome:

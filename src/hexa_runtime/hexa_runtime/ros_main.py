@@ -24,6 +24,18 @@ from typing import Any
 REALTIME_SWITCH_INTERVAL = 0.0002  #: s
 
 
+def spin_side_executor(executor: Any, stop: Any, context: Any, timeout: float = 0.1) -> None:
+    """Spin a node's second executor on its own thread until ``stop`` (a threading.Event) is
+    set or ``context`` shuts down; an exception after either ends the thread quietly."""
+    while not stop.is_set() and context.ok():
+        try:
+            executor.spin_once(timeout_sec=timeout)
+        except Exception:  # noqa: BLE001 - shutdown (context invalid) ends the thread
+            if not stop.is_set() and context.ok():
+                raise
+            return
+
+
 def run_node(
     make_node: Callable[[], Any],
     args: list[str] | None = None,
