@@ -32,12 +32,10 @@ class Rig(Client):
         super().__init__(base.node, base.executor, base.procs, base.logs)
         node = self.node
         self.ex = self.executor
-        self.commands: list[JointState] = []
-        self.states: list[JointState] = []
+        self.commands = self.joint_state_log("/hexa/drive_commands", None)
+        self.states = self.joint_state_log("/hexa/drive_states", None)
         self.diag: dict[str, dict[str, str]] = {}
         self.pub = node.create_publisher(JointState, "/hexa/drive_setpoints", 10)
-        node.create_subscription(JointState, "/hexa/drive_commands", self.commands.append, 100)
-        node.create_subscription(JointState, "/hexa/drive_states", self.states.append, 100)
         node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, 10)
 
     def _on_diag(self, msg: DiagnosticArray) -> None:
@@ -96,7 +94,7 @@ def test_disabled_controller_commands_zero(rig: Rig) -> None:
     # loaded CI run delivered 172 in 1 s), which is the benchmarks' business, not this test's
     end = time.monotonic() + 10.0
     while len(rig.commands) <= 200 and time.monotonic() < end:
-        rig.ex.spin_once(timeout_sec=0.01)
+        rig.spin_once()
     assert len(rig.commands) > 200, len(rig.commands)
     assert all(e == 0.0 for c in rig.commands for e in c.effort)
 
@@ -145,7 +143,7 @@ def test_hold_then_follow_a_ramp(rig: Rig) -> None:
         sent += 1
         end = time.monotonic() + 0.002
         while time.monotonic() < end:
-            rig.ex.spin_once(timeout_sec=0.001)
+            rig.spin_once(0.001)
     rig.spin(0.2)
     # From 0.6 s into the ramp: on a fresh clone (cold caches) the drives were seen starting the
     # ramp ~0.14 s late, then catching up (two CI runs: 1.6 deg at 0.3 s, decreasing).
@@ -180,7 +178,7 @@ def test_hold_then_follow_a_ramp(rig: Rig) -> None:
     rig.commands.clear()
     end = time.monotonic() + 0.5
     while time.monotonic() < end:
-        rig.ex.spin_once(timeout_sec=0.01)
+        rig.spin_once()
     assert rig.commands and all(e == 0.0 for c in rig.commands for e in c.effort)
     assert rig.diag["hexa/controller"]["nonzero_while_disabled"] == "0"
 

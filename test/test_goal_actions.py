@@ -31,7 +31,6 @@ from nav_msgs.msg import Path
 from rclpy.action import ActionClient
 from rclpy.qos import DurabilityPolicy, QoSProfile
 from rosproc import Client, session
-from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from std_srvs.srv import SetBool, Trigger
 
@@ -61,17 +60,11 @@ class Suite(Client):
         n = self.node
         self.move = ActionClient(n, MoveToPose, "/hexa/move_to_pose")
         self.follow = ActionClient(n, FollowPath, "/hexa/follow_path")
-        self.setpoints: list[tuple[float, ...]] = []
-        self.states: list[tuple[float, ...]] = []
-        self.commands: list[tuple[float, ...]] = []
+        self.setpoints = self.joint_state_log("/hexa/drive_setpoints")
+        self.states = self.joint_state_log("/hexa/drive_states")
+        self.commands = self.joint_state_log("/hexa/drive_commands", "effort")
         self.status: list[GoalStatus] = []
         self.controller = ""
-        n.create_subscription(JointState, "/hexa/drive_setpoints",
-                              lambda m: self.setpoints.append(tuple(m.position)), 1000)  # fmt: skip
-        n.create_subscription(JointState, "/hexa/drive_states",
-                              lambda m: self.states.append(tuple(m.position)), 1000)  # fmt: skip
-        n.create_subscription(JointState, "/hexa/drive_commands",
-                              lambda m: self.commands.append(tuple(m.effort)), 1000)  # fmt: skip
         n.create_subscription(GoalStatus, "/hexa/goal_status", self.status.append, 1000)
         latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
         n.create_subscription(String, "/hexa/controller/state", self._on_state, latched)
@@ -289,7 +282,7 @@ def test_malformed_goals_are_all_refused(suite: Suite) -> None:
     codes = [f.result().result.code for f in results]
     assert codes == [MoveToPose.Result.REJECTED] * 500, sorted(set(codes))
     assert all(f.result().status == 6 for f in results)
-    sp = np.asarray(suite.setpoints)
+    sp = np.asarray(suite.setpoints[:])
     assert np.isfinite(sp).all(), "a setpoint was not finite"
     suite.check_alive()
 

@@ -18,8 +18,65 @@ from typing import Any
 import rclpy
 from procs import stop
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.serialization import deserialize_message
+from sensor_msgs.msg import JointState
 
 TIMEOUT_S = 30.0
+
+
+class JointStateLog:
+    """Every JointState on a topic, read as a list (``len``, index, slice, ``clear``): of one
+    field's tuples (``field``, e.g. "position"), or of the messages (``field=None``).
+
+    A 500 Hz topic costs a Python client most of a core if the executor runs a callback for
+    each sample (three such topics starve a 2-core machine, and the client falls seconds
+    behind). So the subscription lives on a node no executor spins: its samples wait in the
+    DDS reader (KEEP_LAST ``depth``) and are taken as CDR bytes in one go, with no wait set,
+    whenever the client waits or the test reads the log; a sample is decoded when it is read.
+    """
+
+    def __init__(
+        self, node: Any, topic: str, field: str | None = "position", depth: int = 2000
+    ) -> None:
+        self._field = field
+        self._sub = node.create_subscription(JointState, topic, lambda _: None, depth, raw=True)
+        self._raw: list[bytes] = []
+        self._cache: dict[int, tuple[float, ...]] = {}
+
+    def drain(self) -> None:
+        """Take every sample waiting in the reader."""
+        sub = self._sub
+        with sub.handle:
+            while (taken := sub.handle.take_message(JointState, True)) is not None:
+                self._raw.append(taken[0])
+
+    def _decode(self, i: int) -> Any:
+        v = self._cache.get(i)
+        if v is None:
+            msg = deserialize_message(self._raw[i], JointState)
+            v = self._cache[i] = msg if self._field is None else tuple(getattr(msg, self._field))
+        return v
+
+    def __len__(self) -> int:
+        self.drain()
+        return len(self._raw)
+
+    def __bool__(self) -> bool:
+        return len(self) > 0
+
+    def __getitem__(self, k: int | slice) -> Any:
+        n = len(self)
+        if isinstance(k, slice):
+            return [self._decode(i) for i in range(*k.indices(n))]
+        return self._decode(range(n)[k])
+
+    def __iter__(self) -> Iterator[Any]:
+        return iter(self[:])
+
+    def clear(self) -> None:
+        self.drain()
+        self._raw.clear()
+        self._cache.clear()
 
 
 class Client:
@@ -29,6 +86,27 @@ class Client:
         self, node: Any, executor: Any, procs: dict[str, subprocess.Popen], logs: dict[str, Path]
     ) -> None:
         self.node, self.executor, self.procs, self.logs = node, executor, procs, logs
+        self._side: Any = None
+        self._joint_logs: list[JointStateLog] = []
+        self._drained = 0.0
+
+    def joint_state_log(self, topic: str, field: str | None = "position") -> JointStateLog:
+        """A :class:`JointStateLog` of ``topic``, drained while this client waits or spins."""
+        if self._side is None:  # a node of the same context that no executor spins
+            name = f"{self.node.get_name()}_logs"
+            self._side = rclpy.create_node(name, context=self.node.context)
+        log = JointStateLog(self._side, topic, field)
+        self._joint_logs.append(log)
+        return log
+
+    def spin_once(self, timeout: float = 0.01) -> None:
+        """One step of the executor; every 50 ms the joint-state logs are drained too."""
+        self.executor.spin_once(timeout_sec=timeout)
+        now = time.monotonic()
+        if now - self._drained > 0.05:  # well inside a reader's 2000 samples at 500 Hz
+            self._drained = now
+            for log in self._joint_logs:
+                log.drain()
 
     def check_alive(self) -> None:
         for name, p in self.procs.items():
@@ -47,12 +125,12 @@ class Client:
             if time.monotonic() >= end:
                 extra = f"; {detail()}" if detail is not None else ""
                 raise AssertionError(f"timed out waiting for {what}{extra}")
-            self.executor.spin_once(timeout_sec=0.01)
+            self.spin_once()
 
     def spin(self, seconds: float) -> None:
         end = time.monotonic() + seconds
         while time.monotonic() < end:
-            self.executor.spin_once(timeout_sec=0.01)
+            self.spin_once()
 
     def call(self, srv_type: Any, name: str, request: Any) -> Any:
         client = self.node.create_client(srv_type, name)
