@@ -24,21 +24,9 @@ Control law (one drive; units rad, rad/s, rad/s², N·m; ``e = q_sp - q``)::
 * Output saturation ``±effort_limit`` (default 9 N·m: the simulated drive saturates at 10, the
   target rejects commands beyond 12) and slew limit ``slew_limit`` (N·m/s).
 
-Tuning of the defaults (target_sim's default drive; ``docs/control.md`` has the details): the
-plant is ``J s² + b s`` with J = 0.0448 kg·m², b = 0.05 N·m·s/rad, the current-loop lag of
-0.3 ms, and, in the CAN loop at 500 Hz, one cycle of transport delay plus the zero-order hold
-(a command computed from the feedback of cycle k acts during cycle k+1: 3 ms of dead time in
-all) and the target's 1 ms velocity filter. Pole placement of the delay-free PID loop at a triple
-real pole ``(s + ω)³`` gives ``kp = 3Jω²``, ``ki = Jω³``, ``kd = 3Jω - b``; ki is then cut to
-0.1·Jω³ (the PI zero at ``-ki/kp`` otherwise overshoots a step by 5-8 %, and friction needs
-little integral action). ω = 35 rad/s is the highest that keeps a phase margin above 40° and a
-gain margin above 9 dB with the lags above in the loop (frequency response of the continuous
-model with the 3 ms delay): kp = 165 N·m/rad, ki = 190 N·m/(rad·s), kd = 4.65 N·m·s/rad,
-derivative filter 0.5 ms (crossover 113 rad/s, PM 43°, GM 9.5 dB). Feedforward: kv = kd + b =
-4.70, ka = J = 0.0448, Coulomb 0.05 N·m (a little under the plant's 0.06, so it never
-over-compensates). Checked in the lockstep simulation (``test/test_closed_loop.py``): a 5° step
-settles to 2 % in 74 ms with 1.9 % overshoot (12 ms at the 9 N·m limit), and the
-circle trajectory is followed with 0.07 mrad RMS (0.54 mrad without the feedforward).
+Default gains: pole placement of the delay-free loop at a triple real pole ω = 35 rad/s on
+target_sim's drive (J = 0.0448 kg·m², b = 0.05 N·m·s/rad), ki cut to a tenth, kv = kd + b,
+ka = J. Derivation, margins with the 3 ms loop delay and the lockstep checks: docs/control.md.
 """
 
 from __future__ import annotations

@@ -14,9 +14,7 @@ not permitted (no CAP_SYS_NICE and RLIMIT_RTPRIO 0, or not Linux) it falls back 
 normal scheduler with a timer slack of 1 ns, and says so in the returned note (the node puts it
 on /diagnostics). ``HEXA_CONTROLLER_REALTIME=0`` in the environment turns every such request off.
 
-Measured and not adopted (docs/performance.md): SCHED_FIFO for the executor thread too, and both
-threads pinned to one CPU — no gain over the cycle thread alone within the noise, and with
-several controllers on one machine (tests in parallel) they all piled onto the same CPU.
+Only the deadline threads ask for it; what else was tried is in docs/performance.md.
 """
 
 from __future__ import annotations
