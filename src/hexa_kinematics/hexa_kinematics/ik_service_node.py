@@ -43,43 +43,43 @@ from dataclasses import fields
 from pathlib import Path as FsPath
 from typing import Any
 
-import numpy as np
-import rclpy
 from actionlib_msgs.msg import GoalStatus
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import Point, PoseStamped
-from geometry_msgs.msg import Pose as PoseMsg
+from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.action import ActionServer, CancelResponse, GoalResponse
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile
 from rclpy.serialization import deserialize_message
-from rclpy.task import Future
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
-from visualization_msgs.msg import Marker, MarkerArray
+from visualization_msgs.msg import MarkerArray
 
-from hexa_msgs_py.action import FollowPath, MoveToPose
 from hexa_msgs_py.srv import SolveFK, SolveIK
 from hexa_runtime.deadline import run_at_rate
 from hexa_runtime.joint_state_cdr import JointStateDecoder, JointStateEncoder
-from hexa_runtime.ros_main import run_node, spin_side_executor
+from hexa_runtime.ros_main import run_node
 
 from .errors import KinematicsError
 from .forward import forward, forward_all
 from .geometry import JOINT_NAMES, Geometry, default_geometry_path
 from .goal_outcome import ArrivalConfig, GoalOutcomes, Outcome, OutcomeCode
-from .goal_stream import FRAME, GoalEvent, GoalStatusCode, GoalStream, Setpoint, Waypoint
+from .goal_stream import GoalEvent, GoalStatusCode, GoalStream, Setpoint
+from .ik_actions import GoalActions
 from .inverse import inverse
 from .jacobian import condition_number
 from .motion import MotionLimits
 from .path_cdr import PathCdrError, decode_waypoints, path_header, path_pose_count
 from .planner_pool import PlannerPool
 from .pose import Pose
+from .ros_messages import markers, pose_from_msg, pose_stamped_cdr, pose_to_msg
+
+__all__ = [
+    "PARAMETERS", "ConfigError", "IkServiceNode", "main",
+    "markers", "pose_from_msg", "pose_stamped_cdr", "pose_to_msg",  # (moved to ros_messages)
+]  # fmt: skip
 
 PARAMETERS: dict[str, tuple[Any, str]] = {
     "geometry_file": ("", "geometry YAML (empty: the package's config/geometry.yaml)"),
@@ -142,36 +142,7 @@ class ConfigError(KinematicsError):
     """A parameter of the node is invalid (the message names it and the rule)."""
 
 
-def pose_from_msg(msg: PoseMsg) -> Pose:
-    """Validated :class:`Pose` from a geometry_msgs/Pose (ValueError with the reason if bad)."""
-    p, o = msg.position, msg.orientation
-    return Pose((p.x, p.y, p.z), (o.x, o.y, o.z, o.w))
-
-
-def pose_to_msg(pose: Pose) -> PoseMsg:
-    m = PoseMsg()
-    m.position.x, m.position.y, m.position.z = (float(v) for v in pose.position)
-    q = pose.quaternion
-    m.orientation.x, m.orientation.y, m.orientation.z, m.orientation.w = (float(v) for v in q)
-    return m
-
-
-_FRAME_CDR = FRAME.encode() + b"\x00"
-#: PoseStamped in plain little-endian CDR, frame_id FRAME: encapsulation, stamp (sec, nanosec),
-#: frame_id (length, bytes), padding to 8, position xyz, orientation xyzw
-_POSE_STAMPED = struct.Struct(f"<4siII{len(_FRAME_CDR)}s{-(12 + len(_FRAME_CDR)) % 8}x7d")
-_STAMP = struct.Struct("<iI")
-
-
-def pose_stamped_cdr(sec: int, nanosec: int, pose: Pose) -> bytes:
-    """CDR bytes of a geometry_msgs/PoseStamped in ``hexa_base`` (what publishing the message
-    built by :func:`pose_to_msg` sends, without rclpy's message conversion)."""
-    p, q = pose.position, pose.quaternion
-    return _POSE_STAMPED.pack(
-        b"\x00\x01\x00\x00", sec, nanosec, len(_FRAME_CDR), _FRAME_CDR,
-        float(p[0]), float(p[1]), float(p[2]),
-        float(q[0]), float(q[1]), float(q[2]), float(q[3]),
-    )  # fmt: skip
+_STAMP = struct.Struct("<iI")  #: a message's header stamp (sec, nanosec) after the CDR header
 
 
 class IkServiceNode(Node):
@@ -206,10 +177,6 @@ class IkServiceNode(Node):
                 )
             except ValueError as exc:
                 raise ConfigError(f"parameter goal_{exc}") from None
-        #: action goals being executed: stream goal id -> (goal handle, future of its Outcome)
-        self._action_goals: dict[str, tuple[Any, Future, Any]] = {}
-        self._action_ids: dict[bytes, str] = {}  #: action goal uuid -> stream goal id
-        self._action_lock = threading.Lock()
         self.fk_pose: Pose | None = None
         self.fk_angles: list[float] | None = None
         self.fk_failures = 0
@@ -229,31 +196,9 @@ class IkServiceNode(Node):
         self.create_service(SolveIK, "/hexa/solve_ik", self._srv_ik)
         self.create_service(SolveFK, "/hexa/solve_fk", self._srv_fk)
         self.create_service(Trigger, "/hexa/ik_service/hold_measured", self._srv_hold_measured)
-        # The actions live on a node of their own, spun by a SingleThreadedExecutor on a
-        # thread of its own: an execute callback awaits its outcome, and rclpy 7.1.5's
-        # EventsExecutor (this node's, for the 500 Hz drive states) busy-loops while a task
-        # awaits a Future, taking the GIL from the control cycle (docs/performance.md).
-        self._action_node = rclpy.create_node("ik_service_actions", context=self.context)
-        self._action_executor = SingleThreadedExecutor(context=self.context)
-        self._action_executor.add_node(self._action_node)
-        self._action_servers = [
-            ActionServer(
-                self._action_node,
-                action_type,
-                name,
-                execute_callback=execute,
-                goal_callback=lambda _request: GoalResponse.ACCEPT,
-                cancel_callback=self._on_cancel,
-            )  # fmt: skip
-            for action_type, name, execute in (
-                (MoveToPose, "/hexa/move_to_pose", self._execute_move),
-                (FollowPath, "/hexa/follow_path", self._execute_path),
-            )
-        ]
         # The controller's state (latched): goals end when it leaves ENABLED.
         latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.create_subscription(String, "/hexa/controller/state", self._on_controller, latched)
-        self._action_node.create_timer(0.1, self._action_feedback)
         self._hold_first = bool(self.get_parameter("hold_first_feedback").value)
         self.held_measured = 0  #: times the held pose was set from the measured drives
         #: the controller is heard DISABLED, FAULT or ESTOP: while idle, every measured pose is
@@ -305,6 +250,8 @@ class IkServiceNode(Node):
             )
         self._goals: queue.Queue[Callable[[float], list[Any]]] = queue.Queue(self.goal_queue_size)
         self.goals_busy = 0  #: goals refused because the queue was full
+        # MoveToPose and FollowPath, on a node and executor thread of their own (ik_actions)
+        self.actions = GoalActions(self)
         self._goal_thread = threading.Thread(target=self._plan_goals, name="ik_goals", daemon=True)
         self._goal_thread.start()
         self._last_step: float | None = None
@@ -312,13 +259,6 @@ class IkServiceNode(Node):
         if not external_loop:
             self._thread = threading.Thread(target=self._stream_loop, name="ik_stream", daemon=True)
             self._thread.start()
-        self._action_thread = threading.Thread(
-            target=spin_side_executor,
-            args=(self._action_executor, self._stop, self.context),
-            name="ik_actions",
-            daemon=True,
-        )
-        self._action_thread.start()
 
     @property
     def counts(self) -> dict[str, int]:
@@ -392,7 +332,7 @@ class IkServiceNode(Node):
             if outcomes is not None:
                 self._finish(outcomes.stream_event(ev, time.monotonic()))
             elif ev.status != GoalStatusCode.ACTIVE:
-                self._complete_action(ev.goal_id, _event_outcome(ev))
+                self.actions.complete(ev.goal_id, _event_outcome(ev))
 
     def _finish(self, outcomes: list[Outcome]) -> None:
         """Goals that ended: their status, their action's result; a goal that nothing follows
@@ -403,7 +343,7 @@ class IkServiceNode(Node):
                 self.stream.halt(o.goal_id)
                 if o.code == OutcomeCode.CONTROLLER:
                     self._hold_measured()  # the setpoint stays on the drives
-            self._complete_action(o.goal_id, o)
+            self.actions.complete(o.goal_id, o)
 
     def _publish_status(self, goal_id: str, stamp: Any, status: int, text: str) -> None:
         m = GoalStatus()
@@ -417,7 +357,7 @@ class IkServiceNode(Node):
             self.get_logger().warning(f"goal {goal_id} {word}: {text}", throttle_duration_sec=0.5)
         self.pub_status.publish(m)
 
-    def _submit(
+    def submit(
         self,
         kind: str,
         stamp: Any,
@@ -448,110 +388,13 @@ class IkServiceNode(Node):
                 taken(events)
             self._publish_events(events)
 
-    # ------------------------------------------------------------------ actions
-    async def _execute_move(self, handle: Any) -> Any:
-        g = handle.request
-        p, o = g.target.pose.position, g.target.pose.orientation
-        position, orientation = (p.x, p.y, p.z), (o.x, o.y, o.z, o.w)
-        frame_id, stamp = g.target.header.frame_id, g.target.header.stamp
-        scale = g.velocity_scaling if g.velocity_scaling != 0.0 else 1.0
-
-        def plan(now: float) -> list[Any]:
-            return self.stream.pose_goal(
-                now, position, orientation, frame_id=frame_id, stamp=stamp,
-                velocity_scaling=scale, min_duration=g.duration, kind="move",
-            )  # fmt: skip
-
-        return await self._run_action(handle, MoveToPose, "move", stamp, plan)
-
-    async def _execute_path(self, handle: Any) -> Any:
-        g = handle.request
-        path = g.path
-        kind = "trajectory" if g.timed else "path"
-        hs = path.header.stamp
-        n = len(path.poses)
-        if n > self.max_path_poses:
-            reason = (
-                f"the {kind} has {n} poses; at most {self.max_path_poses} are allowed "
-                "(parameter max_path_poses)"
-            )
-
-            def plan(now: float) -> list[Any]:
-                return self.stream.reject(kind, hs, reason)
-        else:
-            waypoints = [
-                Waypoint(
-                    (ps.pose.position.x, ps.pose.position.y, ps.pose.position.z),
-                    (
-                        ps.pose.orientation.x,
-                        ps.pose.orientation.y,
-                        ps.pose.orientation.z,
-                        ps.pose.orientation.w,
-                    ),
-                    ps.header.stamp.sec + ps.header.stamp.nanosec * 1e-9,
-                    ps.header.frame_id,
-                )  # fmt: skip
-                for ps in path.poses
-            ]
-            follow = self.stream.trajectory_goal if g.timed else self.stream.path_goal
-
-            def plan(now: float) -> list[Any]:
-                return follow(
-                    now, waypoints, frame_id=path.header.frame_id,
-                    path_stamp=hs.sec + hs.nanosec * 1e-9, stamp=hs,
-                )  # fmt: skip
-
-        return await self._run_action(handle, FollowPath, kind, hs, plan)
-
-    async def _run_action(
-        self, handle: Any, action: Any, kind: str, stamp: Any, plan: Callable[[float], list[Any]]
-    ) -> Any:
-        """Plan on the goal thread, then wait (without blocking the executor) for the goal's
-        outcome; the result says how it ended and what was measured."""
-        done: Future = Future()
-
-        def job(now: float) -> list[Any]:
-            if handle.is_cancel_requested:
-                return self.stream.reject(kind, stamp, "canceled before it started")
-            return plan(now)
-
-        def taken(events: list[Any]) -> None:
-            if events:  # the goal's own event is the last (a PREEMPTED one may come first)
-                with self._action_lock:
-                    self._action_goals[events[-1].goal_id] = (handle, done, action)
-                    self._action_ids[bytes(handle.goal_id.uuid)] = events[-1].goal_id
-
-        self._submit(kind, stamp, job, taken)
-        outcome: Outcome = await done
-        with self._action_lock:
-            self._action_ids.pop(bytes(handle.goal_id.uuid), None)
-        code = outcome.code
-        if handle.is_cancel_requested and code == OutcomeCode.REJECTED:
-            code = OutcomeCode.CANCELED  # canceled before it started
-        result = action.Result(
-            code=int(code), message=outcome.text,
-            position_error=float(outcome.position_error), angle_error=float(outcome.angle_error),
-        )  # fmt: skip
-        if outcome.pose is not None:
-            result.final_pose = pose_to_msg(outcome.pose)
-        if code == OutcomeCode.REACHED:
-            handle.succeed()
-        elif code == OutcomeCode.CANCELED and handle.is_cancel_requested:
-            handle.canceled()
-        else:
-            handle.abort()
-        return result
-
-    def _on_cancel(self, handle: Any) -> CancelResponse:
-        """Cancel: the goal stops smoothly where it is (planned on the goal thread)."""
-        with self._action_lock:
-            goal_id = self._action_ids.get(bytes(handle.goal_id.uuid), "")
-        if goal_id:  # (not yet planned: its job sees the request and does not start it)
-            try:
-                self._goals.put_nowait(functools.partial(self._cancel, goal_id))
-            except queue.Full:
-                self._publish_events(self._cancel(goal_id, time.monotonic()))
-        return CancelResponse.ACCEPT
+    def cancel_goal(self, goal_id: str) -> None:
+        """Stop the goal smoothly where it is (planned on the goal thread; at once when that
+        queue is full)."""
+        try:
+            self._goals.put_nowait(functools.partial(self._cancel, goal_id))
+        except queue.Full:
+            self._publish_events(self._cancel(goal_id, time.monotonic()))
 
     def _cancel(self, goal_id: str, now: float) -> list[Any]:
         if self.outcomes is not None:
@@ -563,41 +406,10 @@ class IkServiceNode(Node):
         if self.outcomes is not None:
             self._finish(self.outcomes.end(goal_id, OutcomeCode.CANCELED, text))
         else:
-            self._complete_action(
+            self.actions.complete(
                 goal_id, Outcome(goal_id, None, OutcomeCode.CANCELED, text, None, -1.0, -1.0)
             )
         return []
-
-    def _complete_action(self, goal_id: str, outcome: Outcome) -> None:
-        with self._action_lock:
-            entry = self._action_goals.pop(goal_id, None)
-        if entry is not None and not entry[1].done():
-            entry[1].set_result(outcome)
-            self._action_executor.wake()  # it does not wake for a Future set on another thread
-
-    def _action_feedback(self) -> None:
-        """10 Hz: feedback of the action goal being followed."""
-        goal_id = self.outcomes.goal_id if self.outcomes is not None else self.stream.active_goal
-        with self._action_lock:
-            entry = self._action_goals.get(goal_id) if goal_id else None
-        if entry is None:
-            return
-        handle, _done, action = entry
-        if self.stream.active_goal == goal_id:
-            progress, left = self.stream.time_left(time.monotonic())
-        else:
-            progress, left = 1.0, 0.0  # settling
-        fb = action.Feedback(progress=progress, time_left=left)
-        with self.lock:
-            measured, q, sp = self.fk_pose, self.fk_angles, self.stream.angles
-        if measured is not None:
-            fb.measured_pose = pose_to_msg(measured)
-        dp, da = self.outcomes.errors() if self.outcomes is not None else (-1.0, -1.0)
-        fb.position_error, fb.angle_error = float(dp), float(da)
-        fb.max_following_error = (
-            max(abs(a - b) for a, b in zip(sp, q, strict=True)) if q is not None else -1.0
-        )
-        handle.publish_feedback(fb)
 
     def _on_controller(self, msg: String) -> None:
         """/hexa/controller/state: goals end when it leaves ENABLED; while it is DISABLED (or
@@ -627,7 +439,7 @@ class IkServiceNode(Node):
         p, o = msg.pose.position, msg.pose.orientation
         position, orientation = (p.x, p.y, p.z), (o.x, o.y, o.z, o.w)
         frame_id, stamp = msg.header.frame_id, msg.header.stamp
-        self._submit(
+        self.submit(
             "pose", stamp,
             lambda now: self.stream.pose_goal(
                 now, position, orientation, frame_id=frame_id, stamp=stamp
@@ -666,7 +478,7 @@ class IkServiceNode(Node):
                 path_stamp=sec + nanosec * 1e-9, stamp=stamp,
             )  # fmt: skip
 
-        self._submit(kind, stamp, job)
+        self.submit(kind, stamp, job)
 
     # ------------------------------------------------------------------ services
     def _srv_ik(self, req: SolveIK.Request, res: SolveIK.Response) -> SolveIK.Response:
@@ -827,11 +639,7 @@ class IkServiceNode(Node):
         self._goal_thread.join(timeout=5.0)  # a goal being planned ends first
         if self.planner_pool is not None:
             self.planner_pool.close()
-        self._action_thread.join(timeout=2.0)
-        self._action_executor.shutdown()
-        for server in self._action_servers:
-            server.destroy()
-        self._action_node.destroy_node()
+        self.actions.close()
 
 
 def _event_outcome(ev: GoalEvent) -> Outcome:
@@ -844,46 +652,6 @@ def _event_outcome(ev: GoalEvent) -> Outcome:
     else:
         code, text = OutcomeCode.REJECTED, ev.text
     return Outcome(ev.goal_id, ev.stamp, code, text, None, -1.0, -1.0)
-
-
-def markers(g: Geometry, pose: Pose, angles: list[float], stamp: Any) -> MarkerArray:
-    """Ring, carriages, rods and platform in ``hexa_base`` (RViz / Foxglove, no configuration)."""
-    R = g.ring_radius
-    m = np.array(pose.rotation_matrix())
-    p = np.array(pose.position)
-    verts = [p + m @ np.array([cx, cy, 0.0]) for cx, cy in g.vertices_local]
-    carts = [np.array([R * math.cos(a), R * math.sin(a), 0.0]) for a in angles]
-
-    def marker(
-        mid: int, kind: int, rgba: tuple[float, float, float, float], scale: float
-    ) -> Marker:
-        mk = Marker()
-        mk.header.frame_id = FRAME
-        mk.header.stamp = stamp
-        mk.ns = "hexa"
-        mk.id = mid
-        mk.type = kind
-        mk.action = Marker.ADD
-        mk.pose.orientation.w = 1.0
-        mk.scale.x = mk.scale.y = mk.scale.z = scale
-        mk.color.r, mk.color.g, mk.color.b, mk.color.a = rgba
-        return mk
-
-    def pt(v: np.ndarray) -> Point:
-        return Point(x=float(v[0]), y=float(v[1]), z=float(v[2]))
-
-    ring = marker(0, Marker.LINE_STRIP, (0.6, 0.6, 0.6, 1.0), 0.004)
-    ring.points = [
-        pt(np.array([R * math.cos(t), R * math.sin(t), 0.0]))
-        for t in np.linspace(0, 2 * math.pi, 121)
-    ]
-    cart = marker(1, Marker.CUBE_LIST, (0.9, 0.5, 0.1, 1.0), 0.02)
-    cart.points = [pt(c) for c in carts]
-    rods = marker(2, Marker.LINE_LIST, (0.2, 0.4, 0.9, 1.0), 0.004)
-    rods.points = [pt(x) for i in range(6) for x in (carts[i], verts[i // 2])]
-    plat = marker(3, Marker.TRIANGLE_LIST, (0.1, 0.7, 0.3, 0.8), 1.0)
-    plat.points = [pt(v) for v in verts]
-    return MarkerArray(markers=[ring, cart, rods, plat])
 
 
 def main(args: list[str] | None = None) -> int:
