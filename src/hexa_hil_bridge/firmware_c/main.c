@@ -9,6 +9,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/prctl.h>
+#include <unistd.h>
 
 #include "hexa_config.h"
 #include "hexa_firmware.h"
@@ -44,6 +45,10 @@ typedef struct {
 
 static app_t app;
 static volatile sig_atomic_t stop_requested = 0;
+/* --exit-with-parent: the process that started this one; once it is gone (getppid() changes:
+ * the orphan was adopted), the target stops as on SIGTERM. A simulated target must not outlive
+ * the test or runner that started it (one killed with SIGKILL leaves it running at FIFO). */
+static pid_t exit_with_parent = 0;
 
 static void on_signal(int signum)
 {
@@ -197,6 +202,10 @@ static void run(double duration)
         if (stop_requested || now >= end) {
             break;
         }
+        if (exit_with_parent != 0 && (k & 255) == 0 && getppid() != exit_with_parent) {
+            fprintf(stderr, "hexa_target: the process that started it is gone: stopping\n");
+            break;
+        }
         late = now - deadline;
         behind = (long long)(late / app.period);
         if (behind > app.catch_up_limit) { /* too far behind: skip, simulated time lags */
@@ -284,7 +293,7 @@ static void usage(FILE *to)
             "usage: hexa_target [--interface socketcan|hexa_ipc] [--channel NAME]\n"
             "                   [--config FILE] [--set KEY=VALUE]... [--rate HZ] [--duration S]\n"
             "                   [--catch-up-cycles N] [--realtime-priority N] [--print-config]\n"
-            "                   [--stats-file JSON]\n"
+            "                   [--stats-file JSON] [--exit-with-parent]\n"
             "                   [--rx-drop F] [--tx-drop F] [--tx-delay N] [--tx-bit-flip F]\n"
             "                   [--silent] [--stuck-axis A] [--encoder-noise AXIS:COUNTS]\n"
             "                   [--reboot-at S] [--seed N]\n"
@@ -430,7 +439,8 @@ int main(int argc, char **argv)
         const char *a = argv[i];
         const char *val = i + 1 < argc ? argv[i + 1] : NULL;
         int flag_only = strcmp(a, "--silent") == 0 || strcmp(a, "--print-config") == 0
-                        || strcmp(a, "--help") == 0 || strcmp(a, "-h") == 0;
+                        || strcmp(a, "--exit-with-parent") == 0 || strcmp(a, "--help") == 0
+                        || strcmp(a, "-h") == 0;
 
         if (!flag_only && val == NULL) {
             (void)snprintf(err, sizeof err, "%s needs a value", a);
@@ -441,6 +451,9 @@ int main(int argc, char **argv)
             return 0;
         } else if (strcmp(a, "--silent") == 0) {
             rc = set_key(&cfg, "faults.silent", "true");
+        } else if (strcmp(a, "--exit-with-parent") == 0) {
+            exit_with_parent = getppid();
+            rc = 0;
         } else if (strcmp(a, "--print-config") == 0) {
             print_only = 1;
             rc = 0;

@@ -52,8 +52,10 @@ class TargetProcess:
         start_timeout: float = 10.0,
     ) -> None:
         self.interface, self.channel = interface, channel
+        # --exit-with-parent: it stops when its owner is gone (a SIGKILLed test or runner)
         cmd = [sys.executable, "-m", "hexa_hil_bridge.target_sim", "--interface", interface,
-               "--channel", channel, "--realtime-priority", str(priority)]  # fmt: skip
+               "--channel", channel, "--realtime-priority", str(priority),
+               "--exit-with-parent"]  # fmt: skip
         self._dir: tempfile.TemporaryDirectory[str] | None = None
         firmware = {
             name: float(value)

@@ -400,6 +400,10 @@ def _parser() -> argparse.ArgumentParser:
         help="at the end, write how the loop kept its cycle (lateness, missed, frames) as JSON",
     )  # fmt: skip
     ap.add_argument(
+        "--exit-with-parent", action="store_true",
+        help="stop (as on SIGTERM) once the process that started this one is gone",
+    )  # fmt: skip
+    ap.add_argument(
         "--catch-up-cycles",
         type=int,
         default=CATCH_UP_CYCLES,
@@ -463,6 +467,8 @@ def c_command(args: argparse.Namespace, config: TargetConfig) -> list[str]:
     cmd += ["--realtime-priority", str(args.realtime_priority)]
     if args.stats_file is not None:
         cmd += ["--stats-file", str(args.stats_file)]
+    if args.exit_with_parent:
+        cmd.append("--exit-with-parent")
     return cmd
 
 
@@ -539,9 +545,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         sim.start(priority=args.realtime_priority)
         end = time.monotonic() + args.duration if args.duration > 0 else math.inf
+        parent = os.getppid() if args.exit_with_parent else None
         while sim.running and not done.is_set():
             remaining = end - time.monotonic()
-            if remaining <= 0.0:
+            if remaining <= 0.0 or (parent is not None and os.getppid() != parent):
                 break
             done.wait(min(0.2, remaining))
     finally:
