@@ -135,6 +135,10 @@ def _ordered(msg: JointState, field: str) -> list[float] | None:
     return [float(by[n]) for n in JOINT_NAMES]
 
 
+#: s the enable waits for the bridge's enable service before it takes it that there is none
+BRIDGE_DISCOVERY_TIMEOUT = 2.0
+
+
 class ControllerNode(Node):
     """The controller node. ``external_loop=True`` (the all-in-one runner's host cycle,
     :class:`~hexa_bringup.host_cycle.HostCycle`): no cycle thread and no drive-state
@@ -396,13 +400,17 @@ class ControllerNode(Node):
             res.success, res.message = False, message
             return res
         notes = []
-        bridge = self._bridge and self._cli_enable.service_is_ready()
+        # Waited for, not just looked up: on a loaded machine DDS discovery can take seconds,
+        # and a bridge not yet discovered would be taken for none (ENABLED, the target not).
+        bridge = self._bridge and self._cli_enable.wait_for_service(
+            timeout_sec=BRIDGE_DISCOVERY_TIMEOUT
+        )
         if bridge:
             self._call_and_wait(self._cli_reset, Trigger.Request(), 1.0)
         elif self._bridge:
             notes.append(
-                "no hil_bridge is running (/hexa/hil_bridge/enable is not available): the "
-                "drives' own enable is yours"
+                f"no hil_bridge is running (/hexa/hil_bridge/enable not found within "
+                f"{BRIDGE_DISCOVERY_TIMEOUT:g} s): the drives' own enable is yours"
             )
         state, reason = self._wait_enabled(self.config.enable_timeout + 1.0)
         if state != ControllerState.ENABLED:
