@@ -41,7 +41,7 @@ class JointStateLog:
         self._field = field
         self._sub = node.create_subscription(JointState, topic, lambda _: None, depth, raw=True)
         self._raw: list[bytes] = []
-        self._cache: dict[int, tuple[float, ...]] = {}
+        self._cache: dict[int, Any] = {}
 
     def drain(self) -> None:
         """Take every sample waiting in the reader."""

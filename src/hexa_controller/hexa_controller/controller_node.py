@@ -47,7 +47,7 @@ from hexa_runtime.deadline import run_at_rate
 from hexa_runtime.gc_policy import quiet_gc
 from hexa_runtime.joint_state_cdr import JointStateDecoder, JointStateEncoder
 from hexa_runtime.realtime import make_current_thread_realtime
-from hexa_runtime.ros_main import run_node, spin_side_executor
+from hexa_runtime.ros_main import run_node, start_side_executor
 
 from .config import ControllerConfig, ControllerConfigError
 from .supervisor import Commands, Controller, ControllerState
@@ -234,13 +234,9 @@ class ControllerNode(Node):
         if not external_loop:
             self._thread = threading.Thread(target=self._loop, name="controller_loop", daemon=True)
             self._thread.start()
-        self._enable_thread = threading.Thread(
-            target=spin_side_executor,
-            args=(self._enable_executor, self._stop, self.context),
-            name="controller_enable",
-            daemon=True,
+        self._enable_thread = start_side_executor(
+            self._enable_executor, self._stop, self.context, "controller_enable"
         )
-        self._enable_thread.start()
 
     # ------------------------------------------------------------------ inputs (executor thread)
     def _deserialize(self, buf: bytes) -> JointState | None:

@@ -21,7 +21,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.task import Future
 
 from hexa_msgs_py.action import FollowPath, MoveToPose
-from hexa_runtime.ros_main import spin_side_executor
+from hexa_runtime.ros_main import start_side_executor
 
 from .goal_outcome import GoalOutcomes, Outcome, OutcomeCode
 from .goal_stream import GoalStream, Waypoint
@@ -85,13 +85,7 @@ class GoalActions:
         ]
         self.node.create_timer(0.1, self._feedback)
         self._stop = threading.Event()
-        self._thread = threading.Thread(
-            target=spin_side_executor,
-            args=(self.executor, self._stop, host.context),
-            name="ik_actions",
-            daemon=True,
-        )
-        self._thread.start()
+        self._thread = start_side_executor(self.executor, self._stop, host.context, "ik_actions")
 
     def complete(self, goal_id: str, outcome: Outcome) -> None:
         """The stream goal ``goal_id`` ended: its action (if it is one) returns ``outcome``."""

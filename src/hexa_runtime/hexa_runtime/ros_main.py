@@ -18,22 +18,30 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 from collections.abc import Callable
 from typing import Any
 
 REALTIME_SWITCH_INTERVAL = 0.0002  #: s
 
 
-def spin_side_executor(executor: Any, stop: Any, context: Any, timeout: float = 0.1) -> None:
-    """Spin a node's second executor on its own thread until ``stop`` (a threading.Event) is
-    set or ``context`` shuts down; an exception after either ends the thread quietly."""
-    while not stop.is_set() and context.ok():
-        try:
-            executor.spin_once(timeout_sec=timeout)
-        except Exception:  # noqa: BLE001 - shutdown (context invalid) ends the thread
-            if not stop.is_set() and context.ok():
-                raise
-            return
+def start_side_executor(executor: Any, stop: Any, context: Any, name: str) -> threading.Thread:
+    """A started daemon thread ``name`` that spins a node's second executor until ``stop`` (a
+    threading.Event) is set or ``context`` shuts down; an exception after either ends it
+    quietly."""
+
+    def spin() -> None:
+        while not stop.is_set() and context.ok():
+            try:
+                executor.spin_once(timeout_sec=0.1)
+            except Exception:  # noqa: BLE001 - shutdown (context invalid) ends the thread
+                if not stop.is_set() and context.ok():
+                    raise
+                return
+
+    thread = threading.Thread(target=spin, name=name, daemon=True)
+    thread.start()
+    return thread
 
 
 def run_node(
