@@ -31,14 +31,13 @@ class BridgeClient(Client):
         node = self.node
         self.states: list[JointState] = []
         self.diag: dict[str, str] = {}
-        self.rx: list[CanFrame] = []
-        self.tx: list[CanFrame] = []
+        # ~3,000 frames/s: read from an unspun reader, not with a callback each (rosproc)
+        self.rx = self.joint_state_log("/hexa/can/rx", None, CanFrame)
+        self.tx = self.joint_state_log("/hexa/can/tx", None, CanFrame)
         self.hold: list[float] | None = None
         self.pub = node.create_publisher(JointState, "/hexa/drive_commands", 10)
         node.create_subscription(JointState, "/hexa/drive_states", self._on_state, 50)
         node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, 10)
-        node.create_subscription(CanFrame, "/hexa/can/rx", self.rx.append, 500)
-        node.create_subscription(CanFrame, "/hexa/can/tx", self.tx.append, 500)
 
     def _on_state(self, msg: JointState) -> None:
         self.states.append(msg)
@@ -122,7 +121,7 @@ def test_raw_can_frames_are_published(client: BridgeClient) -> None:
     assert p.ID_HEARTBEAT in {f.id for f in client.tx}
     assert not any(f.is_rx for f in client.tx)
     # header.frame_id: the CAN channel, as ROS 2 socketcan drivers do
-    assert {f.header.frame_id for f in client.rx + client.tx} == {CHANNEL}
+    assert {f.header.frame_id for f in client.rx[:] + client.tx[:]} == {CHANNEL}
 
 
 def test_enable_hold_reject_malformed_then_watchdog(client: BridgeClient) -> None:

@@ -36,10 +36,15 @@ class JointStateLog:
     """
 
     def __init__(
-        self, node: Any, topic: str, field: str | None = "position", depth: int = 2000
+        self,
+        node: Any,
+        topic: str,
+        field: str | None = "position",
+        depth: int = 2000,
+        msg_type: Any = JointState,
     ) -> None:
-        self._field = field
-        self._sub = node.create_subscription(JointState, topic, lambda _: None, depth, raw=True)
+        self._field, self._type = field, msg_type  # (any message type, with field=None)
+        self._sub = node.create_subscription(msg_type, topic, lambda _: None, depth, raw=True)
         self._raw: list[bytes] = []
         self._cache: dict[int, Any] = {}
 
@@ -47,13 +52,13 @@ class JointStateLog:
         """Take every sample waiting in the reader."""
         sub = self._sub
         with sub.handle:
-            while (taken := sub.handle.take_message(JointState, True)) is not None:
+            while (taken := sub.handle.take_message(self._type, True)) is not None:
                 self._raw.append(taken[0])
 
     def _decode(self, i: int) -> Any:
         v = self._cache.get(i)
         if v is None:
-            msg = deserialize_message(self._raw[i], JointState)
+            msg = deserialize_message(self._raw[i], self._type)
             v = self._cache[i] = msg if self._field is None else tuple(getattr(msg, self._field))
         return v
 
@@ -90,12 +95,15 @@ class Client:
         self._joint_logs: list[JointStateLog] = []
         self._drained = 0.0
 
-    def joint_state_log(self, topic: str, field: str | None = "position") -> JointStateLog:
-        """A :class:`JointStateLog` of ``topic``, drained while this client waits or spins."""
+    def joint_state_log(
+        self, topic: str, field: str | None = "position", msg_type: Any = JointState
+    ) -> JointStateLog:
+        """A :class:`JointStateLog` of ``topic`` (of ``msg_type`` messages with ``field=None``),
+        drained while this client waits or spins."""
         if self._side is None:  # a node of the same context that no executor spins
             name = f"{self.node.get_name()}_logs"
             self._side = rclpy.create_node(name, context=self.node.context)
-        log = JointStateLog(self._side, topic, field)
+        log = JointStateLog(self._side, topic, field, msg_type=msg_type)
         self._joint_logs.append(log)
         return log
 
