@@ -468,11 +468,18 @@ class ControllerNode(Node):
             self._call_bridge(self._cli_enable, SetBool.Request(data=False))
 
     def _publish_state(self) -> None:
+        """Publish and log the state on a change (a FAULT or an e-stop as a warning, with its
+        reason: the first thing to read when the drives stopped)."""
         with self.lock:
-            text = f"{self.core.state.name}: {self.core.reason}"
+            state = self.core.state
+            text = f"{state.name}: {self.core.reason}"
         if text != self._published_state:
             self._published_state = text
             self.pub_state.publish(String(data=text))
+            if state in (ControllerState.FAULT, ControllerState.ESTOP):
+                self.get_logger().warning(text)
+            else:
+                self.get_logger().info(text)
 
     def _srv_estop(self, req: Trigger.Request, res: Trigger.Response) -> Trigger.Response:
         with self.lock:
