@@ -50,6 +50,12 @@ def main() -> int:
         default=0.1,
         help="target watchdog (s); relaxed from the firmware's 20 ms: these tests share 2 cores",
     )
+    ap.add_argument(
+        "--silent-cycles",
+        type=int,
+        default=5,
+        help="bridge cycles without a target frame before TARGET_SILENT (the node's default: 5)",
+    )
     args = ap.parse_args()
 
     sys.setswitchinterval(0.0002)  # as the nodes' main() does
@@ -69,6 +75,7 @@ def main() -> int:
             Parameter("channel", value=args.channel),
             Parameter("publish_can_frames", value=args.publish_can_frames),
             Parameter("diagnostics_period", value=0.2),
+            Parameter("silent_cycles", value=args.silent_cycles),
         ]
     )
     executor = EventsExecutor()
