@@ -37,7 +37,8 @@ import numpy as np
 from .errors import KinematicsError
 from .geometry import Geometry
 from .inverse import inverse
-from .motion import MotionLimits, Trajectory, _qexp, _qmul, plan_motion, plan_path
+from .motion import MotionLimits, Trajectory, plan_motion, plan_path
+from .motion.profiles import _qexp, _qmul
 from .pose import Pose
 from .timed_path import plan_timed_path
 

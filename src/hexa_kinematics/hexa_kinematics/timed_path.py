@@ -33,17 +33,10 @@ import numpy as np
 
 from .geometry import JOINT_NAMES, Geometry
 from .inverse import inverse, inverse_batch
-from .motion import (
-    LIMIT_TOLERANCE,
-    MAX_SAMPLES,
-    FloatArray,
-    MotionError,
-    MotionLimits,
-    Trajectory,
-    _check_common,
-    _parse_twist,
-    _pose_text,
-)
+from .motion import MotionError, MotionLimits, Trajectory
+from .motion.limits import LIMIT_TOLERANCE, MAX_SAMPLES, FloatArray
+from .motion.plan import _check_common, _parse_twist
+from .motion.segments import _pose_text
 from .pose import Pose, matrix_from_quaternion, rpy_from_matrix
 
 __all__ = ["plan_timed_path"]
