@@ -32,15 +32,12 @@ first one is sent.
 from __future__ import annotations
 
 import functools
-import math
 import queue
 import struct
 import sys
 import threading
 import time
 from collections.abc import Callable
-from dataclasses import fields
-from pathlib import Path as FsPath
 from typing import Any
 
 from actionlib_msgs.msg import GoalStatus
@@ -64,13 +61,13 @@ from hexa_runtime.ros_main import run_node
 
 from .errors import KinematicsError
 from .forward import forward, forward_all
-from .geometry import JOINT_NAMES, Geometry, default_geometry_path
-from .goal_outcome import ArrivalConfig, GoalOutcomes, Outcome, OutcomeCode
+from .geometry import JOINT_NAMES
+from .goal_outcome import GoalOutcomes, Outcome, OutcomeCode
 from .goal_stream import GoalEvent, GoalStatusCode, GoalStream, Setpoint
 from .ik_actions import GoalActions
+from .ik_service_config import PARAMETERS, ConfigError, read_config
 from .inverse import inverse
 from .jacobian import condition_number
-from .motion import MotionLimits
 from .path_cdr import PathCdrError, decode_waypoints, path_header, path_pose_count
 from .planner_pool import PlannerPool
 from .pose import Pose
@@ -80,67 +77,6 @@ __all__ = [
     "PARAMETERS", "ConfigError", "IkServiceNode", "main",
     "markers", "pose_from_msg", "pose_stamped_cdr", "pose_to_msg",  # (moved to ros_messages)
 ]  # fmt: skip
-
-PARAMETERS: dict[str, tuple[Any, str]] = {
-    "geometry_file": ("", "geometry YAML (empty: the package's config/geometry.yaml)"),
-    "control_rate": (500.0, "Hz: rate of /hexa/drive_setpoints (10..2000)"),
-    "fk_max_jump": (0.01, "m: an FK estimate further than this from the last one is a branch jump"),
-    "marker_rate": (10.0, "Hz: rate of /hexa/markers while subscribed (0: off)"),
-    "platform_pose_rate": (0.0, "Hz: most /hexa/platform_pose per second (0: one per drive state)"),
-    "diagnostics_period": (1.0, "s: period of /diagnostics"),
-    "linear_velocity": (0.05, "m/s: platform speed limit"),
-    "linear_acceleration": (0.5, "m/s^2"),
-    "linear_jerk": (10.0, "m/s^3"),
-    "angular_velocity": (0.5, "rad/s: platform angular speed limit"),
-    "angular_acceleration": (5.0, "rad/s^2"),
-    "angular_jerk": (100.0, "rad/s^3"),
-    "drive_velocity": (3.0, "rad/s: limit of every drive"),
-    "drive_acceleration": (40.0, "rad/s^2: limit of every drive"),
-    "hold_first_feedback": (
-        True,
-        "until the first goal, hold the pose of the first drive state (its FK), not home, so "
-        "the controller can enable wherever the drives are (/hexa/ik_service/hold_measured "
-        "does it again while idle)",
-    ),
-    "plan_in_subprocess": (
-        True,
-        "plan goals in a worker process (planner_pool): planning then does not share this "
-        "process's GIL with the 500 Hz setpoint stream (false: in this process's goal thread)",
-    ),
-    "goal_queue_size": (
-        16,
-        "goals waiting to be planned, at most (1-1000); a goal that finds the queue full is "
-        "REJECTED at once with 'busy'",
-    ),
-    "confirm_arrival": (
-        True,
-        "a goal SUCCEEDS only when the measured pose (FK of /hexa/drive_states) is within the "
-        "tolerance after its last setpoint; false: when its last setpoint is sent (no drives)",
-    ),
-    "goal_position_tolerance": (2e-4, "m: measured position within this of the target = reached"),
-    "goal_angle_tolerance": (
-        math.radians(0.02),
-        "rad: measured orientation within this of the target = reached",
-    ),
-    "goal_settle_timeout": (
-        2.0,
-        "s after a goal's last setpoint to get within the tolerance, else ABORTED",
-    ),
-    "goal_feedback_timeout": (
-        0.25,
-        "s without a drive state while a goal runs, then it is ABORTED (feedback lost)",
-    ),
-    "max_path_poses": (
-        20000,
-        "poses in one path or trajectory goal, at most (1-1000000); a longer one is REJECTED "
-        "at once",
-    ),
-}
-
-
-class ConfigError(KinematicsError):
-    """A parameter of the node is invalid (the message names it and the rule)."""
-
 
 _STAMP = struct.Struct("<iI")  #: a message's header stamp (sec, nanosec) after the CDR header
 
@@ -156,7 +92,8 @@ class IkServiceNode(Node):
         self.external_loop = external_loop
         for name, (default, description) in PARAMETERS.items():
             self.declare_parameter(name, default, ParameterDescriptor(description=description))
-        self.geometry, self.limits, self.rate = self._read_config()
+        config = read_config({n: self.get_parameter(n).value for n in PARAMETERS})
+        self.geometry, self.limits, self.rate = config.geometry, config.limits, config.rate
         # The goal logic and the setpoint state: ROS-free (regress runs the same core).
         self.planner_pool: PlannerPool | None = None
         if self.get_parameter("plan_in_subprocess").value:
@@ -164,19 +101,7 @@ class IkServiceNode(Node):
         self.stream = GoalStream(self.geometry, self.limits, self.rate, self.planner_pool)
         self.lock = self.stream.lock
         #: how goals end, from the measured pose (None: confirm_arrival off, the stream decides)
-        self.outcomes: GoalOutcomes | None = None
-        if self.get_parameter("confirm_arrival").value:
-            try:
-                self.outcomes = GoalOutcomes(
-                    ArrivalConfig(
-                        position_tolerance=self.get_parameter("goal_position_tolerance").value,
-                        angle_tolerance=self.get_parameter("goal_angle_tolerance").value,
-                        settle_timeout=self.get_parameter("goal_settle_timeout").value,
-                        feedback_timeout=self.get_parameter("goal_feedback_timeout").value,
-                    )
-                )
-            except ValueError as exc:
-                raise ConfigError(f"parameter goal_{exc}") from None
+        self.outcomes = GoalOutcomes(config.arrival) if config.arrival is not None else None
         self.fk_pose: Pose | None = None
         self.fk_angles: list[float] | None = None
         self.fk_failures = 0
@@ -217,19 +142,7 @@ class IkServiceNode(Node):
                 JointState, "/hexa/drive_states", self.feed_drive_states, 10, raw=True
             )
         self.create_timer(float(self.get_parameter("diagnostics_period").value), self._diagnostics)
-        pose_rate = float(self.get_parameter("platform_pose_rate").value)
-        if not pose_rate >= 0.0:
-            raise ConfigError(f"parameter platform_pose_rate = {pose_rate} must be >= 0 Hz")
-        self._pose_period = 1.0 / pose_rate if pose_rate > 0.0 else 0.0
-        if (
-            self.outcomes is not None
-            and 2.0 * self._pose_period > self.outcomes.config.feedback_timeout
-        ):
-            raise ConfigError(
-                f"parameter platform_pose_rate = {pose_rate} Hz measures the pose less than twice "
-                f"per goal_feedback_timeout ({self.outcomes.config.feedback_timeout:g} s): goals "
-                "would end as feedback lost; raise it (or 0: every drive state)"
-            )
+        self._pose_period = config.pose_period
         self._next_pose = 0.0
         marker_rate = float(self.get_parameter("marker_rate").value)
         if marker_rate > 0:
@@ -238,16 +151,8 @@ class IkServiceNode(Node):
         # Goals are planned on a thread of their own, in order, from a bounded queue: the
         # subscriptions only take them in, so a goal is never lost in a full DDS queue while
         # another is planned, and each one gets a status (a full queue: REJECTED "busy").
-        self.goal_queue_size = int(self.get_parameter("goal_queue_size").value)
-        if not 1 <= self.goal_queue_size <= 1000:
-            raise ConfigError(
-                f"parameter goal_queue_size = {self.goal_queue_size} must be in 1..1000"
-            )
-        self.max_path_poses = int(self.get_parameter("max_path_poses").value)
-        if not 1 <= self.max_path_poses <= 1_000_000:
-            raise ConfigError(
-                f"parameter max_path_poses = {self.max_path_poses} must be in 1..1000000"
-            )
+        self.goal_queue_size = config.goal_queue_size
+        self.max_path_poses = config.max_path_poses
         self._goals: queue.Queue[Callable[[float], list[Any]]] = queue.Queue(self.goal_queue_size)
         self.goals_busy = 0  #: goals refused because the queue was full
         # MoveToPose and FollowPath, on a node and executor thread of their own (ik_actions)
@@ -267,22 +172,6 @@ class IkServiceNode(Node):
     @property
     def first_setpoint_latency(self) -> list[float]:
         return self.stream.first_setpoint_latency
-
-    # ------------------------------------------------------------------ configuration
-    def _read_config(self) -> tuple[Geometry, MotionLimits, float]:
-        value = {n: self.get_parameter(n).value for n in PARAMETERS}
-        path = value["geometry_file"] or str(default_geometry_path())
-        if not FsPath(path).is_file():
-            raise ConfigError(f"parameter geometry_file: no such file {path!r}")
-        geometry = Geometry.from_yaml(path)  # GeometryError names the key and the rule
-        rate = float(value["control_rate"])
-        if not 10.0 <= rate <= 2000.0:
-            raise ConfigError(f"parameter control_rate = {rate} must be in [10, 2000] Hz")
-        if not float(value["fk_max_jump"]) > 0:
-            raise ConfigError("parameter fk_max_jump must be > 0 m")
-        limit_names = [f.name for f in fields(MotionLimits)]
-        limits = MotionLimits.from_mapping({k: float(value[k]) for k in limit_names if k in value})
-        return geometry, limits, rate
 
     # ------------------------------------------------------------------ streaming thread
     def _stream_loop(self) -> None:
