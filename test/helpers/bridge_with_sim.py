@@ -53,8 +53,9 @@ def main() -> int:
     ap.add_argument(
         "--silent-cycles",
         type=int,
-        default=5,
-        help="bridge cycles without a target frame before TARGET_SILENT (the node's default: 5)",
+        default=None,
+        help="bridge cycles without a target frame before TARGET_SILENT (default: the node's, "
+        "or a --ros-args -p silent_cycles:=N given to rclpy.init)",
     )
     args = ap.parse_args()
 
@@ -69,15 +70,15 @@ def main() -> int:
     )
     rclpy.init()
     signal.signal(signal.SIGTERM, lambda *_: rclpy.try_shutdown())
-    node = HilBridgeNode(
-        parameter_overrides=[
-            Parameter("interface", value=INTERFACE),
-            Parameter("channel", value=args.channel),
-            Parameter("publish_can_frames", value=args.publish_can_frames),
-            Parameter("diagnostics_period", value=0.2),
-            Parameter("silent_cycles", value=args.silent_cycles),
-        ]
-    )
+    overrides = [
+        Parameter("interface", value=INTERFACE),
+        Parameter("channel", value=args.channel),
+        Parameter("publish_can_frames", value=args.publish_can_frames),
+        Parameter("diagnostics_period", value=0.2),
+    ]
+    if args.silent_cycles is not None:  # an override wins over --ros-args: only when asked
+        overrides.append(Parameter("silent_cycles", value=args.silent_cycles))
+    node = HilBridgeNode(parameter_overrides=overrides)
     executor = EventsExecutor()
     executor.add_node(node)
     node.trigger_configure()
