@@ -21,6 +21,7 @@ setup(
         Extension(
             "hexa_kinematics._fastkin",
             ["hexa_kinematics/_fastkin.c"],
+            depends=["hexa_kinematics/fastkin_ik.h"],
             extra_compile_args=[
                 "-O3",
                 "-fno-math-errno",
