@@ -38,6 +38,8 @@ CORE_SOURCES = (
     "hexa_rng.c",
     "hexa_plant.c",
     "hexa_firmware.c",
+    "hexa_firmware_config.c",
+    "hexa_receive.c",
     "hexa_config.c",
     "lockstep.c",
 )
