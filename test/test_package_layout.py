@@ -8,6 +8,7 @@ An import inside a function counts: it hides a circle, it does not break it. Imp
 from __future__ import annotations
 
 import ast
+import subprocess
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
@@ -131,3 +132,21 @@ def test_every_error_of_a_package_derives_from_its_root() -> None:
 
         strays = sorted(c for c in bases[pkg] if not reaches(c))
         assert strays == [], f"{pkg}: errors outside {root}: {strays}"
+
+
+#: the 600-line rule (docs/architecture.md): a file that grows past it does several jobs
+MAX_LINES = 600
+
+
+def test_no_source_file_over_600_lines() -> None:
+    tracked = subprocess.run(
+        ["git", "ls-files", "src"], cwd=REPO, capture_output=True, text=True, check=True
+    ).stdout.split()
+    assert len(tracked) > 100, tracked  # the tree was listed
+    long = {
+        name: n
+        for name in tracked
+        if name.endswith((".py", ".c", ".h"))
+        and (n := len((REPO / name).read_text().splitlines())) > MAX_LINES
+    }
+    assert long == {}, f"files over {MAX_LINES} lines: split them along their jobs"

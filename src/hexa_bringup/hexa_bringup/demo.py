@@ -45,13 +45,21 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
-from hexa_hil_bridge.bridge_runner import READ_MAX_FRAMES
-
 from .all_in_one import Suite, SuiteError
+from .demo_analysis import bag_counts, plot_run, track
+from .demo_driver import make_driver
+from .demo_report import (
+    ProcessCpu,
+    host_cycle_stats,
+    keeping_up,
+    loop_periods,
+    print_summary,
+    target_stats,
+)
 from .lockstep import DEMO_IK_OVERRIDES, REQUESTS_TOPIC
 from .scenario import Step, demo_scenario
+
+__all__ = ["DEMO_IK_OVERRIDES", "DEMO_TOPICS", "Demo", "keeping_up", "main", "make_driver"]
 
 DEMO_TOPICS = [
     "/hexa/goal_pose",
@@ -65,98 +73,6 @@ DEMO_TOPICS = [
     REQUESTS_TOPIC,
     "/diagnostics",
 ]
-
-
-def make_driver(steps: Sequence[Step]) -> Any:
-    """The driver node (built here so this module imports without rclpy)."""
-    from actionlib_msgs.msg import GoalStatus
-    from diagnostic_msgs.msg import DiagnosticArray
-    from geometry_msgs.msg import PoseStamped
-    from nav_msgs.msg import Path as PathMsg
-    from rclpy.node import Node
-    from std_srvs.srv import SetBool, Trigger
-
-    class DemoDriver(Node):
-        def __init__(self) -> None:
-            super().__init__("demo_driver")
-            self.lock = threading.Condition()
-            self.statuses: list[tuple[float, str, int, str]] = []
-            self.watch = False  # set once enabled: any later non-ENABLED state is recorded
-            self.left_enabled: list[str] = []
-            self.diag: dict[str, dict[str, str]] = {}
-            self.pub_pose = self.create_publisher(PoseStamped, "/hexa/goal_pose", 10)
-            self.pub_path = self.create_publisher(PathMsg, "/hexa/goal_path", 10)
-            self.pub_traj = self.create_publisher(PathMsg, "/hexa/goal_trajectory", 10)
-            self.create_subscription(GoalStatus, "/hexa/goal_status", self._on_status, 50)
-            self.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, 50)
-            from rclpy.action import ActionClient
-
-            from hexa_msgs_py.action import MoveToPose
-
-            self.move = ActionClient(self, MoveToPose, "/hexa/move_to_pose")
-            self.enable_client = self.create_client(SetBool, "/hexa/controller/enable")
-            self.reset_client = self.create_client(Trigger, "/hexa/controller/reset")
-            self.diag_message: dict[str, str] = {}
-
-        def _on_status(self, m: Any) -> None:
-            with self.lock:
-                self.statuses.append((time.monotonic(), m.goal_id.id, int(m.status), m.text))
-                self.lock.notify_all()
-
-        @property
-        def feedback(self) -> int:
-            """Drive states the bridge has published (from its diagnostics)."""
-            try:
-                return int(self.diag.get("hexa/hil_bridge", {}).get("states_published", 0))
-            except ValueError:
-                return 0
-
-        def _on_diag(self, m: Any) -> None:
-            for s in m.status:
-                self.diag[s.name] = {kv.key: kv.value for kv in s.values}
-                self.diag_message[s.name] = s.message
-                if s.name == "hexa/controller" and self.watch:
-                    state = self.diag[s.name].get("state", "")
-                    if state != "ENABLED" and (
-                        not self.left_enabled or self.left_enabled[-1] != s.message
-                    ):
-                        self.left_enabled.append(s.message)
-
-        def publish_goal(self, step: Step) -> None:
-            def pose_msg(w: Any, frame: str = "hexa_base") -> Any:
-                ps = PoseStamped()
-                ps.header.frame_id = frame
-                sec, nsec = divmod(int(round(w.t * 1e9)), 1_000_000_000)
-                ps.header.stamp.sec, ps.header.stamp.nanosec = sec, nsec
-                p, q = ps.pose.position, ps.pose.orientation
-                p.x, p.y, p.z = w.position
-                q.x, q.y, q.z, q.w = w.orientation
-                return ps
-
-            if step.kind == "pose":
-                msg = pose_msg(step.poses[0])
-                msg.header.stamp.sec = msg.header.stamp.nanosec = 0
-                self.pub_pose.publish(msg)
-                return
-            path = PathMsg()
-            path.header.frame_id = "hexa_base"  # stamp 0: pose stamps are s after receipt
-            path.poses = [pose_msg(w) for w in step.poses]
-            (self.pub_path if step.kind == "path" else self.pub_traj).publish(path)
-
-        def wait_status(self, start: int, codes: set[int], timeout: float) -> tuple | None:
-            """The first goal status at index >= start with a code in ``codes``."""
-            end = time.monotonic() + timeout
-            with self.lock:
-                while True:
-                    for s in self.statuses[start:]:
-                        if s[2] in codes:
-                            return s
-                    left = end - time.monotonic()
-                    if left <= 0:
-                        return None
-                    self.lock.wait(left)
-
-    return DemoDriver()
 
 
 class Demo:
@@ -246,16 +162,16 @@ class Demo:
             ik = suite.nodes["ik_service"]
             bridge = suite.nodes["hil_bridge"]
             loop = {
-                "controller": _periods(ctrl.periods, ctrl.config.rate_hz, ctrl.overruns),
-                "ik_stream": _periods(ik.periods, ik.rate, ik.missed_ticks),
+                "controller": loop_periods(ctrl.periods, ctrl.config.rate_hz, ctrl.overruns),
+                "ik_stream": loop_periods(ik.periods, ik.rate, ik.missed_ticks),
             }
             stats = vars(bridge.core.stats).copy() if bridge.core is not None else {}
             nonzero = int(ctrl.nonzero_while_disabled)
             keeping: dict[str, Any] = {  # how each process kept its cycle
-                "host_cycle": _host_cycle_stats(
+                "host_cycle": host_cycle_stats(
                     suite.host_cycle, bridge.runner, self.backlog_at_enable
                 ),
-                "target_sim": _target_stats(suite.sim),
+                "target_sim": target_stats(suite.sim),
                 "cpu_percent": cpu,
             }
             target_in_process = suite.sim is not None
@@ -464,9 +380,6 @@ class Demo:
     def _summary(
         self, driver: Any, loop: dict[str, Any], stats: dict[str, Any], nonzero: int, wall: float
     ) -> dict[str, Any]:
-        from hexa_kinematics import Geometry, forward
-
-        sp_t, sp_q, st_t, st_q = _drive_series(self.bag_dir / "demo_topics_0.mcap")
         summary: dict[str, Any] = {
             "wall_time_s": round(wall, 2),
             "errors": self.errors,
@@ -481,54 +394,15 @@ class Demo:
             "nonzero_commands_while_disabled": nonzero,
         }
         ranges = [p["stamp_range"] for p in self.phases if "stamp_range" in p]
-        if len(sp_t) < 10 or len(st_t) < 10 or not ranges:
+        lo, hi = (ranges[0][0], ranges[-1][1]) if ranges else (0.0, 0.0)
+        tr = track(self.bag_dir / "demo_topics_0.mcap", lo, hi) if ranges else None
+        if tr is None:
             summary["ok"] = False
             return summary
-        lo, hi = ranges[0][0], ranges[-1][1]
-        sel = (st_t >= lo) & (st_t <= hi)
-        t, q = st_t[sel], st_q[sel]
-        order = np.argsort(sp_t)
-        sp_t, sp_q = sp_t[order], sp_q[order]
-        cmd = np.column_stack([np.interp(t, sp_t, sp_q[:, k]) for k in range(6)])
-        err = cmd - q
-        rms = np.sqrt((err**2).mean(axis=0))
-        peak = np.abs(err).max(axis=0)
-        g = Geometry.default()
-        pos_err, ang_err = [], []
-        est = None
-        step = max(1, len(t) // 4000)
-        idx = np.arange(0, len(t), step)
-        fk_failures = 0
-        for k in idx:
-            try:
-                want = forward(g, list(cmd[k]), est)
-                got = forward(g, list(q[k]), want)
-            except ValueError:  # e.g. measured drives far off after a fault: no assembly
-                fk_failures += 1
-                pos_err.append(math.nan)
-                ang_err.append(math.nan)
-                continue
-            est = want
-            d, a = got.distance(want)
-            pos_err.append(d)
-            ang_err.append(a)
-        pe, ae = np.asarray(pos_err), np.degrees(np.asarray(ang_err))
-        if fk_failures:
-            self.errors.append(f"FK of the measured drives failed for {fk_failures} samples")
-            pe, ae = np.nan_to_num(pe, nan=np.inf), np.nan_to_num(ae, nan=np.inf)
-        summary["tracking"] = {
-            "samples": int(len(t)),
-            "rms_mrad": [round(float(v) * 1e3, 4) for v in rms],
-            "max_mrad": [round(float(v) * 1e3, 4) for v in peak],
-        }
-        summary["pose_error"] = {
-            "samples": int(len(idx)),
-            "position_rms_mm": round(float(np.sqrt((pe**2).mean())) * 1e3, 5),
-            "position_max_mm": round(float(pe.max()) * 1e3, 5),
-            "angle_rms_deg": round(float(np.sqrt((ae**2).mean())), 6),
-            "angle_max_deg": round(float(ae.max()), 6),
-        }
-        summary["bag"] = _bag_counts(self.bag_dir)
+        if tr.fk_failures:
+            self.errors.append(f"FK of the measured drives failed for {tr.fk_failures} samples")
+        summary["tracking"], summary["pose_error"] = tr.figures()
+        summary["bag"] = bag_counts(self.bag_dir)
         summary["controller_left_enabled"] = list(driver.left_enabled)
         summary["scenario_completed"] = bool(
             self.rejected_reason is not None
@@ -549,251 +423,9 @@ class Demo:
         summary["ok"] = bool(
             summary["scenario_completed"] and not self.errors and not driver.left_enabled
         )
-        self._plots(t - lo, cmd, q, err, (t[idx] - lo, pe, ae), loop, driver, lo)
+        plot_run(self.out, self.phases, tr.t - lo, tr.cmd, tr.q, tr.err,
+                 (tr.t[tr.idx] - lo, tr.pos_err, tr.ang_err), loop, lo)  # fmt: skip
         return summary
-
-    def _plots(
-        self,
-        t: np.ndarray,
-        cmd: np.ndarray,
-        q: np.ndarray,
-        err: np.ndarray,
-        pose: tuple[np.ndarray, np.ndarray, np.ndarray],
-        loop: dict[str, Any],
-        driver: Any,
-        t_ref: float,
-    ) -> None:
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-
-        from hexa_hil_bridge.bridge_core import JOINT_NAMES
-
-        def shade(ax: Any) -> None:
-            for i, p in enumerate(self.phases):
-                if "stamp_range" not in p:
-                    continue
-                a, b = p["stamp_range"][0] - t_ref, p["stamp_range"][1] - t_ref
-                ax.axvspan(a, b, color="0.93" if i % 2 else "0.86", zorder=0)
-                ax.text((a + b) / 2, 1.0, p["phase"], transform=ax.get_xaxis_transform(),
-                        ha="center", va="bottom", fontsize=7)  # fmt: skip
-
-        fig, axes = plt.subplots(6, 2, figsize=(14, 13), sharex=True)
-        for k in range(6):
-            a1, a2 = axes[k]
-            shade(a1)
-            a1.plot(t, np.degrees(cmd[:, k]), lw=1.6, color="tab:blue", label="commanded")
-            a1.plot(t, np.degrees(q[:, k]), lw=0.8, ls="--", color="tab:orange", label="measured")
-            a1.set_ylabel(f"{JOINT_NAMES[k]}\n[deg]")
-            shade(a2)
-            a2.plot(t, err[:, k] * 1e3, lw=0.6, color="tab:red")
-            rms = float(np.sqrt((err[:, k] ** 2).mean())) * 1e3
-            a2.set_ylabel("error [mrad]")
-            a2.text(0.01, 0.85, f"RMS {rms:.3f} mrad", transform=a2.transAxes, fontsize=8)
-        axes[0][0].legend(loc="lower left", fontsize=8)
-        axes[0][0].set_title("drive position: commanded vs measured", pad=14)
-        axes[0][1].set_title("tracking error (commanded − measured)", pad=14)
-        axes[-1][0].set_xlabel("time [s]")
-        axes[-1][1].set_xlabel("time [s]")
-        fig.tight_layout()
-        fig.savefig(self.out / "demo_drives.png", dpi=90)
-        plt.close(fig)
-
-        tp, pe, ae = pose
-        fig, (b1, b2) = plt.subplots(2, 1, figsize=(12, 6), sharex=True)
-        for ax in (b1, b2):
-            shade(ax)
-        b1.plot(tp, pe * 1e3, lw=0.8, color="tab:purple")
-        b1.set_ylabel("position error [mm]")
-        b1.set_title("platform pose error: FK(commanded drives) vs FK(measured drives)", pad=14)
-        b2.plot(tp, ae, lw=0.8, color="tab:green")
-        b2.set_ylabel("orientation error [deg]")
-        b2.set_xlabel("time [s]")
-        fig.tight_layout()
-        fig.savefig(self.out / "demo_pose_error.png", dpi=90)
-        plt.close(fig)
-
-        fig, axes2 = plt.subplots(1, 2, figsize=(12, 4))
-        for ax, (name, d) in zip(axes2, loop.items(), strict=True):
-            periods = np.asarray(d.get("samples_us", []))
-            if periods.size:
-                ax.hist(periods, bins=200, log=True, color="tab:blue")
-            ax.axvline(d["nominal_us"], color="k", lw=0.8)
-            ax.set_title(
-                f"{name}: p50 {d['p50_us']:.0f} µs, p99 {d['p99_us']:.0f} µs, "
-                f"max {d['max_us']:.0f} µs"
-            )
-            ax.set_xlabel("loop period [µs]")
-            ax.set_ylabel("count")
-        fig.tight_layout()
-        fig.savefig(self.out / "demo_loop_period.png", dpi=90)
-        plt.close(fig)
-
-
-def _host_cycle_stats(cycle: Any, runner: Any, before_scenario: int = 0) -> dict[str, Any] | None:
-    """The host cycle's own counters and the bridge's read backlog (None with --separate-loops);
-    ``before_scenario``: the backlog drops counted when the scenario started (start-up)."""
-    if cycle is None:
-        return None
-    dropped = runner.rx_backlog_dropped if runner is not None else 0
-    return {
-        "scheduling": cycle.scheduling,
-        "cycles": cycle.cycles,
-        "overruns": cycle.overruns,
-        "read_errors": cycle.read_errors,
-        "write_errors": cycle.write_errors,
-        "rx_backlog_dropped": dropped,
-        "rx_backlog_dropped_in_scenario": dropped - before_scenario,
-        "rx_backlog_max": runner.rx_backlog_max if runner is not None else 0,
-        "late_states_skipped": runner.late_states_skipped if runner is not None else 0,
-    }
-
-
-class ProcessCpu:
-    """CPU time of this process and of the demo's child processes over the scenario (Linux)."""
-
-    def __init__(self) -> None:
-        self.pids: dict[str, int] = {}
-        self._t0 = 0.0
-        self._start: dict[str, float] = {}
-
-    def add(self, name: str, pid: int) -> None:
-        self.pids[name] = pid
-
-    def _sample(self) -> dict[str, float]:
-        out = {"control process": time.process_time()}
-        tick = os.sysconf("SC_CLK_TCK")
-        for name, pid in self.pids.items():
-            try:
-                fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-            except OSError:
-                continue
-            out[name] = (int(fields[11]) + int(fields[12])) / tick  # utime + stime
-        return out
-
-    def start(self) -> None:
-        self._t0, self._start = time.monotonic(), self._sample()
-
-    def stop(self) -> dict[str, float]:
-        """Per process: percent of one core over the time since :meth:`start`."""
-        wall = max(time.monotonic() - self._t0, 1e-6)
-        end = self._sample()
-        return {
-            k: round(100.0 * (end[k] - self._start[k]) / wall, 1) for k in end if k in self._start
-        }
-
-
-def keeping_up(k: dict[str, Any]) -> list[str]:
-    """How each process kept its cycle, in words: what a reader needs to tell a machine that
-    could not keep up from a controller that tracks badly."""
-    words: list[str] = []
-    hc = k.get("host_cycle")
-    if hc:
-        cycles = max(int(hc["cycles"]), 1)
-        share = 100.0 * hc["overruns"] / cycles
-        verdict = "kept up" if share < 1.0 else "did NOT keep up"
-        words.append(
-            f"host cycle {verdict}: {hc['overruns']} of {cycles} cycles overran ({share:.2f} %)"
-            + (
-                f"; {hc['rx_backlog_dropped']} received frames dropped from read backlogs "
-                f"({hc.get('rx_backlog_dropped_in_scenario', '?')} of them during the scenario) "
-                f"(largest {hc['rx_backlog_max']} waiting; at most {READ_MAX_FRAMES} are decoded "
-                "per cycle)"
-                if hc["rx_backlog_dropped"]
-                else ""
-            )
-        )
-    tg = k.get("target_sim")
-    if tg:
-        where = "its own process" if tg.get("process") else "the control process"
-        if tg.get("impl"):
-            where = f"{tg['impl']}, {where}"
-        cycles = max(int(tg["cycles"]), 1)
-        slow = tg["missed"] > 0.01 * cycles or tg["lateness_p99_ms"] > 2.0
-        verdict = "did NOT keep its cycle" if slow else "kept its cycle"
-        lost = tg.get("bus_dropped")
-        words.append(
-            f"target ({where}) {verdict}: lateness p99 {tg['lateness_p99_ms']} ms, max "
-            f"{tg['lateness_max_ms']} ms, {tg['missed']} cycles skipped, {tg['caught_up']} "
-            "caught up"
-            + (
-                f", {lost} frames found a peer's queue full (the host's or the tap's)"
-                if lost
-                else ""
-            )
-        )
-    cpu = k.get("cpu_percent") or {}
-    if cpu:
-        words.append(
-            "CPU (% of one core): " + ", ".join(f"{name} {v:.0f}" for name, v in cpu.items())
-        )
-    return words
-
-
-def _target_stats(sim: Any) -> dict[str, Any] | None:
-    """How the in-process simulated target kept its cycle (None when it runs elsewhere)."""
-    return None if sim is None else sim.stats_dict()
-
-
-def _periods(periods: Any, rate: float, missed: int) -> dict[str, Any]:
-    """Statistics of a node's loop periods (s; a list, or a ring buffer with ``recent()``)."""
-    values = periods.recent() if hasattr(periods, "recent") else periods
-    p = np.asarray(values, dtype=np.float64) * 1e6
-    nominal = 1e6 / rate
-    if p.size == 0:
-        return {"nominal_us": nominal, "p50_us": -1, "p99_us": -1, "max_us": -1, "missed": missed}
-    err = np.abs(p - nominal)
-    return {
-        "nominal_us": nominal,
-        "p50_us": round(float(np.percentile(p, 50)), 1),
-        "p99_us": round(float(np.percentile(p, 99)), 1),
-        "max_us": round(float(p.max()), 1),
-        "error_p99_us": round(float(np.percentile(err, 99)), 1),
-        "over_two_periods": int((p > 2 * nominal).sum()),
-        "missed_or_overruns": int(missed),
-        "cycles": int(p.size + 1),
-        "samples_us": [round(float(v), 1) for v in p],
-    }
-
-
-def _drive_series(bag: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """(setpoint stamps, setpoint positions, state stamps, state positions) from the bag."""
-    from .regress import RegressError, _ordered, _stamp, read_bag
-
-    try:
-        recs, _ = read_bag(bag)
-    except RegressError as exc:
-        print(f"demo: {exc}", file=sys.stderr)
-        return np.zeros(0), np.zeros((0, 6)), np.zeros(0), np.zeros((0, 6))
-    out: dict[str, tuple[list[float], list[list[float]]]] = {
-        "/hexa/drive_setpoints": ([], []),
-        "/hexa/drive_states": ([], []),
-    }
-    for r in recs:
-        if r.topic in out:
-            pos = _ordered(r.msg, "position")
-            if pos:
-                out[r.topic][0].append(_stamp(r.msg.header))
-                out[r.topic][1].append(pos)
-    (a, b), (c, d) = out["/hexa/drive_setpoints"], out["/hexa/drive_states"]
-    return np.asarray(a), np.asarray(b), np.asarray(c), np.asarray(d)
-
-
-def _bag_counts(directory: Path) -> dict[str, Any]:
-    """Messages per topic in every file of the bag, read back with the mcap library."""
-    from mcap.reader import make_reader
-
-    out: dict[str, Any] = {}
-    for f in sorted(directory.glob("*.mcap")):
-        with f.open("rb") as fh:
-            summary = make_reader(fh).get_summary()
-        counts: dict[str, int] = {}
-        if summary is not None and summary.statistics is not None:
-            for cid, n in summary.statistics.channel_message_counts.items():
-                counts[summary.channels[cid].topic] = int(n)
-        out[f.name] = {"bytes": f.stat().st_size, "messages": counts}
-    return out
 
 
 def _stop_process(proc: subprocess.Popen[str] | None, name: str) -> None:
@@ -837,57 +469,6 @@ def _wait_soft(pred: Any, timeout: float) -> bool:
             return True
         time.sleep(0.02)
     return bool(pred())
-
-
-def print_summary(s: dict[str, Any]) -> None:
-    from hexa_hil_bridge.bridge_core import JOINT_NAMES
-
-    print("\n=== hexa demo summary ===")
-    for p in [*s["phases"], *s.get("actions", [])]:
-        print(f"  {p['phase']:7} {p.get('result', '?'):9} {p.get('status_text', '')[:90]}")
-        if p.get("end_text"):
-            print(f"  {'':7} {'':9} {p['end_text'][:110]}")
-    if "tracking" in s:
-        tr = s["tracking"]
-        print(f"tracking error per drive ({tr['samples']} feedback samples), commanded - measured:")
-        for name, r, m in zip(JOINT_NAMES, tr["rms_mrad"], tr["max_mrad"], strict=True):
-            print(f"  {name}: RMS {r:.4f} mrad, max {m:.4f} mrad")
-        pe = s["pose_error"]
-        print(
-            f"platform pose error: position RMS {pe['position_rms_mm']:.4f} mm "
-            f"(max {pe['position_max_mm']:.4f}), orientation RMS {pe['angle_rms_deg']:.5f}° "
-            f"(max {pe['angle_max_deg']:.5f}°)"
-        )
-    for name, d in s["loop"].items():
-        print(
-            f"loop {name}: period p50 {d['p50_us']} µs, p99 {d['p99_us']} µs, max {d['max_us']} µs"
-            f" (nominal {d['nominal_us']:.0f}); > 2 periods: {d.get('over_two_periods', '?')}, "
-            f"missed/overruns: {d['missed_or_overruns']}"
-        )
-    for line in s.get("keeping_up", []):
-        print(line)
-    c = s["can"]
-    print(
-        f"CAN frames: sent {c['tx_frames']}, received {c['rx_frames']} "
-        f"(feedback {c['rx_feedback']}, malformed {c['rx_malformed']})"
-    )
-    print(f"rejected goal: {s['rejected_goal_reason']}")
-    for reason in s.get("controller_left_enabled", []):
-        print(f"controller left ENABLED: {reason}")
-    if "within_bounds" in s:
-        print(
-            "bounds: "
-            + ", ".join(f"{k} {'yes' if v else 'NO'}" for k, v in s["within_bounds"].items())
-        )
-    for name, b in s.get("bag", {}).items():
-        total = sum(b["messages"].values())
-        print(
-            f"bag {name}: {total} messages on {len(b['messages'])} topics, "
-            f"{b['bytes'] / 1e6:.1f} MB"
-        )
-    for e in s["errors"]:
-        print(f"ERROR: {e}")
-    print("result:", "OK" if s.get("ok") else "FAILED")
 
 
 def main(argv: Sequence[str] | None = None) -> int:
