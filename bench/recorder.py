@@ -3,7 +3,7 @@
 Three parts (``--parts writer,dds,suite``; all by default):
 
 ``writer``
-    :class:`~hexa_hil_bridge.mcap_writer.McapBagWriter` throughput in messages/s for realistic
+    :class:`~hexa_recording.mcap_writer.McapBagWriter` throughput in messages/s for realistic
     serialized messages: JointState with 6 axes, CanFrame, PoseStamped, DiagnosticArray (a
     bridge-sized status), and the suite's mix (per second: 4,100 CanFrames, 1,500 JointStates, 500
     PoseStamped, 4 DiagnosticArrays). The messages follow a smooth trajectory and no 1 MiB
@@ -11,7 +11,7 @@ Three parts (``--parts writer,dds,suite``; all by default):
     process and with the same loop: the bare ``mcap`` Writer with the same chunk size and
     compression, and writing the raw bytes to a file. Goal (issue 6): >= 100k msgs/s with zstd.
 ``dds``
-    End-to-end: the real recorder process (``python -m hexa_hil_bridge.recorder_node``) records
+    End-to-end: the real recorder process (``python -m hexa_recording.recorder_node``) records
     one topic that a publisher process fills with pre-serialized JointStates at a fixed rate
     (reliable, depth 1000, as fast as it can at rate 0). Reports the messages published, the
     messages in the bag (received = written), the loss, and the CPU of both processes while
@@ -55,8 +55,8 @@ from pathlib import Path
 from typing import Any
 
 from bench.common import REPO, module_cmd, subprocess_env, write_json
-from hexa_hil_bridge.can_record import canframe_cdr
-from hexa_hil_bridge.mcap_writer import McapBagWriter, message_definition
+from hexa_recording.can_record import canframe_cdr
+from hexa_recording.mcap_writer import McapBagWriter, message_definition
 from hexa_runtime.ros_main import stop_process as stop
 
 GOAL_MSGS_PER_S = 100_000.0
@@ -362,7 +362,7 @@ def bag_messages(directory: Path) -> list[tuple[str, int]]:
 
 
 def recorder_cmd(path: Path, topics: list[str] | None = None) -> list[str]:
-    cmd = [sys.executable, "-m", "hexa_hil_bridge.recorder_node", "--ros-args",
+    cmd = [sys.executable, "-m", "hexa_recording.recorder_node", "--ros-args",
            "-p", f"path:={path}", "-p", "stem:=bench"]  # fmt: skip
     if topics:
         cmd += ["-p", "topics:=[" + ", ".join(f"'{t}'" for t in topics) + "]"]

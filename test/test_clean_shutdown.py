@@ -36,7 +36,7 @@ def test_nodes_stop_cleanly(tmp_path: Path, sig: signal.Signals) -> None:
         "controller": [py, "-m", "hexa_controller.controller_node"],
         "hil_bridge": [py, "-m", "hexa_hil_bridge.hil_bridge_node", "--ros-args",
                        "-p", "interface:=hexa_ipc", "-p", f"channel:={channel}"],
-        "recorder": [py, "-m", "hexa_hil_bridge.recorder_node", "--ros-args",
+        "recorder": [py, "-m", "hexa_recording.recorder_node", "--ros-args",
                      "-p", f"path:={tmp_path / 'bag'}", "-p", "stem:=r"],
     }  # fmt: skip
     procs = {}

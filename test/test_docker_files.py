@@ -55,6 +55,7 @@ lf = _launch_checks()
 #: The ROS packages the ros:jazzy image (ros-base, which includes ros-core) has.
 BASE_IMAGE_ROS = {
     "action_msgs",  # (rcl_interfaces' repository; rclpy's action module needs it)
+    "rosgraph_msgs",  # (rcl_interfaces' repository too: /clock; replay publishes it)
     "ament_cmake", "ament_cmake_python", "ament_index_python", "builtin_interfaces", "launch",
     "launch_ros", "rcl_interfaces", "rclpy", "rosidl_default_generators",
     "rosidl_default_runtime", "ros2cli",

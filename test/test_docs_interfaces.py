@@ -23,8 +23,8 @@ import yaml
 
 from hexa_controller.config import ControllerConfig
 from hexa_hil_bridge.hil_bridge_node import PARAMETERS as BRIDGE
-from hexa_hil_bridge.recorder_node import PARAMETERS as RECORDER
 from hexa_kinematics.ik_service_node import PARAMETERS as IK
+from hexa_recording.recorder_node import PARAMETERS as RECORDER
 
 ROOT = Path(__file__).resolve().parents[1]
 DOC = ROOT / "docs" / "interfaces.md"
@@ -33,7 +33,7 @@ NODE_SOURCES = {
     "ik_service": "src/hexa_kinematics/hexa_kinematics/ik_service_node.py",
     "controller": "src/hexa_controller/hexa_controller/controller_node.py",
     "hil_bridge": "src/hexa_hil_bridge/hexa_hil_bridge/hil_bridge_node.py",
-    "recorder": "src/hexa_hil_bridge/hexa_hil_bridge/recorder_node.py",
+    "recorder": "src/hexa_recording/hexa_recording/recorder_node.py",
 }
 HEXA_NAME = re.compile(r"""["'](/hexa/[A-Za-z0-9_/]+)["']""")
 DOC_HEXA_NAME = re.compile(r"`(/hexa/[A-Za-z0-9_/]+)`")

@@ -16,11 +16,11 @@ from rclpy.parameter import Parameter
 from rosbags.highlevel import AnyReader
 
 from hexa_hil_bridge import protocol as p
-from hexa_hil_bridge.can_record import dbc_sha256
 from hexa_hil_bridge.hil_bridge_node import HilBridgeNode
-from hexa_hil_bridge.run_metadata import default_controller_config_path
 from hexa_hil_bridge.target_sim import TargetSim
 from hexa_kinematics.geometry import Geometry, default_geometry_path
+from hexa_recording.can_record import dbc_sha256
+from hexa_recording.run_metadata import default_controller_config_path
 
 
 def _bridge(ctx, ch: str, path: Path) -> HilBridgeNode:  # type: ignore[no-untyped-def]

@@ -734,7 +734,7 @@ def test_sim_launch_runs_target_sim_and_the_whole_suite_over_socketcan() -> None
         ("hexa_hil_bridge", "hil_bridge"),
         ("hexa_controller", "controller"),
         ("hexa_kinematics", "ik_service"),
-        ("hexa_hil_bridge", "recorder"),
+        ("hexa_recording", "recorder"),
     }
     # target_sim and hil_bridge are on the same bus: both take interface and channel from here
     (_, passed), *_ = sim.includes
@@ -763,8 +763,8 @@ def test_node_parameter_extraction_agrees_with_the_code_and_yaml_files() -> None
     ros__parameters key of a package's config YAML for a node is one that node declares."""
     from hexa_controller.config import ControllerConfig
     from hexa_hil_bridge.hil_bridge_node import PARAMETERS as BRIDGE
-    from hexa_hil_bridge.recorder_node import PARAMETERS as RECORDER
     from hexa_kinematics.ik_service_node import PARAMETERS as IK
+    from hexa_recording.recorder_node import PARAMETERS as RECORDER
 
     assert node_info("hexa_hil_bridge.hil_bridge_node").parameters == {
         k: v[0] for k, v in BRIDGE.items()
@@ -772,7 +772,7 @@ def test_node_parameter_extraction_agrees_with_the_code_and_yaml_files() -> None
     assert node_info("hexa_kinematics.ik_service_node").parameters == {
         k: v[0] for k, v in IK.items()
     }
-    assert node_info("hexa_hil_bridge.recorder_node").parameters == RECORDER
+    assert node_info("hexa_recording.recorder_node").parameters == RECORDER
     controller = node_info("hexa_controller.controller_node")
     assert set(controller.parameters) == set(ControllerConfig().as_ros_params()) | {
         "manage_bridge",
@@ -834,7 +834,11 @@ def test_checker_catches_a_ros_node_started_as_a_process_and_a_program_started_a
         check_launch(copy)
     suite = (LAUNCH_DIR / "hexa_suite.launch.py").read_text()
     copy = tmp_path / "hexa_suite.launch.py"
-    copy.write_text(suite.replace('executable="recorder"', 'executable="target_sim"'))
+    old = 'package="hexa_recording",\n        executable="recorder"'
+    assert old in suite
+    copy.write_text(
+        suite.replace(old, 'package="hexa_hil_bridge",\n        executable="target_sim"')
+    )
     with pytest.raises(LaunchCheckError, match="needs ExecuteProcess"):
         check_launch(copy)
 

@@ -108,6 +108,7 @@ ROOTS = {
     "hexa_kinematics": "KinematicsError",
     "hexa_controller": "ControllerConfigError",
     "hexa_hil_bridge": "HilBridgeError",
+    "hexa_recording": "RecordingError",
     "hexa_bringup": "BringupError",
 }
 
@@ -150,3 +151,36 @@ def test_no_source_file_over_600_lines() -> None:
         and (n := len((REPO / name).read_text().splitlines())) > MAX_LINES
     }
     assert long == {}, f"files over {MAX_LINES} lines: split them along their jobs"
+
+
+#: which packages each may import (docs/architecture.md, "Packages"): a layer never reaches up
+LAYERS = {
+    "hexa_runtime": set(),
+    "hexa_kinematics": {"hexa_runtime", "hexa_msgs_py"},
+    "hexa_controller": {"hexa_runtime", "hexa_msgs_py"},
+    "hexa_recording": {"hexa_runtime", "hexa_kinematics", "hexa_msgs_py"},
+    "hexa_hil_bridge": {"hexa_runtime", "hexa_kinematics", "hexa_recording", "hexa_msgs_py"},
+    "hexa_bringup": {
+        "hexa_runtime", "hexa_kinematics", "hexa_controller", "hexa_recording",
+        "hexa_hil_bridge", "hexa_msgs_py",
+    },
+}  # fmt: skip
+
+
+def test_packages_import_only_the_layers_below_them() -> None:
+    mods = _modules()
+    assert {m.split(".")[0] for m in mods} <= set(LAYERS), sorted(mods)
+    for name, path in mods.items():
+        pkg = name.split(".")[0]
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom) and node.module and not node.level:
+                tops = {node.module.split(".")[0]}
+            elif isinstance(node, ast.Import):
+                tops = {a.name.split(".")[0] for a in node.names}
+            else:
+                continue
+            for top in tops:
+                if top.startswith("hexa_") and top != pkg:
+                    assert top in LAYERS[pkg], (
+                        f"{name} imports {top}: {pkg} may import {LAYERS[pkg]}"
+                    )

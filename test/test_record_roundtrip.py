@@ -69,7 +69,7 @@ from visualization_msgs.msg import MarkerArray
 
 import hexa_kinematics as hk
 from hexa_hil_bridge import protocol as p
-from hexa_hil_bridge.can_record import TOPIC_RX, TOPIC_TX
+from hexa_recording.can_record import TOPIC_RX, TOPIC_TX
 
 HELPER = Path(__file__).resolve().parent / "helpers" / "bridge_with_sim.py"
 DOMAIN_ID = 20 + (os.getpid() + 89) % 80
@@ -359,7 +359,7 @@ def test_record_a_live_run_and_read_it_back(tmp_path: Path) -> None:
                        "-p", "diagnostics_period:=0.2", "-p", "confirm_arrival:=false"],
         "listener": [sys.executable, "-c", LISTENER, str(heard), types, json.dumps(STREAMS)],
     }  # fmt: skip
-    recorder = [sys.executable, "-m", "hexa_hil_bridge.recorder_node", "--ros-args",
+    recorder = [sys.executable, "-m", "hexa_recording.recorder_node", "--ros-args",
                 "-p", f"path:={bag}", "-p", "stem:=run", "-p", f"topics:={topics}",
                 "-p", "diagnostics_period:=0.2"]  # fmt: skip
     g = hk.Geometry.default()
@@ -526,7 +526,7 @@ def test_record_a_live_run_and_read_it_back(tmp_path: Path) -> None:
     assert faulted or any(
         any(e != 0.0 for e in m.effort) for _t, _r, m in recorded["/hexa/drive_commands"]
     )
-    assert meta["recorder"] == "hexa_hil_bridge recorder"
+    assert meta["recorder"] == "hexa_recording recorder"
     assert yaml.safe_load(meta["geometry"]) == g.to_mapping()
     assert "kp:" in meta["controller_config"]
     # The live nodes' own parameters, as the recorder read them from each node (regress uses

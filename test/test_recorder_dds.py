@@ -18,9 +18,9 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosbags.highlevel import AnyReader
 from sensor_msgs.msg import JointState
 
-from hexa_hil_bridge.run_metadata import default_controller_config_path
 from hexa_kinematics.geometry import default_geometry_path
 from hexa_msgs_py.msg import CanFrame
+from hexa_recording.run_metadata import default_controller_config_path
 
 DOMAIN_ID = 20 + (os.getpid() + 53) % 80
 N = 300
@@ -36,7 +36,7 @@ def test_recorder_records_what_was_published(tmp_path: Path) -> None:
     )
     with open(log, "w") as out:
         proc = subprocess.Popen(
-            [sys.executable, "-m", "hexa_hil_bridge.recorder_node", "--ros-args",
+            [sys.executable, "-m", "hexa_recording.recorder_node", "--ros-args",
              "-p", f"path:={tmp_path / 'bag'}", "-p", "stem:=rec",
              "-p", "topics:=['/hexa/drive_states', '/hexa/can/rx']",
              "-p", f"geometry_file:={geometry_file}"],
@@ -105,7 +105,7 @@ def test_recorder_records_what_was_published(tmp_path: Path) -> None:
 def _recorder(tmp_path: Path, env: dict[str, str], log: Path) -> subprocess.Popen[bytes]:
     with open(log, "w") as out:
         return subprocess.Popen(
-            [sys.executable, "-m", "hexa_hil_bridge.recorder_node", "--ros-args",
+            [sys.executable, "-m", "hexa_recording.recorder_node", "--ros-args",
              "-p", f"path:={tmp_path / 'bag'}", "-p", "stem:=rec",
              "-p", "topics:=['/hexa/drive_states']"],
             stdout=out, stderr=subprocess.STDOUT, env=env,

@@ -20,8 +20,8 @@ from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
-from hexa_hil_bridge.mcap_writer import McapBagWriter
 from hexa_msgs_py.msg import CanFrame
+from hexa_recording.mcap_writer import McapBagWriter
 
 DOMAIN_ID = 20 + (os.getpid() + 61) % 80
 T0 = 1_700_000_000_000_000_000
@@ -83,7 +83,7 @@ def replay(tmp_path: Path, *args: str, topics: dict[str, Any]) -> tuple[int, str
         executor.add_node(node)
         with open(log, "w") as out:
             proc = subprocess.Popen(
-                [sys.executable, "-m", "hexa_hil_bridge.replay_node", *args],
+                [sys.executable, "-m", "hexa_recording.replay_node", *args],
                 stdout=out, stderr=subprocess.STDOUT, env=env(tmp_path),
             )  # fmt: skip
         end = time.monotonic() + 60

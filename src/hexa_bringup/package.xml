@@ -12,6 +12,7 @@
   <exec_depend>hexa_kinematics</exec_depend>
   <exec_depend>hexa_controller</exec_depend>
   <exec_depend>hexa_hil_bridge</exec_depend>
+  <exec_depend>hexa_recording</exec_depend>
   <exec_depend>hexa_msgs_py</exec_depend>
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>

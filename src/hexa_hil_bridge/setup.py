@@ -27,9 +27,10 @@ setup(
             "target_sim = hexa_hil_bridge.target_sim:main",
             "can_tap = hexa_hil_bridge.can_tap:main",
             "hil_bridge = hexa_hil_bridge.hil_bridge_node:main",
-            "recorder = hexa_hil_bridge.recorder_node:main",
-            "replay = hexa_hil_bridge.replay_node:main",
-            "recover = hexa_hil_bridge.bag_recover:main",
+            # moved to hexa_recording (ros2 run hexa_recording ...); the old names keep working
+            "recorder = hexa_recording.recorder_node:main",
+            "replay = hexa_recording.replay_node:main",
+            "recover = hexa_recording.bag_recover:main",
         ],
         # python-can's documented way to add interfaces: can.Bus(interface="hexa_ipc") works in
         # any program once the package is installed, without importing it first

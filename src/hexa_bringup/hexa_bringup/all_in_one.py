@@ -202,7 +202,7 @@ class Suite:
                 IkServiceNode(external_loop=self.use_host_cycle, parameter_overrides=ik_params),
             )
         if "recorder" in self.names:
-            from hexa_hil_bridge.recorder_node import RecorderNode
+            from hexa_recording.recorder_node import RecorderNode
 
             recorder = RecorderNode(parameter_overrides=overrides("recorder"))
             self.nodes["recorder"] = recorder

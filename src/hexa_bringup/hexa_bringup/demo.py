@@ -136,7 +136,7 @@ class Demo:
             topics = "[" + ",".join(DEMO_TOPICS) + "]"
             self.recorder_proc = self._spawn(
                 "recorder",
-                ["hexa_hil_bridge.recorder_node", "--ros-args", "-p", f"path:={self.bag_dir}",
+                ["hexa_recording.recorder_node", "--ros-args", "-p", f"path:={self.bag_dir}",
                  "-p", "stem:=demo_topics", "-p", f"topics:={topics}"],
             )  # fmt: skip
             if not self.tap_in_process:

@@ -44,13 +44,13 @@ from hexa_controller.config import ControllerConfig
 from hexa_controller.supervisor import Commands, Controller, ControllerState, DriveStates, Setpoints
 from hexa_hil_bridge import protocol as p
 from hexa_hil_bridge.bridge_core import JOINT_NAMES, BridgeCore, DriveState
-from hexa_hil_bridge.can_record import CANFRAME_TYPE, TOPIC_RX, TOPIC_TX, canframe_cdr
-from hexa_hil_bridge.mcap_writer import McapBagWriter
 from hexa_hil_bridge.target_sim import IMPLS, TargetConfig, TargetSim
 from hexa_kinematics import Geometry
 from hexa_kinematics.goal_outcome import MeasuredGoals
 from hexa_kinematics.goal_stream import GoalEvent, GoalStream, Waypoint
 from hexa_kinematics.motion import MotionLimits
+from hexa_recording.can_record import CANFRAME_TYPE, TOPIC_RX, TOPIC_TX, canframe_cdr
+from hexa_recording.mcap_writer import McapBagWriter
 
 from . import msgs
 from .scenario import Step
@@ -350,7 +350,7 @@ def apply_request(ctrl: Controller, what: str) -> tuple[bool, str]:
 
 def run_metadata(extra: Mapping[str, Any]) -> dict[str, str]:
     """The ``hexa`` metadata record of a lockstep bag: what produced it, as JSON strings."""
-    from hexa_hil_bridge.can_record import dbc_sha256
+    from hexa_recording.can_record import dbc_sha256
 
     out = {
         "producer": "hexa_bringup.lockstep",

@@ -104,7 +104,7 @@ def generate_launch_description() -> LaunchDescription:
         condition=IfCondition(LaunchConfiguration("ik_service")),
     )
     recorder = Node(
-        package="hexa_hil_bridge",
+        package="hexa_recording",
         executable="recorder",
         name="recorder",
         output="screen",

@@ -9,7 +9,7 @@ It is one more node on the bus that never sends: on SocketCAN another raw socket
 delivers every frame of ``vcan0``/``can0`` to it), on ``hexa_ipc`` another endpoint that the
 senders fan their frames out to. So it records a real board's bus as well as the simulated
 target's, with the bus timestamps, in a process of its own: the control process does no recording
-work. The file is the bridge's CAN recording format (:mod:`hexa_hil_bridge.can_record`):
+work. The file is the bridge's CAN recording format (:mod:`hexa_recording.can_record`):
 hexa_msgs_py/CanFrame on ``/hexa/can/tx`` (frames with a host id, as the host sent them) and
 ``/hexa/can/rx`` (everything else: target frames, error frames, foreign ids), header.frame_id =
 the channel. It prints ``can_tap: recording ...`` once the bus is open and a one-line summary
@@ -31,14 +31,15 @@ from typing import Any
 
 import can
 
+from hexa_recording.can_record import CanRecorder, dbc_sha256
+from hexa_recording.mcap_writer import RecorderError
+from hexa_recording.run_metadata import mechanism_metadata
+
 from . import __version__
 from . import protocol as p
-from .can_record import CanRecorder, dbc_sha256
 from .ipc_bus import _EXTENDED, _FD, _REMOTE
 from .ipc_bus import INTERFACE as IPC_INTERFACE
 from .ipc_bus import register as register_ipc
-from .mcap_writer import RecorderError
-from .run_metadata import mechanism_metadata
 
 
 class CanTap:

@@ -6,9 +6,11 @@ the standard type a caller would expect (``ValueError`` for bad input or configu
 
 - ``ValueError``: ``BridgeError`` (a command or parameter), ``ProtocolError`` (a frame:
   ``UnknownIdError``, ``LengthError``, ``CrcError``, ``RangeError``), ``FirmwareConfigError``,
-  ``PlantConfigError``, ``TargetConfigError``, ``ReplayError``
+  ``PlantConfigError``, ``TargetConfigError``
 - ``RuntimeError``: ``BuildError`` (the C target), ``TargetProcessError``
-- ``RecorderError`` (recording failed; ``RecoverError``: a bag could not be recovered)
+
+Recording and replay (``RecorderError``, ``ReplayError``) are hexa_recording's
+(:class:`hexa_recording.RecordingError`).
 """
 
 from __future__ import annotations

@@ -32,6 +32,9 @@ from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool, Trigger
 
 from hexa_msgs_py.msg import CanFrame
+from hexa_recording.can_record import CanRecorder, dbc_sha256
+from hexa_recording.mcap_writer import RecorderError
+from hexa_recording.run_metadata import mechanism_metadata
 from hexa_runtime.joint_state_cdr import JointStateEncoder
 from hexa_runtime.realtime import check_priority
 from hexa_runtime.ros_main import run_node
@@ -40,11 +43,8 @@ from . import __version__
 from . import protocol as p
 from .bridge_core import JOINT_NAMES, BridgeConfig, BridgeCore, BridgeError, DriveState
 from .bridge_runner import BridgeRunner
-from .can_record import CanRecorder, dbc_sha256
 from .ipc_bus import INTERFACE as IPC_INTERFACE
 from .ipc_bus import register as register_ipc
-from .mcap_writer import RecorderError
-from .run_metadata import mechanism_metadata
 
 PARAMETERS: dict[str, tuple[Any, str]] = {
     "interface": ("socketcan", "python-can interface: socketcan, virtual, or any python-can name"),

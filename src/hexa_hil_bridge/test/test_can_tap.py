@@ -97,8 +97,8 @@ def test_the_tap_on_a_python_can_bus_takes_the_message_path(tmp_path: Path) -> N
     records, flags included."""
     import threading
 
-    from hexa_hil_bridge.can_record import CanRecorder
     from hexa_hil_bridge.can_tap import CanTap
+    from hexa_recording.can_record import CanRecorder
 
     channel = f"tapv{os.getpid()}"
     tx, rx = can.Bus(interface="virtual", channel=channel), can.Bus(interface="virtual",

@@ -23,7 +23,7 @@ from pathlib import Path
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
 
-from .errors import HilBridgeError
+from .errors import RecordingError
 
 __all__ = [
     "BagInfo",
@@ -42,7 +42,7 @@ __all__ = [
 MAX_SLEEP_S = 0.05
 
 
-class ReplayError(HilBridgeError, ValueError):
+class ReplayError(RecordingError, ValueError):
     """Bad bag or bad arguments (missing file, rate <= 0, offset beyond the bag, ...)."""
 
 

@@ -11,8 +11,9 @@ import pytest
 from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import JointState
 
-from hexa_hil_bridge.mcap_writer import McapBagWriter
-from hexa_hil_bridge.replay import (
+from hexa_msgs_py.msg import CanFrame
+from hexa_recording.mcap_writer import McapBagWriter
+from hexa_recording.replay import (
     MAX_SLEEP_S,
     BagMessage,
     ReplayError,
@@ -23,8 +24,7 @@ from hexa_hil_bridge.replay import (
     read_bag,
     validate,
 )
-from hexa_hil_bridge.replay_node import main
-from hexa_msgs_py.msg import CanFrame
+from hexa_recording.replay_node import main
 
 T0 = 1_700_000_000_000_000_000
 MS = 1_000_000

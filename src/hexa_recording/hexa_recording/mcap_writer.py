@@ -17,7 +17,7 @@ reaches ``max_bytes`` or has been open ``max_seconds``.
 Nothing is overwritten: the first file's index follows the highest ``<stem>_<index>.mcap``
 already in the directory (:attr:`McapBagWriter.notices` says so), and a file is created
 exclusively. An open file holds an exclusive ``flock``, taken before the file appears under its
-name, so that :mod:`~hexa_hil_bridge.bag_recover` never touches a file a live writer holds; at
+name, so that :mod:`~hexa_recording.bag_recover` never touches a file a live writer holds; at
 the first open, unfinished files nobody holds (a writer killed with SIGKILL) are recovered
 (:attr:`McapBagWriter.recovered`).
 

@@ -1,7 +1,7 @@
 """Run metadata of a recording: the mechanism's geometry and the controller's gains (ROS-free).
 
 Both the bridge's CAN recording and the standalone recorder put these into the ``hexa`` metadata
-record of every file (:class:`hexa_hil_bridge.mcap_writer.McapBagWriter`'s ``run_metadata``), so a
+record of every file (:class:`hexa_recording.mcap_writer.McapBagWriter`'s ``run_metadata``), so a
 bag says which mechanism and which gains produced it:
 
 - ``geometry_file``, ``geometry_sha256``, ``geometry`` (the geometry as loaded and checked by
@@ -40,7 +40,7 @@ def default_controller_config_path() -> Path | None:
         )
     except Exception:  # noqa: BLE001 - no ament index, or hexa_controller not installed
         pass
-    # A source checkout: src/hexa_hil_bridge/hexa_hil_bridge/ -> src/hexa_controller/config/.
+    # A source checkout: src/hexa_recording/hexa_recording/ -> src/hexa_controller/config/.
     here = Path(__file__).resolve().parent
     candidates.append(here.parents[1] / "hexa_controller" / "config" / "controller.yaml")
     for c in candidates:

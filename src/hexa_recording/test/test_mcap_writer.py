@@ -20,9 +20,9 @@ from rclpy.serialization import serialize_message
 from rosbags.highlevel import AnyReader
 from sensor_msgs.msg import JointState
 
-from hexa_hil_bridge.bag_recover import RecoverError, is_unfinished, recover, recover_unfinished
-from hexa_hil_bridge.mcap_writer import SEPARATOR, McapBagWriter, RecorderError
 from hexa_msgs_py.msg import CanFrame
+from hexa_recording.bag_recover import RecoverError, is_unfinished, recover, recover_unfinished
+from hexa_recording.mcap_writer import SEPARATOR, McapBagWriter, RecorderError
 
 N = 300
 T0 = 1_700_000_000_000_000_000
@@ -170,7 +170,7 @@ WRITER_SCRIPT = textwrap.dedent(
     import sys, time
     from rclpy.serialization import serialize_message
     from sensor_msgs.msg import JointState
-    from hexa_hil_bridge.mcap_writer import McapBagWriter
+    from hexa_recording.mcap_writer import McapBagWriter
     w = McapBagWriter(sys.argv[1], "crash", flush_period_s=0.2)
     w.add_topic("/hexa/drive_states", "sensor_msgs/msg/JointState")
     i = 0

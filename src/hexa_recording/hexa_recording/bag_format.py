@@ -8,12 +8,12 @@ from typing import Any
 
 import yaml
 
-from .errors import HilBridgeError
+from .errors import RecordingError
 
 __all__ = ["RecorderError", "rosbag2_metadata_yaml"]
 
 
-class RecorderError(HilBridgeError):
+class RecorderError(RecordingError):
     """Recording failed (unwritable path, full disk, missing message definition, ...).
 
     Raised once; the writer has then stopped and drops everything given to it afterwards.

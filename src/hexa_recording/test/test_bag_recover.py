@@ -11,7 +11,7 @@ from mcap.exceptions import McapError
 from mcap.reader import make_reader
 from rosbags.highlevel import AnyReader
 
-from hexa_hil_bridge.bag_recover import (
+from hexa_recording.bag_recover import (
     MAGIC,
     RecoverError,
     is_unfinished,
@@ -19,7 +19,7 @@ from hexa_hil_bridge.bag_recover import (
     recover,
     recover_unfinished,
 )
-from hexa_hil_bridge.mcap_writer import McapBagWriter
+from hexa_recording.mcap_writer import McapBagWriter
 
 T0 = 1_700_000_000_000_000_000
 
