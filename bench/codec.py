@@ -16,7 +16,7 @@ from collections.abc import Callable
 
 from bench.common import print_header
 from hexa_hil_bridge import protocol as P
-from hexa_hil_bridge import protocol_cantools as PC
+from hexa_hil_bridge.protocol import cantools_ref as PC
 
 SAMPLES: dict[str, P.Message] = {
     "Heartbeat": P.Heartbeat(7, P.Mode.ENABLE),

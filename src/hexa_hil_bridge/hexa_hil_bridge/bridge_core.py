@@ -27,6 +27,8 @@ from hexa_runtime.joints import JOINT_NAMES  # the one list of drive names of th
 
 from . import protocol as p
 from .errors import HilBridgeError
+from .protocol import checks as _checks
+from .protocol import codec as _codec
 
 __all__ = ["JOINT_NAMES", "BridgeConfig", "BridgeCore", "BridgeError", "BridgeFault", "DriveState"]
 
@@ -52,8 +54,8 @@ _MAX_GAP, _RESYNC = 3, 3
 #: a feedback frame received more than this many cycles after the last taken on its axis starts
 #: the axis again (its counter is not compared: 16 frames may have been lost)
 _FB_STALE_CYCLES = 8
-_AXIS_FLAGS = p._AXIS_FLAGS
-_signed_step = p._signed_step  # the shortest step modulo one turn (counts)
+_AXIS_FLAGS = _codec._AXIS_FLAGS
+_signed_step = _checks._signed_step  # the shortest step modulo one turn (counts)
 _V_LSB = 1.0 / 128.0  # rad/s, the wire velocity's resolution
 _V_WIRE = 15.99  # rad/s; a wire velocity this large may be clipped: no consistency check
 _Q_LSB = 2.0 * math.pi / p.COUNTS_PER_REV  # rad, the wire position's resolution

@@ -11,7 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from hexa_hil_bridge import protocol as P
-from hexa_hil_bridge import protocol_cantools as PC
+from hexa_hil_bridge.protocol import cantools_ref as PC
 
 COMMAND_IDS = frozenset(P.ID_COMMAND)
 ALL_IDS = P.HOST_IDS | P.TARGET_IDS

@@ -1,6 +1,6 @@
 """The reference codec of the hexa CAN protocol: every frame through cantools and hexa.dbc.
 
-Slow, and independent of :mod:`.protocol`'s struct code, which the tests hold against it frame
+Slow, and independent of :mod:`.codec`'s struct code, which the tests hold against it frame
 for frame (and ``bench.codec`` times against it)."""
 
 from __future__ import annotations
@@ -8,17 +8,17 @@ from __future__ import annotations
 import enum
 from typing import Any
 
-from .protocol import (
+from .checks import (
     ID_COMMAND,
     ID_EFFORT,
     ID_FEEDBACK,
     ID_HEARTBEAT,
     ID_STATUS,
-    _as_bytes,
     frame_crc,
     load_database,
 )
-from .protocol_messages import (
+from .codec import _as_bytes
+from .messages import (
     AxisFlag,
     Command,
     CrcError,

@@ -1,5 +1,5 @@
 """The messages of the hexa CAN protocol as Python values: enums, one frozen dataclass per frame
-type, and the codec's errors (:mod:`.protocol` encodes and decodes them; docs/protocol.md)."""
+type, and the codec's errors (:mod:`.codec` encodes and decodes them; docs/protocol.md)."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import enum
 from dataclasses import dataclass
 from typing import Union
 
-from .errors import HilBridgeError
+from ..errors import HilBridgeError
 
 PROTOCOL_VERSION = 2
 """Value of the heartbeat's protocol_version signal."""
