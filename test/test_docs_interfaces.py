@@ -1,8 +1,8 @@
 """docs/interfaces.md against the code: parameters (name, type, default), topics, CLI options.
 
-Every parameter a node declares (the ``PARAMETERS`` dicts, ``ControllerConfig().as_ros_params()``
-and every literal ``declare_parameter`` call in the node sources) must be in that node's table
-with its ROS type and default, and the table must not list parameters the node does not have.
+Every parameter of a node's schema (its ``PARAMETERS``, from which the node declares them all)
+must be in that node's table with its ROS type and default, and the table must not list
+parameters the node does not have; no node declares a parameter outside its schema.
 Every ``"/hexa/..."`` name in the sources must be on the page (and the page may name no other),
 every option of the suite's command-line programs must be on it, and the target_sim YAML table
 must give the file's defaults. The helpers are tested on documents that are wrong, so that this
@@ -21,10 +21,11 @@ from typing import Any
 import pytest
 import yaml
 
-from hexa_controller.config import ControllerConfig
+from hexa_controller.params import PARAMETERS as CONTROLLER
 from hexa_hil_bridge.hil_bridge_node import PARAMETERS as BRIDGE
 from hexa_kinematics.ik_service_node import PARAMETERS as IK
 from hexa_recording.recorder_node import PARAMETERS as RECORDER
+from hexa_runtime.params import ros_type
 
 ROOT = Path(__file__).resolve().parents[1]
 DOC = ROOT / "docs" / "interfaces.md"
@@ -67,23 +68,6 @@ def parameter_table(text: str, node: str) -> dict[str, tuple[str, str]]:
         elif in_table:
             break
     return rows
-
-
-def ros_type(value: Any) -> str:
-    """The ROS parameter type of a declared default, as the page writes it."""
-    if isinstance(value, bool):
-        return "bool"
-    if isinstance(value, int):
-        return "integer"
-    if isinstance(value, float):
-        return "double"
-    if isinstance(value, str):
-        return "string"
-    if isinstance(value, list) and value and all(isinstance(v, str) for v in value):
-        return "string[]"
-    if isinstance(value, list) and value and all(isinstance(v, float) for v in value):
-        return "double[]"
-    raise TypeError(f"no ROS type for {value!r}")
 
 
 def _same(a: Any, b: Any) -> bool:
@@ -129,23 +113,15 @@ def missing_names(text: str, names: set[str]) -> list[str]:
     return sorted(n for n in names if f"`{n}`" not in text)
 
 
-def literal_declarations(path: Path) -> dict[str, Any]:
-    """``declare_parameter("name", <literal default>, ...)`` calls in a source file."""
-    out: dict[str, Any] = {}
-    for node in ast.walk(ast.parse(path.read_text())):
-        if (
-            isinstance(node, ast.Call)
-            and isinstance(node.func, ast.Attribute)
-            and node.func.attr == "declare_parameter"
-            and len(node.args) >= 2
-            and isinstance(node.args[0], ast.Constant)
-            and isinstance(node.args[0].value, str)
-        ):
-            try:
-                out[node.args[0].value] = ast.literal_eval(node.args[1])
-            except ValueError:
-                continue  # a computed default: covered by the PARAMETERS dicts
-    return out
+def declare_calls(path: Path) -> list[int]:
+    """Lines of a source file that call ``declare_parameter(s)`` directly."""
+    return [
+        node.lineno
+        for node in ast.walk(ast.parse(path.read_text()))
+        if isinstance(node, ast.Call)
+        and isinstance(node.func, ast.Attribute)
+        and node.func.attr in ("declare_parameter", "declare_parameters")
+    ]
 
 
 def help_options(main: Callable[[list[str]], Any], capsys: pytest.CaptureFixture[str]) -> set[str]:
@@ -191,34 +167,28 @@ def test_the_helpers_find_what_is_wrong() -> None:
 
 
 # ---------------------------------------------------------------------- parameters
-@pytest.mark.parametrize(
-    ("node", "declared"),
-    [
-        ("ik_service", {name: default for name, (default, _) in IK.items()}),
-        ("hil_bridge", {name: default for name, (default, _) in BRIDGE.items()}),
-        ("recorder", dict(RECORDER)),
-    ],
-)
-def test_parameter_tables_match_the_parameters_dicts(
-    doc: str, node: str, declared: dict[str, Any]
-) -> None:
-    assert parameter_problems(parameter_table(doc, node), declared) == []
+SCHEMAS = {"ik_service": IK, "controller": CONTROLLER, "hil_bridge": BRIDGE, "recorder": RECORDER}
 
 
-def test_controller_table_matches_the_config_and_the_node_extras(doc: str) -> None:
-    params = ControllerConfig().as_ros_params()
-    extras = literal_declarations(ROOT / NODE_SOURCES["controller"])
-    assert {"manage_bridge", "diagnostics_period"} <= set(extras), extras
-    per_axis = {n for n, v in params.items() if isinstance(v, list)}
-    declared = {**params, **extras}
-    assert parameter_problems(parameter_table(doc, "controller"), declared, per_axis) == []
+@pytest.mark.parametrize("node", sorted(SCHEMAS))
+def test_parameter_tables_match_the_schemas(doc: str, node: str) -> None:
+    schema = SCHEMAS[node]
+    declared = {name: p.default for name, p in schema.items()}
+    per_axis = {n for n, p in schema.items() if p.dynamic and isinstance(p.default, list)}
+    assert parameter_problems(parameter_table(doc, node), declared, per_axis) == []
 
 
 @pytest.mark.parametrize("node", sorted(NODE_SOURCES))
-def test_every_literal_declaration_is_in_its_table(doc: str, node: str) -> None:
-    rows = parameter_table(doc, node)
-    declared = literal_declarations(ROOT / NODE_SOURCES[node])
-    assert sorted(set(declared) - set(rows)) == []
+def test_nodes_declare_only_through_their_schema(node: str) -> None:
+    source = ROOT / NODE_SOURCES[node]
+    assert "declare_parameters(self, PARAMETERS)" in source.read_text()
+    assert declare_calls(source) == [], f"{source}: declare from the schema (hexa_runtime.params)"
+
+
+def test_the_declaration_finder_finds_a_call(tmp_path: Path) -> None:
+    f = tmp_path / "n.py"
+    f.write_text("class N:\n    def __init__(self):\n        self.declare_parameter('x', 1)\n")
+    assert declare_calls(f) == [3]
 
 
 # ---------------------------------------------------------------------- topics and services

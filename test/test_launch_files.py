@@ -13,8 +13,8 @@ unknown keyword is a TypeError, as in launch) and record every action. The check
   (Node always appends ``--ros-args``, which argparse rejects); options a program's argparse
   parser rejects;
 - parameter names (inline dicts and parameter files) the node does not declare, read from the
-  node's source: its ``declare_parameter`` calls, with loops over ``PARAMETERS`` or a config's
-  ``as_ros_params()`` evaluated; inline values of another type than the declared default;
+  node's parameter schema (its module's ``PARAMETERS``, which the node declares from); inline
+  values of another type than the declared default;
 - parameter files without a section for the node, paths under a package's share directory that
   setup.py does not install from an existing source file;
 - LaunchConfigurations that are not declared, include arguments the included file does not
@@ -156,35 +156,6 @@ class NodeInfo:
     parameters: dict[str, Any]  #: declared name -> default (None if not a literal)
 
 
-def _parents(tree: ast.AST) -> dict[ast.AST, ast.AST]:
-    return {child: node for node in ast.walk(tree) for child in ast.iter_child_nodes(node)}
-
-
-def _bind(target: ast.expr, value: Any, into: dict[str, Any]) -> None:
-    if isinstance(target, ast.Name):
-        into[target.id] = value
-    elif isinstance(target, ast.Tuple):
-        for t, v in zip(target.elts, value, strict=True):
-            _bind(t, v, into)
-    else:
-        raise LaunchCheckError(f"unsupported loop target {ast.dump(target)}")
-
-
-def _binds(target: ast.expr, name: str) -> bool:
-    return any(isinstance(n, ast.Name) and n.id == name for n in ast.walk(target))
-
-
-def _local_value(func: ast.AST, name: str) -> ast.expr | None:
-    """The expression last assigned to ``name`` in a function (simple assignments only)."""
-    found = None
-    for n in ast.walk(func):
-        if isinstance(n, ast.Assign) and any(
-            isinstance(t, ast.Name) and t.id == name for t in n.targets
-        ):
-            found = n.value
-    return found
-
-
 def _node_classes(tree: ast.Module) -> list[ast.ClassDef]:
     """The module's classes derived from rclpy's Node or LifecycleNode."""
     return [
@@ -197,79 +168,33 @@ def _node_classes(tree: ast.Module) -> list[ast.ClassDef]:
 
 @functools.cache
 def node_info(module_name: str) -> NodeInfo:
-    """Node name and declared parameters of the rclpy node class in a module.
-
-    Literal ``declare_parameter("name", default)`` calls are read directly; a call inside a loop
-    (``for name, (default, _) in PARAMETERS.items(): self.declare_parameter(name, default)``)
-    is resolved by evaluating the loop's iterable (a module attribute or a local assignment such
-    as ``ControllerConfig().as_ros_params()``) in the imported module. Anything else is an error,
-    so a new way of declaring parameters cannot slip past the check.
-    """
+    """Node name (from the source: ``super().__init__("name")`` of its one rclpy Node class)
+    and parameters (its schema: the module's ``PARAMETERS``, from which the node declares
+    every parameter; test_docs_interfaces checks that it declares no other)."""
     path = module_source(module_name)
     tree = ast.parse(path.read_text())
-    module = importlib.import_module(module_name)
-    parents = _parents(tree)
     classes = _node_classes(tree)
     if len(classes) != 1:
         names = [c.name for c in classes]
         raise LaunchCheckError(f"{module_name}: expected one rclpy Node class, found {names}")
     name = None
-    params: dict[str, Any] = {}
     for call in ast.walk(classes[0]):
-        if not (isinstance(call, ast.Call) and isinstance(call.func, ast.Attribute)):
-            continue
-        if call.func.attr == "__init__" and isinstance(call.func.value, ast.Call):
-            first = call.args[0] if call.args else None
-            if isinstance(first, ast.Constant) and isinstance(first.value, str):
-                name = first.value
-        if call.func.attr == "declare_parameters":
-            raise LaunchCheckError(f"{module_name}: declare_parameters() is not understood here")
-        if call.func.attr != "declare_parameter":
-            continue
-        key, default = call.args[0], call.args[1] if len(call.args) > 1 else None
-        if isinstance(key, ast.Constant) and isinstance(key.value, str):
-            try:
-                params[key.value] = None if default is None else ast.literal_eval(default)
-            except ValueError:
-                params[key.value] = None
-            continue
-        loop: ast.AST | None = parents.get(call)
-        while loop is not None and not (
-            isinstance(loop, ast.For) and isinstance(key, ast.Name) and _binds(loop.target, key.id)
-        ):
-            loop = parents.get(loop)
-        if not isinstance(loop, ast.For):
-            raise LaunchCheckError(f"{module_name}:{call.lineno}: cannot resolve the name declared")
-        func = loop
-        while func is not None and not isinstance(func, ast.FunctionDef):
-            func = parents.get(func)
-        iterable = loop.iter
         if (
-            isinstance(iterable, ast.Call)
-            and isinstance(iterable.func, ast.Attribute)
-            and iterable.func.attr in ("items", "keys")
+            isinstance(call, ast.Call)
+            and isinstance(call.func, ast.Attribute)
+            and call.func.attr == "__init__"
+            and isinstance(call.func.value, ast.Call)
+            and call.args
+            and isinstance(call.args[0], ast.Constant)
+            and isinstance(call.args[0].value, str)
         ):
-            method, base = iterable.func.attr, iterable.func.value
-        else:
-            method, base = "keys", iterable
-        if isinstance(base, ast.Name) and func is not None:
-            base = _local_value(func, base.id) or base
-        namespace = vars(module)
-        source = eval(compile(ast.Expression(base), str(path), "eval"), namespace)
-        if not isinstance(source, Mapping):
-            raise LaunchCheckError(
-                f"{module_name}:{call.lineno}: {ast.unparse(base)} is no mapping"
-            )
-        for item in source.items() if method == "items" else source.keys():
-            scope: dict[str, Any] = {}
-            _bind(loop.target, item, scope)
-            value = None
-            if default is not None:
-                value = eval(compile(ast.Expression(default), str(path), "eval"), namespace, scope)
-            params[str(scope[key.id])] = value
+            name = call.args[0].value
     if name is None:
         raise LaunchCheckError(f"{module_name}: no node name in super().__init__(...)")
-    return NodeInfo(name, params)
+    schema = getattr(importlib.import_module(module_name), "PARAMETERS", None)
+    if not isinstance(schema, Mapping):
+        raise LaunchCheckError(f"{module_name}: no PARAMETERS schema")
+    return NodeInfo(name, {n: p.default for n, p in schema.items()})
 
 
 def yaml_sections(path: Path, node: str) -> list[dict[str, Any]]:
@@ -758,22 +683,15 @@ def test_bridge_is_brought_up_by_its_autostart_parameter() -> None:
     assert "autostart" in node_info("hexa_hil_bridge.hil_bridge_node").parameters
 
 
-def test_node_parameter_extraction_agrees_with_the_code_and_yaml_files() -> None:
-    """The source reader finds exactly the PARAMETERS dicts where they exist, and every
+def test_node_schemas_agree_with_the_code_and_yaml_files() -> None:
+    """Every launched node has a schema, its name is found in its source, and every
     ros__parameters key of a package's config YAML for a node is one that node declares."""
     from hexa_controller.config import ControllerConfig
-    from hexa_hil_bridge.hil_bridge_node import PARAMETERS as BRIDGE
-    from hexa_kinematics.ik_service_node import PARAMETERS as IK
-    from hexa_recording.recorder_node import PARAMETERS as RECORDER
 
-    assert node_info("hexa_hil_bridge.hil_bridge_node").parameters == {
-        k: v[0] for k, v in BRIDGE.items()
-    }
-    assert node_info("hexa_kinematics.ik_service_node").parameters == {
-        k: v[0] for k, v in IK.items()
-    }
-    assert node_info("hexa_recording.recorder_node").parameters == RECORDER
+    assert node_info("hexa_hil_bridge.hil_bridge_node").name == "hil_bridge"
+    assert "autostart" in node_info("hexa_hil_bridge.hil_bridge_node").parameters
     controller = node_info("hexa_controller.controller_node")
+    assert controller.name == "controller"
     assert set(controller.parameters) == set(ControllerConfig().as_ros_params()) | {
         "manage_bridge",
         "diagnostics_period",

@@ -24,8 +24,8 @@ def test_parameter_file_matches_the_node(path: str, node: str, params: dict) -> 
     text = (ROOT / path).read_text()
     values = yaml.safe_load(text)[node]["ros__parameters"]
     assert set(values) == set(params), set(values) ^ set(params)
-    for name, (default, _description) in params.items():
-        assert values[name] == default, name
+    for name, param in params.items():
+        assert values[name] == param.default, name
         # every parameter is described on its line
         line = next(ln for ln in text.splitlines() if ln.strip().startswith(f"{name}:"))
         assert "#" in line, f"{name} has no description in {path}"

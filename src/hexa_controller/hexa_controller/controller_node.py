@@ -34,7 +34,6 @@ from typing import Any
 import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile
@@ -46,10 +45,12 @@ from std_srvs.srv import SetBool, Trigger
 from hexa_runtime.deadline import run_at_rate
 from hexa_runtime.gc_policy import quiet_gc
 from hexa_runtime.joint_state_cdr import JointStateDecoder, JointStateEncoder
+from hexa_runtime.params import declare_parameters
 from hexa_runtime.realtime import make_current_thread_realtime
 from hexa_runtime.ros_main import run_node, start_side_executor
 
 from .config import ControllerConfig, ControllerConfigError
+from .params import PARAMETERS, config_schema
 from .supervisor import Commands, Controller, ControllerState
 
 JOINT_NAMES = ("drive_a1", "drive_b1", "drive_a2", "drive_b2", "drive_a3", "drive_b3")
@@ -152,29 +153,10 @@ class ControllerNode(Node):
     ) -> None:
         super().__init__("controller", **kwargs)
         self.external_loop = external_loop
-        defaults = ControllerConfig().as_ros_params()
-        for name, value in defaults.items():
-            self.declare_parameter(name, value, ParameterDescriptor(dynamic_typing=True))
-        self.declare_parameter(
-            "manage_bridge",
-            True,
-            ParameterDescriptor(
-                description="enable/disable/e-stop the hil_bridge (and so the target) too"
-            ),
-        )
-        self.declare_parameter("diagnostics_period", 1.0)
-        self.declare_parameter(
-            "feedback_age_from_stamp",
-            True,
-            ParameterDescriptor(
-                description="feedback age = now - the drive state's header stamp (its CAN "
-                "receive time) when later than its DDS receive time: a backlog before the "
-                "publish counts as age too (needs the bridge's clock = this one)"
-            ),
-        )
+        declare_parameters(self, PARAMETERS)
         self._age_from_stamp = bool(self.get_parameter("feedback_age_from_stamp").value)
         self.stamp_ages = Samples(1 << 16)  #: s, now - drive state stamp, per cycle
-        values = {n: self.get_parameter(n).value for n in defaults}
+        values = {n: self.get_parameter(n).value for n in config_schema()}
         self.config = ControllerConfig.from_mapping(values)  # ControllerConfigError names the key
         self.core = Controller(self.config)
         self.lock = threading.Lock()

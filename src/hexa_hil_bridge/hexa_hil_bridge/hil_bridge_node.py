@@ -26,7 +26,6 @@ from typing import Any
 import can
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool, Trigger
@@ -36,6 +35,7 @@ from hexa_recording.can_record import CanRecorder, dbc_sha256
 from hexa_recording.mcap_writer import RecorderError
 from hexa_recording.run_metadata import mechanism_metadata
 from hexa_runtime.joint_state_cdr import JointStateEncoder
+from hexa_runtime.params import Param, declare_parameters
 from hexa_runtime.realtime import check_priority
 from hexa_runtime.ros_main import run_node
 
@@ -46,30 +46,44 @@ from .bridge_runner import BridgeRunner
 from .ipc_bus import INTERFACE as IPC_INTERFACE
 from .ipc_bus import register as register_ipc
 
-PARAMETERS: dict[str, tuple[Any, str]] = {
-    "interface": ("socketcan", "python-can interface: socketcan, virtual, or any python-can name"),
-    "channel": ("vcan0", "CAN channel (socketcan: the network interface, e.g. vcan0 or can0)"),
-    "bitrate": (1000000, "bit/s, for interfaces that set it (socketcan takes it from ip link)"),
-    "fd": (False, "open the bus in CAN FD mode (the protocol itself is classic CAN)"),
-    "cycle_rate": (500.0, "Hz: rate of the command frames and of the link supervision"),
-    "heartbeat_period": (0.02, "s: host heartbeat period (also sent at once on a mode change)"),
-    "command_timeout": (0.05, "s: an effort command older than this is not sent"),
-    "silent_cycles": (5, "cycles without any target frame before TARGET_SILENT"),
-    "malformed_limit": (20, "malformed frames within 1 s before MALFORMED_BURST"),
-    "max_effort": (30.0, "N·m: a command beyond this is rejected (the target has its own limit)"),
-    "publish_can_frames": (False, "publish every frame on /hexa/can/rx and /hexa/can/tx"),
-    "record": (False, "write every CAN frame sent and received into MCAP (hexa_msgs_py/CanFrame)"),
-    "record_path": ("bags", "directory of the CAN recording"),
-    "record_max_bytes": (0, "rotate the recording file at this size (0: never)"),
-    "record_max_seconds": (0.0, "rotate the recording file after this long (0: never)"),
-    "geometry_file": ("", "geometry YAML for the recording's metadata (empty: hexa_kinematics')"),
-    "controller_config": ("", "controller parameter file for the metadata (empty: installed)"),
-    "diagnostics_period": (1.0, "s: period of /diagnostics"),
-    "realtime_priority": (
+#: No ranges here: a lifecycle node checks its values at configure, which fails with the reason
+#: (a bad value must not stop the node from starting and being reconfigured).
+PARAMETERS: dict[str, Param] = {
+    "interface": Param(
+        "socketcan", "python-can interface: socketcan, virtual, or any python-can name"
+    ),
+    "channel": Param("vcan0", "CAN channel (socketcan: the network interface, e.g. vcan0 or can0)"),
+    "bitrate": Param(
+        1000000, "bit/s, for interfaces that set it (socketcan takes it from ip link)"
+    ),
+    "fd": Param(False, "open the bus in CAN FD mode (the protocol itself is classic CAN)"),
+    "cycle_rate": Param(500.0, "Hz: rate of the command frames and of the link supervision"),
+    "heartbeat_period": Param(
+        0.02, "s: host heartbeat period (also sent at once on a mode change)"
+    ),
+    "command_timeout": Param(0.05, "s: an effort command older than this is not sent"),
+    "silent_cycles": Param(5, "cycles without any target frame before TARGET_SILENT"),
+    "malformed_limit": Param(20, "malformed frames within 1 s before MALFORMED_BURST"),
+    "max_effort": Param(
+        30.0, "N·m: a command beyond this is rejected (the target has its own limit)"
+    ),
+    "publish_can_frames": Param(False, "publish every frame on /hexa/can/rx and /hexa/can/tx"),
+    "record": Param(
+        False, "write every CAN frame sent and received into MCAP (hexa_msgs_py/CanFrame)"
+    ),
+    "record_path": Param("bags", "directory of the CAN recording"),
+    "record_max_bytes": Param(0, "rotate the recording file at this size (0: never)"),
+    "record_max_seconds": Param(0.0, "rotate the recording file after this long (0: never)"),
+    "geometry_file": Param(
+        "", "geometry YAML for the recording's metadata (empty: hexa_kinematics')"
+    ),
+    "controller_config": Param("", "controller parameter file for the metadata (empty: installed)"),
+    "diagnostics_period": Param(1.0, "s: period of /diagnostics"),
+    "realtime_priority": Param(
         50,
         "SCHED_FIFO priority of the cycle thread where permitted, 0..99 (0: normal scheduling)",
     ),
-    "autostart": (True, "configure and activate at start (no lifecycle manager needed)"),
+    "autostart": Param(True, "configure and activate at start (no lifecycle manager needed)"),
 }
 
 
@@ -97,8 +111,7 @@ class HilBridgeNode(LifecycleNode):
         self.cycle_lock = threading.Lock()
         #: the outside cycle's rate (Hz): configure refuses another cycle_rate
         self.required_cycle_hz: float | None = None
-        for name, (default, description) in PARAMETERS.items():
-            self.declare_parameter(name, default, ParameterDescriptor(description=description))
+        declare_parameters(self, PARAMETERS)
         self._lock = threading.Lock()  # every call into the core, here and in the runner
         self.core: BridgeCore | None = None
         self.bus: can.BusABC | None = None

@@ -1,4 +1,4 @@
-"""ik_service's parameters (name -> default and description) and their check, ROS-free.
+"""ik_service's parameter schema and the check of its values, ROS-free.
 
 :func:`read_config` turns the node's parameter values into an :class:`IkServiceConfig` or raises
 :class:`ConfigError` naming the parameter and the rule; nothing is started before it passes.
@@ -12,64 +12,75 @@ from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
 
+from hexa_runtime.params import Param, ParameterError
+
 from .errors import KinematicsError
 from .geometry import Geometry, default_geometry_path
 from .goal_outcome import ArrivalConfig
 from .motion import MotionLimits
 
-PARAMETERS: dict[str, tuple[Any, str]] = {
-    "geometry_file": ("", "geometry YAML (empty: the package's config/geometry.yaml)"),
-    "control_rate": (500.0, "Hz: rate of /hexa/drive_setpoints (10..2000)"),
-    "fk_max_jump": (0.01, "m: an FK estimate further than this from the last one is a branch jump"),
-    "marker_rate": (10.0, "Hz: rate of /hexa/markers while subscribed (0: off)"),
-    "platform_pose_rate": (0.0, "Hz: most /hexa/platform_pose per second (0: one per drive state)"),
-    "diagnostics_period": (1.0, "s: period of /diagnostics"),
-    "linear_velocity": (0.05, "m/s: platform speed limit"),
-    "linear_acceleration": (0.5, "m/s^2"),
-    "linear_jerk": (10.0, "m/s^3"),
-    "angular_velocity": (0.5, "rad/s: platform angular speed limit"),
-    "angular_acceleration": (5.0, "rad/s^2"),
-    "angular_jerk": (100.0, "rad/s^3"),
-    "drive_velocity": (3.0, "rad/s: limit of every drive"),
-    "drive_acceleration": (40.0, "rad/s^2: limit of every drive"),
-    "hold_first_feedback": (
+PARAMETERS: dict[str, Param] = {
+    "geometry_file": Param("", "geometry YAML (empty: the package's config/geometry.yaml)"),
+    "control_rate": Param(500.0, "rate of /hexa/drive_setpoints", "Hz", (10.0, 2000.0)),
+    "fk_max_jump": Param(
+        0.01, "m: an FK estimate further than this from the last one is a branch jump"
+    ),
+    "marker_rate": Param(10.0, "Hz: rate of /hexa/markers while subscribed (0: off)"),
+    "platform_pose_rate": Param(
+        0.0, "most /hexa/platform_pose per second (0: one per drive state)", "Hz", (0.0, math.inf)
+    ),
+    "diagnostics_period": Param(1.0, "s: period of /diagnostics"),
+    "linear_velocity": Param(0.05, "m/s: platform speed limit"),
+    "linear_acceleration": Param(0.5, "m/s^2"),
+    "linear_jerk": Param(10.0, "m/s^3"),
+    "angular_velocity": Param(0.5, "rad/s: platform angular speed limit"),
+    "angular_acceleration": Param(5.0, "rad/s^2"),
+    "angular_jerk": Param(100.0, "rad/s^3"),
+    "drive_velocity": Param(3.0, "rad/s: limit of every drive"),
+    "drive_acceleration": Param(40.0, "rad/s^2: limit of every drive"),
+    "hold_first_feedback": Param(
         True,
         "until the first goal, hold the pose of the first drive state (its FK), not home, so "
         "the controller can enable wherever the drives are (/hexa/ik_service/hold_measured "
         "does it again while idle)",
     ),
-    "plan_in_subprocess": (
+    "plan_in_subprocess": Param(
         True,
         "plan goals in a worker process (planner_pool): planning then does not share this "
         "process's GIL with the 500 Hz setpoint stream (false: in this process's goal thread)",
     ),
-    "goal_queue_size": (
+    "goal_queue_size": Param(
         16,
-        "goals waiting to be planned, at most (1-1000); a goal that finds the queue full is "
-        "REJECTED at once with 'busy'",
+        "goals waiting to be planned, at most; a goal that finds the queue full is REJECTED at "
+        "once with 'busy'",
+        "goals",
+        (1, 1000),
     ),
-    "confirm_arrival": (
+    "confirm_arrival": Param(
         True,
         "a goal SUCCEEDS only when the measured pose (FK of /hexa/drive_states) is within the "
         "tolerance after its last setpoint; false: when its last setpoint is sent (no drives)",
     ),
-    "goal_position_tolerance": (2e-4, "m: measured position within this of the target = reached"),
-    "goal_angle_tolerance": (
+    "goal_position_tolerance": Param(
+        2e-4, "m: measured position within this of the target = reached"
+    ),
+    "goal_angle_tolerance": Param(
         math.radians(0.02),
         "rad: measured orientation within this of the target = reached",
     ),
-    "goal_settle_timeout": (
+    "goal_settle_timeout": Param(
         2.0,
         "s after a goal's last setpoint to get within the tolerance, else ABORTED",
     ),
-    "goal_feedback_timeout": (
+    "goal_feedback_timeout": Param(
         0.25,
         "s without a drive state while a goal runs, then it is ABORTED (feedback lost)",
     ),
-    "max_path_poses": (
+    "max_path_poses": Param(
         20000,
-        "poses in one path or trajectory goal, at most (1-1000000); a longer one is REJECTED "
-        "at once",
+        "poses in one path or trajectory goal, at most; a longer one is REJECTED at once",
+        "poses",
+        (1, 1_000_000),
     ),
 }
 
@@ -97,9 +108,12 @@ def read_config(value: Mapping[str, Any]) -> IkServiceConfig:
     if not Path(path).is_file():
         raise ConfigError(f"parameter geometry_file: no such file {path!r}")
     geometry = Geometry.from_yaml(path)  # GeometryError names the key and the rule
+    for name, p in PARAMETERS.items():  # the ranges (ROS checks them too, on declare and set)
+        try:
+            p.check(name, value[name])
+        except ParameterError as exc:
+            raise ConfigError(str(exc)) from None
     rate = float(value["control_rate"])
-    if not 10.0 <= rate <= 2000.0:
-        raise ConfigError(f"parameter control_rate = {rate} must be in [10, 2000] Hz")
     if not float(value["fk_max_jump"]) > 0:
         raise ConfigError("parameter fk_max_jump must be > 0 m")
     limit_names = [f.name for f in fields(MotionLimits)]
@@ -116,8 +130,6 @@ def read_config(value: Mapping[str, Any]) -> IkServiceConfig:
         except ValueError as exc:
             raise ConfigError(f"parameter goal_{exc}") from None
     pose_rate = float(value["platform_pose_rate"])
-    if not pose_rate >= 0.0:
-        raise ConfigError(f"parameter platform_pose_rate = {pose_rate} must be >= 0 Hz")
     pose_period = 1.0 / pose_rate if pose_rate > 0.0 else 0.0
     if arrival is not None and 2.0 * pose_period > arrival.feedback_timeout:
         raise ConfigError(
@@ -126,9 +138,5 @@ def read_config(value: Mapping[str, Any]) -> IkServiceConfig:
             "would end as feedback lost; raise it (or 0: every drive state)"
         )
     queue_size = int(value["goal_queue_size"])
-    if not 1 <= queue_size <= 1000:
-        raise ConfigError(f"parameter goal_queue_size = {queue_size} must be in 1..1000")
     max_poses = int(value["max_path_poses"])
-    if not 1 <= max_poses <= 1_000_000:
-        raise ConfigError(f"parameter max_path_poses = {max_poses} must be in 1..1000000")
     return IkServiceConfig(geometry, limits, rate, arrival, pose_period, queue_size, max_poses)

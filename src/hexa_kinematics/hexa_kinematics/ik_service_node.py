@@ -45,7 +45,6 @@ from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path
-from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile
 from rclpy.serialization import deserialize_message
@@ -57,6 +56,7 @@ from visualization_msgs.msg import MarkerArray
 from hexa_msgs_py.srv import SolveFK, SolveIK
 from hexa_runtime.deadline import run_at_rate
 from hexa_runtime.joint_state_cdr import JointStateDecoder, JointStateEncoder
+from hexa_runtime.params import declare_parameters
 from hexa_runtime.ros_main import run_node
 
 from .errors import KinematicsError
@@ -90,9 +90,7 @@ class IkServiceNode(Node):
     def __init__(self, *, external_loop: bool = False, **kwargs: Any) -> None:
         super().__init__("ik_service", **kwargs)
         self.external_loop = external_loop
-        for name, (default, description) in PARAMETERS.items():
-            self.declare_parameter(name, default, ParameterDescriptor(description=description))
-        config = read_config({n: self.get_parameter(n).value for n in PARAMETERS})
+        config = read_config(declare_parameters(self, PARAMETERS))
         self.geometry, self.limits, self.rate = config.geometry, config.limits, config.rate
         # The goal logic and the setpoint state: ROS-free (regress runs the same core).
         self.planner_pool: PlannerPool | None = None

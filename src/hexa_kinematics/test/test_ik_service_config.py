@@ -11,7 +11,7 @@ from hexa_kinematics.motion import MotionError
 
 
 def _values(**changes: object) -> dict[str, object]:
-    out = {name: default for name, (default, _) in PARAMETERS.items()}
+    out = {name: p.default for name, p in PARAMETERS.items()}
     out.update(changes)
     return out
 
@@ -33,10 +33,10 @@ def test_the_defaults_pass() -> None:
         ({"control_rate": 5.0}, r"control_rate = 5.0 must be in \[10, 2000\]"),
         ({"fk_max_jump": 0.0}, "fk_max_jump must be > 0"),
         ({"goal_settle_timeout": 0.0}, "parameter goal_settle_timeout"),
-        ({"platform_pose_rate": -1.0}, "platform_pose_rate = -1.0 must be >= 0"),
+        ({"platform_pose_rate": -1.0}, r"platform_pose_rate = -1.0 must be in \[0, inf\] Hz"),
         ({"platform_pose_rate": 2.0}, "less than twice per goal_feedback_timeout"),
-        ({"goal_queue_size": 0}, "goal_queue_size = 0 must be in 1..1000"),
-        ({"max_path_poses": 2_000_000}, "max_path_poses = 2000000 must be in 1..1000000"),
+        ({"goal_queue_size": 0}, r"goal_queue_size = 0 must be in \[1, 1000\] goals"),
+        ({"max_path_poses": 2_000_000}, r"max_path_poses = 2000000 must be in \[1, 1e\+06\] poses"),
     ],
 )
 def test_each_rule_names_its_parameter(changes: dict[str, object], message: str) -> None:

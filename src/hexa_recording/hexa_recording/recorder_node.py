@@ -43,6 +43,8 @@ from rclpy.parameter_client import AsyncParameterClient
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.type_support import check_is_valid_msg_type
 
+from hexa_runtime.params import Param, declare_parameters
+
 from . import __version__
 from .mcap_writer import McapBagWriter, QosEntry, RecorderError
 from .run_metadata import mechanism_metadata
@@ -62,19 +64,28 @@ DEFAULT_TOPICS = [
     "/hexa/can/tx",
 ]
 
-PARAMETERS: dict[str, Any] = {
-    "topics": DEFAULT_TOPICS,
-    "path": "bags",
-    "stem": "",
-    "max_bytes": 0,
-    "max_seconds": 0.0,
-    "compression": "zstd",
-    "diagnostics_period": 1.0,
-    "geometry_file": "",
-    "controller_config": "",
-    "parameters_of": ["/ik_service", "/controller", "/hil_bridge"],
-    "take_period": 0.005,
-}
+PARAMETERS: dict[str, Param] = {
+    "topics": Param(
+        DEFAULT_TOPICS,
+        "topics to record; each is subscribed once it has a publisher (its type from the graph)",
+    ),
+    "path": Param("bags", "output directory"),
+    "stem": Param("", "file name stem, files <path>/<stem>_<index>.mcap (empty: hexa_<time>)"),
+    "max_bytes": Param(0, "rotate at this file size (0: never)", "bytes"),
+    "max_seconds": Param(0.0, "rotate after this long (0: never)", "s"),
+    "compression": Param("zstd", "chunk compression: zstd, lz4 or none"),
+    "diagnostics_period": Param(1.0, "period of /diagnostics", "s"),
+    "geometry_file": Param("", "geometry YAML for the run metadata (empty: hexa_kinematics')"),
+    "controller_config": Param("", "controller file for the run metadata (empty: installed)"),
+    "parameters_of": Param(
+        ["/ik_service", "/controller", "/hil_bridge"],
+        "nodes whose parameters are written as parameters:<node> metadata records",
+    ),
+    "take_period": Param(
+        0.005, "sleep between two takes: messages gather meanwhile (0: each as it comes)", "s",
+        (0.0, 0.1),
+    ),
+}  # fmt: skip
 
 
 #: a take with at least this many messages is followed by the next one at once (no take_period)
@@ -94,8 +105,7 @@ def _qos_name(value: Any) -> str:
 class RecorderNode(Node):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("recorder", **kwargs)
-        for name, default in PARAMETERS.items():
-            self.declare_parameter(name, default)
+        declare_parameters(self, PARAMETERS)
         gp = self.get_parameter
         self.wanted = [str(t) for t in gp("topics").value]
         stem = str(gp("stem").value) or time.strftime("hexa_%Y%m%d-%H%M%S")
@@ -130,8 +140,6 @@ class RecorderNode(Node):
         # The live nodes' parameters, read once each appears: parameters:<node> records.
         self.parameter_nodes = [str(n) for n in gp("parameters_of").value if str(n)]
         self.take_period = float(gp("take_period").value)
-        if not 0.0 <= self.take_period <= 0.1:
-            raise ValueError(f"take_period must be in [0, 0.1] s, got {self.take_period!r}")
         self.parameters_recorded: list[str] = []
         self._param_clients: dict[str, AsyncParameterClient] = {}
         self._param_pending: set[str] = set()
