@@ -126,6 +126,12 @@ def test_disabled_controller_commands_zero(rig: Rig) -> None:
     assert all(e == 0.0 for c in rig.commands for e in c.effort)
 
 
+def _stamp_age_p50(rig: Rig) -> float:
+    """The controller's median drive-state age (s) in its last diagnostics; -1: none yet."""
+    value = rig.diag.get("hexa/controller", {}).get("feedback_stamp_age_p50_us", "-1")
+    return float(value) * 1e-6 if float(value) >= 0 else -1.0
+
+
 def _disabled(rig: Rig) -> None:
     """The controller DISABLED, whatever the test before left (a FAULT on a loaded machine)."""
     state = lambda: rig.diag.get("hexa/controller", {}).get("state")  # noqa: E731
@@ -145,6 +151,10 @@ def test_hold_then_follow_a_ramp(rig: Rig) -> None:
     # The controller must have discovered this test's setpoint publisher (seen to take > 1 s on
     # a fresh machine), or it holds its position while the test believes it sends a ramp.
     rig.wait(lambda: rig.pub.get_subscription_count() >= 1, "the controller subscribed")
+    # ... and receive fresh drive states (one full-suite run here refused the enable with "no
+    # fresh feedback within 2 s": the bridge's states had not reached it yet, or were late)
+    rig.wait(lambda: 0 <= _stamp_age_p50(rig) < 0.2, "fresh drive states at the controller",
+             detail=lambda: rig.diag.get("hexa/controller"))  # fmt: skip
     q0 = list(rig.states[-1].position)
     rig.publish_setpoint(q0, [0.0] * 6)
     res = rig.call(SetBool, "/hexa/controller/enable", SetBool.Request(data=True))
