@@ -5,7 +5,7 @@
     python -m bench.host_cycle [--seconds 10] [--json PATH]
 
 Runs the control process as ``make demo`` does (ik_service, controller and hil_bridge on one
-host cycle, :class:`~hexa_bringup.host_cycle.HostCycle`), with target_sim as its own process on a
+host cycle, :class:`~hexa_runtime.host_cycle.HostCycle`), with target_sim as its own process on a
 ``hexa_ipc`` bus, enables the controller and keeps the drives moving on the demo's circle
 trajectory. Every cycle records the host cycle thread's own CPU time (``thread_time_ns``) per
 stage: read (CAN frames in, drive states published), setpoint (ik_service's stream), update
@@ -71,9 +71,9 @@ def _stats(values: np.ndarray) -> dict[str, float]:
 def run(seconds: float) -> dict[str, Any]:
     from hexa_bringup.all_in_one import Suite
     from hexa_bringup.demo import DEMO_IK_OVERRIDES, make_driver
-    from hexa_bringup.host_cycle import STAGES
     from hexa_bringup.scenario import demo_scenario
     from hexa_hil_bridge.ipc_bus import register
+    from hexa_runtime.host_cycle import STAGES
 
     register()
     channel = f"hexa_bench_{os.getpid()}"

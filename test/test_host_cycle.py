@@ -11,7 +11,6 @@ from __future__ import annotations
 import math
 import os
 import sys
-import threading
 import time
 from pathlib import Path
 from types import SimpleNamespace
@@ -19,62 +18,62 @@ from typing import Any
 
 import pytest
 
-from hexa_bringup.host_cycle import HostCycle, HostCycleError
 from hexa_kinematics import JOINT_NAMES
+from hexa_runtime.host_cycle import HostCycle, HostCycleError
 
 DOMAIN_ID = 20 + (os.getpid() + 43) % 80
 
 # ------------------------------------------------------------------ part 1: order, hand-overs
 
 
-class _Param:
-    def __init__(self, value: float) -> None:
-        self.value = value
-
-
 class FakeBridge:
+    """A CycleHardware: logs each call."""
+
     def __init__(self, log: list[str], rate: float = 500.0, bus_down: bool = False) -> None:
-        self.log, self.rate = log, rate
+        self.log, self.rate, self.bus_down = log, rate, bus_down
         self.state_hook: Any = None
-        self.cycle_lock = threading.Lock()
         self.required_cycle_hz: float | None = None
         self.commands: list[list[float]] = []
-        bridge = self
+        self.overruns = 0
 
-        class Runner:
-            loop_overruns = 0
+    @property
+    def cycle_hz(self) -> float:
+        return self.rate
 
-            def read(self) -> int:
-                bridge.log.append("read")
-                if bus_down:
-                    raise OSError("Network is down")
-                state = SimpleNamespace(positions=(1.0,) * 6, velocities=(0.5,) * 6)
-                bridge.state_hook(state, 123.25, b"cdr")
-                return 7
+    def cycle_read(self) -> int:
+        self.log.append("read")
+        if self.bus_down:
+            raise OSError("Network is down")
+        state = SimpleNamespace(positions=(1.0,) * 6, velocities=(0.5,) * 6)
+        self.state_hook(state, 123.25, b"cdr")
+        return 7
 
-            def write(self, now: float) -> None:
-                bridge.log.append("write")
-                if bus_down:
-                    raise OSError("Network is down")
+    def cycle_write(self, now: float, efforts: Any) -> None:
+        if efforts is not None:
+            self.log.append("apply_command")
+            self.commands.append(list(efforts))
+        self.log.append("write")
+        if self.bus_down:
+            raise OSError("Network is down")
 
-        self.runner = Runner()
-
-    def get_parameter(self, name: str) -> _Param:
-        assert name == "cycle_rate"
-        return _Param(self.rate)
-
-    def apply_command(self, efforts: list[float]) -> None:
-        self.log.append("apply_command")
-        self.commands.append(efforts)
+    def count_overrun(self) -> None:
+        self.overruns += 1
 
 
 class FakeController:
+    """A CycleController."""
+
     def __init__(self, log: list[str], rate: float = 500.0, fail: bool = False) -> None:
-        self.log, self.fail = log, fail
-        self.config = SimpleNamespace(rate_hz=rate)
+        self.log, self.fail, self.rate = log, fail, rate
+        self.loop_scheduling = "not started"
         self.errors: list[str] = []
         self.states: list[tuple[Any, ...]] = []
         self.setpoints: list[tuple[Any, ...]] = []
+        self.overruns = 0
+
+    @property
+    def rate_hz(self) -> float:
+        return self.rate
 
     def feed_state(self, q: list[float], v: list[float], stamp: float) -> None:
         self.log.append("feed_state")
@@ -88,14 +87,20 @@ class FakeController:
         self.log.append("step")
         return None if self.fail else [0.25] * 6
 
-    def get_logger(self) -> Any:
-        return SimpleNamespace(error=lambda text, **_kw: self.errors.append(text))
+    def count_overrun(self) -> None:
+        self.overruns += 1
+
+    def log_error(self, text: str) -> None:
+        self.errors.append(text)
 
 
 class FakeIk:
+    """A CycleSetpoints."""
+
     def __init__(self, log: list[str], rate: float = 500.0) -> None:
         self.log, self.rate = log, rate
         self.fed: list[bytes] = []
+        self.missed = 0
 
     def feed_drive_states(self, data: bytes) -> None:
         self.log.append("ik_feed")
@@ -104,6 +109,9 @@ class FakeIk:
     def step(self, now: float, wall_ns: int) -> Any:
         self.log.append("ik_step")
         return SimpleNamespace(angles=(0.1,) * 6, velocity=(0.0,) * 6)
+
+    def count_missed(self, missed: int) -> None:
+        self.missed += missed
 
 
 def test_one_cycle_reads_then_setpoint_then_update_then_writes() -> None:
@@ -144,6 +152,39 @@ def test_a_bus_error_is_counted_and_the_rest_of_the_cycle_still_runs() -> None:
     assert log == ["read", "step", "apply_command", "write"]
     assert (cycle.read_errors, cycle.write_errors) == (1, 1)
     assert any("Network is down" in e for e in ctrl.errors)
+
+
+def test_a_late_cycle_is_counted_by_every_participant() -> None:
+    log: list[str] = []
+    bridge, ctrl, ik = FakeBridge(log), FakeController(log), FakeIk(log)
+    cycle = HostCycle(bridge, ctrl, ik)
+    cycle._count_late(3)  # what run_at_rate calls when it skipped ahead 3 periods
+    assert (cycle.overruns, ctrl.overruns, bridge.overruns, ik.missed) == (1, 1, 1, 3)
+
+
+@pytest.mark.parametrize(
+    ("module", "cls", "protocol"),
+    [
+        ("hexa_hil_bridge.hil_bridge_node", "HilBridgeNode", "CycleHardware"),
+        ("hexa_controller.controller_node", "ControllerNode", "CycleController"),
+        ("hexa_kinematics.ik_service_node", "IkServiceNode", "CycleSetpoints"),
+    ],
+)
+def test_the_nodes_implement_the_participant_protocols(
+    module: str, cls: str, protocol: str
+) -> None:
+    """Every method and property of the protocol is one of the node class's (the attributes,
+    set in ``__init__``, are exercised by part 2)."""
+    import importlib
+
+    from hexa_runtime import host_cycle
+
+    node_cls = getattr(importlib.import_module(module), cls)
+    proto = getattr(host_cycle, protocol)
+    members = [n for n, v in vars(proto).items() if callable(v) or isinstance(v, property)]
+    members = [n for n in members if not n.startswith("_")]
+    assert len(members) >= 3, members
+    assert [n for n in members if not hasattr(node_cls, n)] == []
 
 
 def test_unequal_rates_are_refused_with_the_rates_named() -> None:

@@ -3,7 +3,7 @@
 <package format="3">
   <name>hexa_runtime</name>
   <version>0.1.0</version>
-  <description>What every hexa process shares: real-time scheduling, the deadline loop, GC policy, node main, DDS on loopback, YAML loading, the JointState CDR codec, the drive names.</description>
+  <description>What every hexa process shares: real-time scheduling, the deadline loop, the host cycle and its participant protocols, GC policy, node main, DDS on loopback, YAML loading, parameter schemas, the JointState CDR codec, the drive names.</description>
   <maintainer email="hexa@example.com">hexa maintainers</maintainer>
   <license>Apache-2.0</license>
 

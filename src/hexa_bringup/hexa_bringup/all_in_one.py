@@ -19,7 +19,7 @@ board on ``--interface socketcan --channel can0``).
 
 How it runs (docs/architecture.md §3): when hil_bridge and controller both run here, one thread
 drives the bridge, the controller and ik_service's setpoint stream in a fixed order every cycle
-(:class:`~hexa_bringup.host_cycle.HostCycle`: read → setpoint → update → write, as
+(:class:`~hexa_runtime.host_cycle.HostCycle`: read → setpoint → update → write, as
 ros2_control does) instead of their own deadline threads; ``--separate-loops`` keeps each node's
 own threads and DDS between them. Each node has its own ``EventsExecutor``, driven with
 ``spin_once`` in a loop on a thread of its own (``spin_<node>``), so one node's callbacks never
@@ -209,7 +209,7 @@ class Suite:
             # The recorder takes its messages itself (with their send times), on its own thread.
             self._start_spinner("recorder", recorder.spin, self._spinners_stopped)
         if self.use_host_cycle:
-            from hexa_bringup.host_cycle import HostCycle, HostCycleError
+            from hexa_runtime.host_cycle import HostCycle, HostCycleError
 
             try:
                 self.host_cycle = HostCycle(

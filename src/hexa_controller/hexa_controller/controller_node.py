@@ -142,7 +142,7 @@ BRIDGE_DISCOVERY_TIMEOUT = 2.0
 
 class ControllerNode(Node):
     """The controller node. ``external_loop=True`` (the all-in-one runner's host cycle,
-    :class:`~hexa_bringup.host_cycle.HostCycle`): no cycle thread and no drive-state
+    :class:`~hexa_runtime.host_cycle.HostCycle`): no cycle thread and no drive-state
     subscription; the outside cycle hands the states over (:meth:`feed_state`) and calls
     :meth:`step` at the controller's rate. ``external_setpoints=True`` (with it, when
     ik_service runs in that cycle too): no setpoint subscription either (:meth:`feed_setpoint`).
@@ -292,7 +292,19 @@ class ControllerNode(Node):
         run_at_rate(self.config.rate_hz, self._stop, self.step, self._count_overrun)
 
     def _count_overrun(self, missed: int) -> None:
+        self.count_overrun()
+
+    # host cycle participant (hexa_runtime.host_cycle.CycleController), with feed_state,
+    # feed_setpoint and step
+    @property
+    def rate_hz(self) -> float:
+        return float(self.config.rate_hz)
+
+    def count_overrun(self) -> None:
         self.overruns += 1  # one per skip ahead, however many periods it skipped
+
+    def log_error(self, text: str) -> None:
+        self.get_logger().error(text, throttle_duration_sec=1.0)
 
     def step(self, t0: float) -> list[float] | None:
         """One control cycle starting at ``t0`` (monotonic s): publish and return the efforts

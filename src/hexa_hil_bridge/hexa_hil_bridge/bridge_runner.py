@@ -10,7 +10,7 @@ loop does (:func:`hexa_runtime.realtime.make_current_thread_realtime`; how it ca
 node is this plus ROS topics.
 
 ``start(threads=False)`` starts neither thread: an outside cycle (the all-in-one runner's
-:class:`~hexa_bringup.host_cycle.HostCycle`, ros2_control style) then calls :meth:`read` (take
+:class:`~hexa_runtime.host_cycle.HostCycle`, ros2_control style) then calls :meth:`read` (take
 every frame waiting on the bus) and :meth:`write` (one cycle of the core) itself, in its order.
 
 A bus with a raw API (``recv_raw``, ``send_raw``, ``raw_message``: the ``hexa_ipc`` bus) is read

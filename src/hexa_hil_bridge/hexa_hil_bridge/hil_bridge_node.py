@@ -20,7 +20,7 @@ import math
 import sys
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import can
@@ -96,7 +96,7 @@ class HilBridgeNode(LifecycleNode):
     """Lifecycle node around :class:`BridgeCore`.
 
     ``external_cycle=True`` (the all-in-one runner's fused cycle,
-    :class:`~hexa_bringup.host_cycle.HostCycle`): the node starts no receive or cycle thread and
+    :class:`~hexa_runtime.host_cycle.HostCycle`): the node starts no receive or cycle thread and
     does not subscribe ``/hexa/drive_commands``; the outside cycle calls ``runner.read()``,
     :meth:`apply_command` and ``runner.write()``, and gets each drive state through
     :attr:`state_hook` (it is still published).
@@ -354,6 +354,32 @@ class HilBridgeNode(LifecycleNode):
             )
             return
         self.apply_command(efforts)
+
+    # ------------------------------------------------------------------ host cycle participant
+    # (hexa_runtime.host_cycle.CycleHardware: the fused cycle calls only these)
+    @property
+    def cycle_hz(self) -> float:
+        return float(self.get_parameter("cycle_rate").value)
+
+    def cycle_read(self) -> int:
+        """Read the waiting frames (states go out through :attr:`state_hook`)."""
+        with self.cycle_lock:
+            runner = self.runner
+            return runner.read() if runner is not None else 0
+
+    def cycle_write(self, now: float, efforts: Sequence[float] | None) -> None:
+        """Take the command of this cycle (None: none) and send the cycle's frames."""
+        with self.cycle_lock:
+            if self.runner is None:
+                return
+            if efforts is not None:
+                self.apply_command(list(efforts))
+            self.runner.write(now)
+
+    def count_overrun(self) -> None:
+        runner = self.runner
+        if runner is not None:
+            runner.loop_overruns += 1
 
     def apply_command(self, efforts: list[float]) -> None:
         """Efforts (N·m, JOINT_NAMES order) to send from now on; a bad one is logged and

@@ -83,7 +83,7 @@ _STAMP = struct.Struct("<iI")  #: a message's header stamp (sec, nanosec) after 
 
 class IkServiceNode(Node):
     """The ik_service node. ``external_loop=True`` (the all-in-one runner's fused cycle,
-    :class:`~hexa_bringup.host_cycle.HostCycle`): no streaming thread and no drive-state
+    :class:`~hexa_runtime.host_cycle.HostCycle`): no streaming thread and no drive-state
     subscription; the outside cycle calls :meth:`step` at ``control_rate`` and hands the drive
     states over (:meth:`feed_drive_states`). The setpoints are published either way."""
 
@@ -175,9 +175,10 @@ class IkServiceNode(Node):
     def _stream_loop(self) -> None:
         # wall time read with `now`: the stamp is the time the setpoint is for
         run_at_rate(self.rate, self._stop, lambda now: self.step(now, time.time_ns()),
-                    self._count_missed)  # fmt: skip
+                    self.count_missed)  # fmt: skip
 
-    def _count_missed(self, missed: int) -> None:
+    def count_missed(self, missed: int) -> None:
+        """Ticks skipped (the stream's own thread, or the host cycle)."""
         self.missed_ticks += missed
 
     def step(self, now: float, wall_ns: int) -> Setpoint | None:

@@ -1,7 +1,7 @@
 """Scheduling of the suite's deadline threads (Linux): real-time priority where permitted.
 
 Used by the controller's cycle thread, the hil_bridge's cycle thread
-(hexa_hil_bridge.bridge_runner), the all-in-one host cycle (hexa_bringup.host_cycle) and the
+(hexa_hil_bridge.bridge_runner), the all-in-one host cycle (hexa_runtime.host_cycle) and the
 simulated target's thread (hexa_hil_bridge.target_sim). Each sleeps to absolute deadlines.
 Two things make it wake late that no Python code can fix: the kernel's scheduler (another
 process on the core runs first) and, for normal threads, the 50 µs timer slack the kernel may
