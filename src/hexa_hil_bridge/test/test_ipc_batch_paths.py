@@ -11,13 +11,13 @@ from __future__ import annotations
 import socket
 import struct
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import can
 import pytest
 
 from hexa_hil_bridge import ipc_bus
-from hexa_hil_bridge import protocol as p
 from hexa_hil_bridge.bridge_core import BridgeConfig, BridgeCore, DriveState
 from hexa_hil_bridge.bridge_runner import BridgeRunner
 from hexa_hil_bridge.ipc_bus import IpcBus
@@ -153,7 +153,7 @@ def test_send_raw_many_sends_what_send_raw_sends_to_every_peer() -> None:
             bus.shutdown()
 
 
-def _run(channel: str, with_on_frame: bool) -> tuple[object, ...]:
+def _run(channel: str, with_on_frame: bool, cycles: Callable[..., None]) -> tuple[object, ...]:
     host, target_bus = _buses(channel, 2)
     sim = TargetSim(target_bus, TargetConfig())
     core = BridgeCore(BridgeConfig())
@@ -171,20 +171,7 @@ def _run(channel: str, with_on_frame: bool) -> tuple[object, ...]:
         late_state_cycles=0.0,
     )
     assert runner.raw_io and runner._send_many is not None
-    runner.start(threads=False)
-    try:
-        t = time.monotonic()
-        core.request_mode(p.Mode.ENABLE)
-        for k in range(40):
-            sim.step()
-            time.sleep(0.002)
-            runner.read()
-            core.set_command([0.1 * (k % 3)] * 6, time.monotonic())
-            runner.write(t + 0.002 * k)
-    finally:
-        runner.stop()
-        host.shutdown()
-        target_bus.shutdown()
+    cycles(runner, core, sim, host, target_bus)
     st = core.stats
     return (
         st.rx_feedback,
@@ -199,9 +186,11 @@ def _run(channel: str, with_on_frame: bool) -> tuple[object, ...]:
     )
 
 
-def test_the_one_lock_read_and_batched_write_do_what_the_frame_by_frame_paths_do() -> None:
-    fast = _run("mm6", with_on_frame=False)
-    each = _run("mm6", with_on_frame=True)
+def test_the_one_lock_read_and_batched_write_do_what_the_frame_by_frame_paths_do(
+    forty_cycles: Callable[..., None],
+) -> None:
+    fast = _run("mm6", with_on_frame=False, cycles=forty_cycles)
+    each = _run("mm6", with_on_frame=True, cycles=forty_cycles)
     assert fast[0] > 100 and fast[1] > 10 and fast[3] == 0
     assert fast[:8] == each[:8]
     assert each[8] == each[2]  # every frame sent reached on_frame (stop()'s DISABLE too)

@@ -11,6 +11,7 @@ from __future__ import annotations
 import os
 import random
 import time
+from collections.abc import Callable
 from pathlib import Path
 from unittest import mock
 
@@ -130,7 +131,7 @@ def test_the_raw_api_is_found_on_ipc_buses_only() -> None:
         ipc.shutdown()
 
 
-def _run_cycles(raw_io: bool, channel: str) -> tuple[object, ...]:
+def _run_cycles(raw_io: bool, channel: str, cycles: Callable[..., None]) -> tuple[object, ...]:
     """A target_sim and an outside-cycle runner on hexa_ipc, 40 cycles with commands."""
     host, target_bus = _pair(channel)
     sim = TargetSim(target_bus, TargetConfig())
@@ -145,20 +146,7 @@ def _run_cycles(raw_io: bool, channel: str) -> tuple[object, ...]:
         late_state_cycles=0.0,
     )
     runner.raw_io = raw_io
-    runner.start(threads=False)
-    try:
-        t = time.monotonic()
-        core.request_mode(p.Mode.ENABLE)
-        for k in range(40):
-            sim.step()
-            time.sleep(0.002)
-            runner.read()
-            core.set_command([0.1 * (k % 3)] * 6, time.monotonic())
-            runner.write(t + 0.002 * k)
-    finally:
-        runner.stop()
-        host.shutdown()
-        target_bus.shutdown()
+    cycles(runner, core, sim, host, target_bus)
     stats = dict(vars(core.stats))
     return (
         stats["rx_frames"],
@@ -175,9 +163,11 @@ def _run_cycles(raw_io: bool, channel: str) -> tuple[object, ...]:
     )
 
 
-def test_the_runner_on_the_raw_api_does_what_the_python_can_path_does() -> None:
-    raw = _run_cycles(True, "raw5")
-    plain = _run_cycles(False, "raw5")  # the same channel: equal messages
+def test_the_runner_on_the_raw_api_does_what_the_python_can_path_does(
+    forty_cycles: Callable[..., None],
+) -> None:
+    raw = _run_cycles(True, "raw5", forty_cycles)
+    plain = _run_cycles(False, "raw5", forty_cycles)  # the same channel: equal messages
     assert raw[1] > 100 and raw[4] > 10 and raw[3] == 0  # feedback flowed, sets were complete
     assert raw[9] == raw[10] == 0
     assert raw[7] == plain[7] and raw[8] == plain[8]  # on_frame got equal messages

@@ -9,6 +9,12 @@ from typing import Union
 
 from ..errors import HilBridgeError
 
+__all__ = [
+    "PROTOCOL_VERSION", "AxisFlag", "Command", "CrcError", "Effort", "Fault", "Feedback",
+    "Heartbeat", "LengthError", "Message", "Mode", "ProtocolError", "RangeError", "State",
+    "Status", "UnknownIdError",
+]  # fmt: skip
+
 PROTOCOL_VERSION = 2
 """Value of the heartbeat's protocol_version signal."""
 
