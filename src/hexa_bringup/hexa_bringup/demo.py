@@ -196,17 +196,16 @@ class Demo:
             # FK for /hexa/platform_pose at 50 Hz, not at every drive state (500 Hz): in one
             # interpreter every callback is time the deadline threads wait for the GIL.
             "ik_service": {**DEMO_IK_OVERRIDES, "platform_pose_rate": 50.0},
-            # Stale feedback: the node defaults (older than 20 ms for 15 cycles, so 50 ms in all,
-            # as the bridge's silent_cycles below): margin for a whole-VM pause of a shared
-            # 2-core machine (one CI run saw ~30 ms).
+            # Stale feedback: the node defaults (older than 20 ms for 15 cycles, 50 ms in all, as
+            # the bridge's silent_cycles below): margin for a whole-VM pause of a shared 2-core
+            # machine (tens of ms; docs/performance.md).
             "controller": {"diagnostics_period": 0.25},
             "hil_bridge": {
                 "record": self.tap_in_process,
                 "record_path": str(self.bag_dir),
                 "diagnostics_period": 0.5,
-                # Target silent: 25 cycles (50 ms; the node's default is 5 = 10 ms): once in
-                # 5-10 runs of session 4 the frames paused for 20-25 ms (the whole VM, it
-                # seemed), which at 5 or 10 cycles latched TARGET_SILENT and stopped the demo.
+                # Target silent: 25 cycles (50 ms; the node's default is 5 = 10 ms), so that a
+                # 20-25 ms pause of the whole VM does not latch TARGET_SILENT and stop the demo.
                 "silent_cycles": 25,
             },
         }
