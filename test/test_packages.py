@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import ast
 import importlib
+import subprocess
+import sys
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -72,3 +74,24 @@ def test_installed_share_config_and_resource_marker(pkg: str) -> None:
         assert (share / "config" / config.name).is_file(), config  # parameter files installed
     _content, prefix = get_resource("packages", pkg)
     assert Path(prefix, "share", pkg) == share
+
+
+def test_the_old_module_names_are_the_same_programs() -> None:
+    from hexa_hil_bridge import bag_recover as old_recover
+    from hexa_hil_bridge import recorder_node as old_recorder
+    from hexa_hil_bridge import replay_node as old_replay
+    from hexa_recording import bag_recover, recorder_node, replay_node
+
+    assert old_recorder.main is recorder_node.main
+    assert old_recorder.PARAMETERS is recorder_node.PARAMETERS
+    assert old_replay.main is replay_node.main
+    assert old_recover.main is bag_recover.main
+
+
+def test_the_old_module_name_runs_as_a_program(tmp_path: Path) -> None:
+    # recover on an empty folder: nothing to do, exit 0, through the old -m name
+    out = subprocess.run(
+        [sys.executable, "-m", "hexa_hil_bridge.bag_recover", str(tmp_path)],
+        capture_output=True, text=True, timeout=60,
+    )  # fmt: skip
+    assert out.returncode == 0, out.stdout + out.stderr

@@ -1,6 +1,6 @@
 """The root of hexa_bringup's exceptions: :class:`BringupError`. ``SuiteError`` (the all-in-one
-runner's arguments) and ``HostCycleError`` (the fused cycle's setup) are also ``ValueError``s;
-``RegressError`` (a bag that cannot be regressed) is a BringupError only."""
+runner's arguments) is also a ``ValueError``; ``RegressError`` (a bag that cannot be regressed)
+is a BringupError only. (``HostCycleError`` is hexa_runtime's, a ``ValueError``.)"""
 
 from __future__ import annotations
 

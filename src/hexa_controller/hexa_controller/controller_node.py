@@ -50,7 +50,7 @@ from hexa_runtime.realtime import make_current_thread_realtime
 from hexa_runtime.ros_main import run_node, start_side_executor
 
 from .config import ControllerConfig, ControllerConfigError
-from .params import PARAMETERS, config_schema
+from .params import NODE_EXTRAS, PARAMETERS
 from .supervisor import Commands, Controller, ControllerState
 
 JOINT_NAMES = ("drive_a1", "drive_b1", "drive_a2", "drive_b2", "drive_a3", "drive_b3")
@@ -153,10 +153,10 @@ class ControllerNode(Node):
     ) -> None:
         super().__init__("controller", **kwargs)
         self.external_loop = external_loop
-        declare_parameters(self, PARAMETERS)
+        declared = declare_parameters(self, PARAMETERS)
         self._age_from_stamp = bool(self.get_parameter("feedback_age_from_stamp").value)
         self.stamp_ages = Samples(1 << 16)  #: s, now - drive state stamp, per cycle
-        values = {n: self.get_parameter(n).value for n in config_schema()}
+        values = {n: v for n, v in declared.items() if n not in NODE_EXTRAS}
         self.config = ControllerConfig.from_mapping(values)  # ControllerConfigError names the key
         self.core = Controller(self.config)
         self.lock = threading.Lock()

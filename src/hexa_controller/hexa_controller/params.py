@@ -55,7 +55,8 @@ NODE_EXTRAS = {
 def config_schema() -> dict[str, Param]:
     """The ControllerConfig fields as parameters, with their defaults."""
     defaults = ControllerConfig().as_ros_params()
-    assert set(defaults) == set(_CONFIG), sorted(set(defaults) ^ set(_CONFIG))
+    if set(defaults) != set(_CONFIG):  # a field added to ControllerConfig needs its text here
+        raise KeyError(f"undescribed or stale: {sorted(set(defaults) ^ set(_CONFIG))}")
     return {
         name: Param(value, _CONFIG[name][1], _CONFIG[name][0], dynamic=True)
         for name, value in defaults.items()

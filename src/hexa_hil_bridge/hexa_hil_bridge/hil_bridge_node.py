@@ -20,7 +20,7 @@ import math
 import sys
 import threading
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from typing import Any
 
 import can
@@ -97,8 +97,8 @@ class HilBridgeNode(LifecycleNode):
 
     ``external_cycle=True`` (the all-in-one runner's fused cycle,
     :class:`~hexa_runtime.host_cycle.HostCycle`): the node starts no receive or cycle thread and
-    does not subscribe ``/hexa/drive_commands``; the outside cycle calls ``runner.read()``,
-    :meth:`apply_command` and ``runner.write()``, and gets each drive state through
+    does not subscribe ``/hexa/drive_commands``; the outside cycle calls :meth:`cycle_read` and
+    :meth:`cycle_write` (its ``CycleHardware`` protocol), and gets each drive state through
     :attr:`state_hook` (it is still published).
     """
 
@@ -107,7 +107,7 @@ class HilBridgeNode(LifecycleNode):
         self.external_cycle = external_cycle
         #: called with (state, CAN time, its CDR bytes) after each /hexa/drive_states publish
         self.state_hook: Callable[[DriveState, float, bytes], None] | None = None
-        #: held by the outside cycle around runner.read()/write(), and by deactivate/cleanup
+        #: held by cycle_read()/cycle_write(), and by deactivate/cleanup
         self.cycle_lock = threading.Lock()
         #: the outside cycle's rate (Hz): configure refuses another cycle_rate
         self.required_cycle_hz: float | None = None
@@ -367,13 +367,13 @@ class HilBridgeNode(LifecycleNode):
             runner = self.runner
             return runner.read() if runner is not None else 0
 
-    def cycle_write(self, now: float, efforts: Sequence[float] | None) -> None:
+    def cycle_write(self, now: float, efforts: list[float] | None) -> None:
         """Take the command of this cycle (None: none) and send the cycle's frames."""
         with self.cycle_lock:
             if self.runner is None:
                 return
             if efforts is not None:
-                self.apply_command(list(efforts))
+                self.apply_command(efforts)
             self.runner.write(now)
 
     def count_overrun(self) -> None:

@@ -56,7 +56,7 @@ from visualization_msgs.msg import MarkerArray
 from hexa_msgs_py.srv import SolveFK, SolveIK
 from hexa_runtime.deadline import run_at_rate
 from hexa_runtime.joint_state_cdr import JointStateDecoder, JointStateEncoder
-from hexa_runtime.params import declare_parameters
+from hexa_runtime.params import ParameterError, declare_parameters
 from hexa_runtime.ros_main import run_node
 
 from .errors import KinematicsError
@@ -90,7 +90,11 @@ class IkServiceNode(Node):
     def __init__(self, *, external_loop: bool = False, **kwargs: Any) -> None:
         super().__init__("ik_service", **kwargs)
         self.external_loop = external_loop
-        config = read_config(declare_parameters(self, PARAMETERS))
+        try:
+            values = declare_parameters(self, PARAMETERS)
+        except ParameterError as exc:  # ROS refused a value: the node's own error type
+            raise ConfigError(str(exc)) from None
+        config = read_config(values)
         self.geometry, self.limits, self.rate = config.geometry, config.limits, config.rate
         # The goal logic and the setpoint state: ROS-free (regress runs the same core).
         self.planner_pool: PlannerPool | None = None

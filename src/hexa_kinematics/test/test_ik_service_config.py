@@ -36,7 +36,10 @@ def test_the_defaults_pass() -> None:
         ({"platform_pose_rate": -1.0}, r"platform_pose_rate = -1.0 must be in \[0, inf\] Hz"),
         ({"platform_pose_rate": 2.0}, "less than twice per goal_feedback_timeout"),
         ({"goal_queue_size": 0}, r"goal_queue_size = 0 must be in \[1, 1000\] goals"),
-        ({"max_path_poses": 2_000_000}, r"max_path_poses = 2000000 must be in \[1, 1e\+06\] poses"),
+        (
+            {"max_path_poses": 2_000_000},
+            r"max_path_poses = 2000000 must be in \[1, 1000000\] poses",
+        ),
     ],
 )
 def test_each_rule_names_its_parameter(changes: dict[str, object], message: str) -> None:

@@ -40,7 +40,7 @@ from __future__ import annotations
 
 import threading
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from typing import Any, Protocol
 
 from .deadline import run_at_rate
@@ -70,7 +70,7 @@ class CycleHardware(Protocol):
         """Take the frames waiting; return how many. Raises on a bus error."""
         ...
 
-    def cycle_write(self, now: float, efforts: Sequence[float] | None) -> None:
+    def cycle_write(self, now: float, efforts: list[float] | None, /) -> None:
         """Take the command (None: none this cycle), send the cycle's frames. Raises on a bus
         error."""
         ...
@@ -86,9 +86,11 @@ class CycleController(Protocol):
     @property
     def rate_hz(self) -> float: ...
 
-    def feed_state(self, q: list[float], v: list[float], stamp: float | None) -> None: ...
+    def feed_state(self, q: list[float], v: list[float], stamp: float | None, /) -> None: ...
 
-    def feed_setpoint(self, q: list[float], v: list[float] | None, stamp: float | None) -> None: ...
+    def feed_setpoint(
+        self, q: list[float], v: list[float] | None, stamp: float | None, /
+    ) -> None: ...
 
     def step(self, now: float) -> list[float] | None:
         """One control cycle (never raises); the efforts to send, or None."""

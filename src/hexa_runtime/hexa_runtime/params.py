@@ -66,8 +66,13 @@ class Param:
         """``[low, high]`` with the unit, or ``""``."""
         if self.range is None:
             return ""
-        low, high = (f"{v:g}" if math.isfinite(v) else ("-inf" if v < 0 else "inf")
-                     for v in self.range)  # fmt: skip
+
+        def text(v: float) -> str:
+            if not math.isfinite(v):
+                return "-inf" if v < 0 else "inf"
+            return str(int(v)) if isinstance(self.default, int) else f"{v:g}"
+
+        low, high = (text(v) for v in self.range)
         return f"[{low}, {high}]" + (f" {self.unit}" if self.unit else "")
 
     def check(self, name: str, value: Any) -> None:
@@ -103,9 +108,9 @@ def declare_parameters(node: Node, schema: Mapping[str, Param]) -> dict[str, Any
     for name, p in schema.items():
         try:
             node.declare_parameter(name, p.default, p.descriptor())
-        except InvalidParameterValueException:
+        except InvalidParameterValueException as exc:
             raise ParameterError(
-                f"parameter {name}: the value given is outside its range {p.range_text()}"
+                f"parameter {name}: the value given is outside its range {p.range_text()} ({exc})"
             ) from None
         except InvalidParameterTypeException as exc:
             raise ParameterError(

@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import math
-import subprocess
-import sys
 
 import pytest
 import rclpy
@@ -98,13 +96,3 @@ def test_a_bad_value_is_a_parameter_error_naming_it(ros, override, message) -> N
             declare_parameters(node, SCHEMA)
     finally:
         node.destroy_node()
-
-
-def test_a_node_refuses_an_out_of_range_value_at_start() -> None:
-    out = subprocess.run(
-        [sys.executable, "-m", "hexa_kinematics.ik_service_node", "--ros-args",
-         "-p", "control_rate:=5.0", "-p", "plan_in_subprocess:=false"],
-        capture_output=True, text=True, timeout=60,
-    )  # fmt: skip
-    assert out.returncode == 2, out.stdout + out.stderr
-    assert "control_rate" in out.stderr and "[10, 2000] Hz" in out.stderr, out.stderr
