@@ -17,9 +17,9 @@ controller:
     ki: 190.0                  # N·m/(rad·s): integral gain on the position error
     kd: 4.65                   # N·m·s/rad: derivative gain, on the measured rate (not the error)
     kv: 4.70                   # N·m·s/rad: velocity feedforward; kd + viscous friction b
-    ka: 0.0448                 # kg·m² (N·m per rad/s²): acceleration feedforward; the inertia J
-    friction_ff: 0.05          # N·m: Coulomb friction feedforward, times the sign of v_sp
-    friction_ff_band: 0.01     # rad/s: |v_sp| at which the Coulomb term reaches full size (> 0)
+    ka: 0.0378                 # kg·m² (N·m per rad/s²): acceleration feedforward; J − kd·1.5 ms
+    friction_ff: 0.06          # N·m: Coulomb friction feedforward, times the sign of v_sp
+    friction_ff_band: 0.003    # rad/s: |v_sp| at which the Coulomb term reaches full size (> 0)
     derivative_tau: 0.0005     # s: time constant of the derivative's first-order filter (0: none)
     effort_limit: 9.0          # N·m: output saturation (drive saturates at 10, target rejects > 12)
     slew_limit: 3000.0         # N·m/s: rate limit of the output (6 N·m per 2 ms cycle)

@@ -41,9 +41,9 @@ class AxisGains:
     ki: float = 190.0  # N·m/(rad·s)
     kd: float = 4.65  # N·m·s/rad, on the measured rate (not on the error)
     kv: float = 4.70  # N·m·s/rad, velocity feedforward (kd + viscous friction b)
-    ka: float = 0.0448  # kg·m² (N·m per rad/s²), acceleration feedforward (the inertia J)
-    friction_ff: float = 0.05  # N·m, Coulomb friction feedforward · sign(v_sp)
-    friction_ff_band: float = 0.01  # rad/s, |v_sp| at which the Coulomb term reaches full size
+    ka: float = 0.0378  # kg·m² (N·m per rad/s²), acceleration feedforward (J - kd·1.5 ms)
+    friction_ff: float = 0.06  # N·m, Coulomb friction feedforward · sign(v_sp)
+    friction_ff_band: float = 0.003  # rad/s, |v_sp| at which the Coulomb term reaches full size
     derivative_tau: float = 0.0005  # s, first-order filter of the derivative term (0: none)
     effort_limit: float = 9.0  # N·m, output saturation (the drive saturates at 10)
     slew_limit: float = 3000.0  # N·m/s, rate limit of the output

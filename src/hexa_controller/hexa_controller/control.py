@@ -14,8 +14,10 @@ Control law (one drive; units rad, rad/s, rad/s², N·m; ``e = q_sp - q``)::
   through a first-order low-pass with time constant ``derivative_tau`` (0: no filter).
 * Velocity feedforward ``kv`` must be ``kd + b`` (b: viscous friction) for zero following error
   on a ramp: the damping term acts on the measured rate only, so the feedforward supplies it.
-  Acceleration feedforward ``ka`` is the drive inertia J. The Coulomb term is ``friction_ff``
-  times ``v_sp / band`` clamped to ±1 (a smooth sign that does not chatter at rest).
+  Acceleration feedforward ``ka`` is the drive inertia J less ``kd`` times the lag of the
+  measured rate (the damping term already pushes by that much while accelerating). The Coulomb
+  term is ``friction_ff`` times ``v_sp / band`` clamped to ±1 (a smooth sign of the setpoint's
+  velocity, so it does not chatter at rest).
 * Anti-windup by clamping (conditional integration): the integral term is kept within
   ``±integrator_limit`` and, in a cycle where the output is limited (by the saturation or the
   slew limit), the integral is not advanced if that would push further into the limit. It never
@@ -26,7 +28,8 @@ Control law (one drive; units rad, rad/s, rad/s², N·m; ``e = q_sp - q``)::
 
 Default gains: pole placement of the delay-free loop at a triple real pole ω = 35 rad/s on
 target_sim's drive (J = 0.0448 kg·m², b = 0.05 N·m·s/rad), ki cut to a tenth, kv = kd + b,
-ka = J. Derivation, margins with the 3 ms loop delay and the lockstep checks: docs/control.md.
+ka = J − kd·1.5 ms, Coulomb feedforward = the plant's 0.06 N·m. Derivation, margins with the
+3 ms loop delay and the lockstep checks: docs/control.md.
 """
 
 from __future__ import annotations

@@ -18,7 +18,7 @@ _CONFIG = {
     "ki": ("N·m/(rad·s)", "integral gain on the position error"),
     "kd": ("N·m·s/rad", "derivative gain, on the measured rate (not on the error)"),
     "kv": ("N·m·s/rad", "velocity feedforward (kd + viscous friction b)"),
-    "ka": ("kg·m²", "acceleration feedforward (the inertia J)"),
+    "ka": ("kg·m²", "acceleration feedforward (the inertia J less kd times the rate lag)"),
     "friction_ff": ("N·m", "Coulomb friction feedforward, times the smooth sign of v_sp"),
     "friction_ff_band": ("rad/s", "|v_sp| at which the Coulomb term reaches full size (> 0)"),
     "derivative_tau": ("s", "time constant of the derivative's filter (0: none)"),
