@@ -167,7 +167,7 @@ class Suite:
             from hexa_hil_bridge.hil_bridge_node import HilBridgeNode, _autostart
 
             node = HilBridgeNode(
-                external_cycle=self.use_host_cycle,
+                host_cycle=self.use_host_cycle,
                 parameter_overrides=overrides(
                     "hil_bridge", {"interface": bus_interface, "channel": self.channel}
                 ),
@@ -179,9 +179,9 @@ class Suite:
             from hexa_controller.controller_node import ControllerNode
 
             controller = ControllerNode(
-                external_loop=self.use_host_cycle,
+                host_cycle=self.use_host_cycle,
                 # setpoints from ik_service in the same cycle; without it, from the topic
-                external_setpoints=self.use_host_cycle and "ik_service" in self.names,
+                cycle_setpoints=self.use_host_cycle and "ik_service" in self.names,
                 parameter_overrides=overrides("controller"),
             )
             self._add("controller", controller)
@@ -199,7 +199,7 @@ class Suite:
             ik_params = overrides("ik_service", ik_extra)
             self._add(
                 "ik_service",
-                IkServiceNode(external_loop=self.use_host_cycle, parameter_overrides=ik_params),
+                IkServiceNode(host_cycle=self.use_host_cycle, parameter_overrides=ik_params),
             )
         if "recorder" in self.names:
             from hexa_recording.recorder_node import RecorderNode

@@ -141,18 +141,18 @@ BRIDGE_DISCOVERY_TIMEOUT = 2.0
 
 
 class ControllerNode(Node):
-    """The controller node. ``external_loop=True`` (the all-in-one runner's host cycle,
+    """The controller node. ``host_cycle=True`` (the all-in-one runner's host cycle,
     :class:`~hexa_runtime.host_cycle.HostCycle`): no cycle thread and no drive-state
     subscription; the outside cycle hands the states over (:meth:`feed_state`) and calls
-    :meth:`step` at the controller's rate. ``external_setpoints=True`` (with it, when
+    :meth:`step` at the controller's rate. ``cycle_setpoints=True`` (with it, when
     ik_service runs in that cycle too): no setpoint subscription either (:meth:`feed_setpoint`).
     The commands are published either way."""
 
     def __init__(
-        self, *, external_loop: bool = False, external_setpoints: bool = False, **kwargs: Any
+        self, *, host_cycle: bool = False, cycle_setpoints: bool = False, **kwargs: Any
     ) -> None:
         super().__init__("controller", **kwargs)
-        self.external_loop = external_loop
+        self.host_cycle = host_cycle
         declared = declare_parameters(self, PARAMETERS)
         self._age_from_stamp = bool(self.get_parameter("feedback_age_from_stamp").value)
         self.stamp_ages = Samples(1 << 16)  #: s, now - drive state stamp, per cycle
@@ -181,11 +181,11 @@ class ControllerNode(Node):
         # regress replays them into the controller core at their log times).
         self.pub_requests = self.create_publisher(String, "/hexa/controller/requests", 20)
         self._decoder = JointStateDecoder(JOINT_NAMES)
-        if not (external_loop and external_setpoints):
+        if not (host_cycle and cycle_setpoints):
             self.create_subscription(
                 JointState, "/hexa/drive_setpoints", self._on_setpoint_raw, 10, raw=True
             )
-        if not external_loop:
+        if not host_cycle:
             self.create_subscription(
                 JointState, "/hexa/drive_states", self._on_state_raw, 10, raw=True
             )
@@ -213,7 +213,7 @@ class ControllerNode(Node):
         self._stop = threading.Event()
         self._last_step: float | None = None  #: monotonic start of the previous cycle
         self._thread: threading.Thread | None = None
-        if not external_loop:
+        if not host_cycle:
             self._thread = threading.Thread(target=self._loop, name="controller_loop", daemon=True)
             self._thread.start()
         self._enable_thread = start_side_executor(
@@ -531,7 +531,7 @@ class ControllerNode(Node):
             "nonzero_while_disabled": self.nonzero_while_disabled,
             "loop_scheduling": self.loop_scheduling,
             # who runs the cycle: this node's own thread, or the all-in-one runner's host cycle
-            "loop": "host_cycle" if self.external_loop else "controller_loop",
+            "loop": "host_cycle" if self.host_cycle else "controller_loop",
         }
         if cmd is not None:
             for name, fe in zip(JOINT_NAMES, cmd.following_error, strict=True):

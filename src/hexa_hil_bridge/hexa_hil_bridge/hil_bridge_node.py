@@ -95,16 +95,16 @@ def _stamp(t: float) -> Time:
 class HilBridgeNode(LifecycleNode):
     """Lifecycle node around :class:`BridgeCore`.
 
-    ``external_cycle=True`` (the all-in-one runner's fused cycle,
+    ``host_cycle=True`` (the all-in-one runner's fused cycle,
     :class:`~hexa_runtime.host_cycle.HostCycle`): the node starts no receive or cycle thread and
     does not subscribe ``/hexa/drive_commands``; the outside cycle calls :meth:`cycle_read` and
     :meth:`cycle_write` (its ``CycleHardware`` protocol), and gets each drive state through
     :attr:`state_hook` (it is still published).
     """
 
-    def __init__(self, *, external_cycle: bool = False, **kwargs: Any) -> None:
+    def __init__(self, *, host_cycle: bool = False, **kwargs: Any) -> None:
         super().__init__("hil_bridge", **kwargs)
-        self.external_cycle = external_cycle
+        self.host_cycle = host_cycle
         #: called with (state, CAN time, its CDR bytes) after each /hexa/drive_states publish
         self.state_hook: Callable[[DriveState, float, bytes], None] | None = None
         #: held by cycle_read()/cycle_write(), and by deactivate/cleanup
@@ -207,12 +207,12 @@ class HilBridgeNode(LifecycleNode):
                 self.destroy_timer,
             ),
         ]
-        if not self.external_cycle:  # else the outside cycle hands the commands over
+        if not self.host_cycle:  # else the outside cycle hands the commands over
             sub = self.create_subscription(JointState, "/hexa/drive_commands", self._on_command, 10)
             self._entities.append((sub, self.destroy_subscription))
         self.get_logger().info(
             f"configured: {param['interface']}:{param['channel']} at {config.cycle_hz:g} Hz"
-            + (" (cycled by the host cycle)" if self.external_cycle else "")
+            + (" (cycled by the host cycle)" if self.host_cycle else "")
         )
         return TransitionCallbackReturn.SUCCESS
 
@@ -226,7 +226,7 @@ class HilBridgeNode(LifecycleNode):
             lock=self._lock,
             priority=self._priority,
         )
-        self.runner.start(threads=not self.external_cycle)
+        self.runner.start(threads=not self.host_cycle)
         return super().on_activate(state)
 
     def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
@@ -391,7 +391,7 @@ class HilBridgeNode(LifecycleNode):
             with self._lock:
                 core.set_command(efforts, time.monotonic())
         except BridgeError as exc:  # counted by the core
-            source = "host cycle" if self.external_cycle else "/hexa/drive_commands"
+            source = "host cycle" if self.host_cycle else "/hexa/drive_commands"
             self.get_logger().warning(
                 f"drive command from {source} rejected: {exc}", throttle_duration_sec=1.0
             )

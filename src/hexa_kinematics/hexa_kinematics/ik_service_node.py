@@ -82,14 +82,14 @@ _STAMP = struct.Struct("<iI")  #: a message's header stamp (sec, nanosec) after 
 
 
 class IkServiceNode(Node):
-    """The ik_service node. ``external_loop=True`` (the all-in-one runner's fused cycle,
+    """The ik_service node. ``host_cycle=True`` (the all-in-one runner's fused cycle,
     :class:`~hexa_runtime.host_cycle.HostCycle`): no streaming thread and no drive-state
     subscription; the outside cycle calls :meth:`step` at ``control_rate`` and hands the drive
     states over (:meth:`feed_drive_states`). The setpoints are published either way."""
 
-    def __init__(self, *, external_loop: bool = False, **kwargs: Any) -> None:
+    def __init__(self, *, host_cycle: bool = False, **kwargs: Any) -> None:
         super().__init__("ik_service", **kwargs)
-        self.external_loop = external_loop
+        self.host_cycle = host_cycle
         try:
             values = declare_parameters(self, PARAMETERS)
         except ParameterError as exc:  # ROS refused a value: the node's own error type
@@ -139,7 +139,7 @@ class IkServiceNode(Node):
             Path, "/hexa/goal_trajectory", self._on_goal_trajectory, 100, raw=True
         )
         # Raw: deserialized only for the states that are used (platform_pose_rate).
-        if not external_loop:
+        if not host_cycle:
             self.create_subscription(
                 JointState, "/hexa/drive_states", self.feed_drive_states, 10, raw=True
             )
@@ -163,7 +163,7 @@ class IkServiceNode(Node):
         self._goal_thread.start()
         self._last_step: float | None = None
         self._thread: threading.Thread | None = None
-        if not external_loop:
+        if not host_cycle:
             self._thread = threading.Thread(target=self._stream_loop, name="ik_stream", daemon=True)
             self._thread.start()
 

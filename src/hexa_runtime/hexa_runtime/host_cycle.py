@@ -56,7 +56,7 @@ class HostCycleError(ValueError):
 
 
 class CycleHardware(Protocol):
-    """The bridge's side of the cycle (hil_bridge built with ``external_cycle``)."""
+    """The bridge's side of the cycle (hil_bridge built with ``host_cycle=True``)."""
 
     #: called by :meth:`cycle_read` with (state, CAN time, its CDR bytes) per complete state
     state_hook: Callable[[Any, float, bytes], None] | None
@@ -79,7 +79,7 @@ class CycleHardware(Protocol):
 
 
 class CycleController(Protocol):
-    """The controller's side (built with ``external_loop``)."""
+    """The controller's side (built with ``host_cycle=True``)."""
 
     loop_scheduling: str
 
@@ -102,7 +102,7 @@ class CycleController(Protocol):
 
 
 class CycleSetpoints(Protocol):
-    """The setpoint stream's side (ik_service built with ``external_loop``)."""
+    """The setpoint stream's side (ik_service built with ``host_cycle=True``)."""
 
     rate: float  #: Hz
 
@@ -118,7 +118,7 @@ class CycleSetpoints(Protocol):
 
 class HostCycle:
     """Drives ``bridge``, ``controller`` and ``ik`` (the three protocols above); ``ik`` may be
-    None (the controller then subscribes its setpoints: ``external_setpoints=False``).
+    None (the controller then subscribes its setpoints: ``cycle_setpoints=False``).
 
     Each stage is isolated: a bus error in read or write is counted (:attr:`read_errors`,
     :attr:`write_errors`) and logged, and the rest of the cycle still runs, so the controller
