@@ -8,18 +8,12 @@ bytes of the message definition.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from functools import lru_cache
 from typing import Any
 
 import numpy as np
-from rosbags.typesys import Stores, get_typestore
 
 from hexa_hil_bridge.bridge_core import JOINT_NAMES
-
-
-@lru_cache(maxsize=1)
-def typestore() -> Any:
-    return get_typestore(Stores.ROS2_JAZZY)
+from hexa_recording.bag_read import typestore  # one typestore: the reader registers into it
 
 
 def _types() -> Any:

@@ -44,15 +44,22 @@ import numpy as np
 
 from hexa_controller.config import ControllerConfig, ControllerConfigError
 from hexa_controller.supervisor import Controller, DriveStates, Setpoints
-from hexa_hil_bridge.bridge_core import JOINT_NAMES, BridgeCore
+from hexa_hil_bridge.bridge_core import BridgeCore
 from hexa_kinematics import Geometry
 from hexa_kinematics.goal_outcome import MeasuredGoals
 from hexa_kinematics.goal_stream import GoalStream, Waypoint
 from hexa_kinematics.motion import MotionError, MotionLimits
+from hexa_recording.bag_read import (
+    BagReadError,
+    Record,
+    header_stamp,
+    joint_values,
+    read_bag,
+    recorded_parameters,
+)
 
 from .errors import BringupError
 from .lockstep import REQUESTS_TOPIC, STATE_TOPIC, apply_request
-from .msgs import typestore
 
 #: goal topics and the kind of goal each carries
 GOAL_KINDS = {"/hexa/goal_pose": "pose", "/hexa/goal_path": "path",
@@ -180,79 +187,7 @@ class Report:
 
 
 # ---------------------------------------------------------------------- reading
-@dataclass(frozen=True)
-class Record:
-    topic: str
-    log_ns: int
-    msg: Any
-
-
-def _stamp(h: Any) -> float:
-    return float(h.stamp.sec) + float(h.stamp.nanosec) * 1e-9
-
-
-PARAMETERS_PREFIX = "parameters:"  #: metadata records of the recorder: parameters:<node name>
-
-
-def recorded_parameters(meta: dict[str, str], node: str) -> dict[str, Any]:
-    """The parameters of ``node`` (e.g. ``/ik_service``) the bag's recorder read from it, as
-    Python values; empty if it has none."""
-    raw = meta.get(PARAMETERS_PREFIX + node)
-    if raw is None:
-        return {}
-    return {k: json.loads(v) for k, v in json.loads(raw).items()}
-
-
-def read_bag(path: Path) -> tuple[list[Record], dict[str, str]]:
-    """Every message of the bag, decoded, in file order; and the ``hexa`` metadata record, plus
-    each ``parameters:<node>`` record (the live nodes' parameters, written by the recorder) as
-    one JSON string under that name."""
-    from mcap.reader import make_reader
-    from rosbags.typesys import get_types_from_msg
-
-    ts = typestore()
-    out: list[Record] = []
-    meta: dict[str, str] = {}
-    try:
-        with path.open("rb") as fh:
-            reader = make_reader(fh)
-            for md in reader.iter_metadata():
-                if md.name == "hexa":
-                    meta = {**meta, **dict(md.metadata)}
-                elif md.name.startswith(PARAMETERS_PREFIX):
-                    meta[md.name] = json.dumps(dict(md.metadata))
-        with path.open("rb") as fh:
-            reader = make_reader(fh)
-            registered: set[str] = set()
-            for schema, channel, message in reader.iter_messages(log_time_order=False):
-                if schema is None:
-                    continue
-                name = schema.name
-                if name not in ts.types and name not in registered:
-                    root = schema.data.decode().split("\n" + "=" * 80 + "\n")[0]
-                    ts.register(get_types_from_msg(root, name))
-                    registered.add(name)
-                out.append(
-                    Record(channel.topic, message.log_time, ts.deserialize_cdr(message.data, name))
-                )
-    except (OSError, ValueError, KeyError) as exc:
-        raise RegressError(f"{path}: cannot read the bag: {exc}") from None
-    except Exception as exc:  # noqa: BLE001 - mcap raises its own types on corrupt files
-        raise RegressError(f"{path}: cannot read the bag: {type(exc).__name__}: {exc}") from None
-    if not out:
-        raise RegressError(f"{path}: the bag has no messages")
-    return out, meta
-
-
-def _ordered(msg: Any, fld: str) -> list[float] | None:
-    values = list(getattr(msg, fld))
-    names = list(msg.name)
-    if not values:
-        return []
-    if len(values) != len(names) or sorted(names) != sorted(JOINT_NAMES):
-        return None
-    by = dict(zip(names, values, strict=True))
-    return [float(by[n]) for n in JOINT_NAMES]
+# (the reader is hexa_recording.bag_read; these names stay importable from here)
 
 
 def _waypoints(path_msg: Any) -> list[Waypoint]:
@@ -260,7 +195,9 @@ def _waypoints(path_msg: Any) -> list[Waypoint]:
     for ps in path_msg.poses:
         p, o = ps.pose.position, ps.pose.orientation
         out.append(
-            Waypoint((p.x, p.y, p.z), (o.x, o.y, o.z, o.w), _stamp(ps.header), ps.header.frame_id)
+            Waypoint(
+                (p.x, p.y, p.z), (o.x, o.y, o.z, o.w), header_stamp(ps.header), ps.header.frame_id
+            )
         )
     return out
 
@@ -293,21 +230,23 @@ def _ik_stage(
             produced_status.extend(measured.events(ev, t))
         elif r.topic in ("/hexa/goal_path", "/hexa/goal_trajectory"):
             submit = stream.path_goal if r.topic == "/hexa/goal_path" else stream.trajectory_goal
-            ev = submit(t, _waypoints(m), frame_id=m.header.frame_id, path_stamp=_stamp(m.header))
+            ev = submit(
+                t, _waypoints(m), frame_id=m.header.frame_id, path_stamp=header_stamp(m.header)
+            )
             produced_status.extend(measured.events(ev, t))
         elif r.topic == "/hexa/drive_states":
-            q = _ordered(m, "position")
+            q = joint_values(m, "position")
             if q:
                 produced_status.extend(measured.drive_state(q, t))
         elif r.topic == STATE_TOPIC:
             produced_status.extend(measured.controller(m.data, t))
         elif r.topic == "/hexa/drive_setpoints":
             seen_setpoints = True
-            sp = stream.tick(_stamp(m.header))
+            sp = stream.tick(header_stamp(m.header))
             produced_status.extend(measured.events(sp.events, t))
             produced_status.extend(measured.check(t))
-            st_pos.add(t - t0, _ordered(m, "position") or [], sp.angles)
-            rec_vel = _ordered(m, "velocity")
+            st_pos.add(t - t0, joint_values(m, "position") or [], sp.angles)
+            rec_vel = joint_values(m, "velocity")
             st_vel.add(t - t0, rec_vel if rec_vel else [], sp.velocity if rec_vel else [])
         elif r.topic == "/hexa/goal_status":
             expected_status.append((t, m))
@@ -346,7 +285,9 @@ def _bridge_stage(recs: list[Record], rep: Report, tol: dict[str, float], t0: fl
         if r.topic == "/hexa/can/rx":
             any_rx = True
             m = r.msg
-            s = core.on_frame(int(m.id), bytes(m.data), _stamp(m.header), is_error=bool(m.is_error))
+            s = core.on_frame(
+                int(m.id), bytes(m.data), header_stamp(m.header), is_error=bool(m.is_error)
+            )
             if s is not None:
                 produced.append(s)
         elif r.topic == "/hexa/drive_states":
@@ -362,7 +303,7 @@ def _bridge_stage(recs: list[Record], rep: Report, tol: dict[str, float], t0: fl
                 ("velocity", s.velocities),
                 ("effort", s.efforts),
             ):
-                rec = _ordered(r.msg, f)
+                rec = joint_values(r.msg, f)
                 fields[f].add(t, rec if rec is not None else [], got)
     for _ in produced:
         fields["position"].mismatch(math.nan)
@@ -375,7 +316,7 @@ def _bridge_stage(recs: list[Record], rep: Report, tol: dict[str, float], t0: fl
 def _stamp_or_none(m: Any) -> float | None:
     """A message's header stamp in s (None if zero), as the controller node reads it."""
     st = m.header.stamp
-    return _stamp(m.header) if st.sec or st.nanosec else None
+    return header_stamp(m.header) if st.sec or st.nanosec else None
 
 
 def _controller_stage(
@@ -393,11 +334,11 @@ def _controller_stage(
         if r.topic == REQUESTS_TOPIC:
             apply_request(ctrl, str(m.data))
         elif r.topic == "/hexa/drive_setpoints":
-            pos = _ordered(m, "position")
+            pos = joint_values(m, "position")
             if pos:
-                setpoint = (pos, _ordered(m, "velocity") or None, t, _stamp_or_none(m))
+                setpoint = (pos, joint_values(m, "velocity") or None, t, _stamp_or_none(m))
         elif r.topic == "/hexa/drive_states":
-            pos, vel = _ordered(m, "position"), _ordered(m, "velocity")
+            pos, vel = joint_values(m, "position"), joint_values(m, "velocity")
             if pos and vel:
                 state = (pos, vel, t, _stamp_or_none(m))
         elif r.topic == "/hexa/drive_commands":
@@ -412,7 +353,7 @@ def _controller_stage(
             )
             ds = None if state is None else DriveStates(state[0], state[1], t - state[2], state[3])
             cmd = ctrl.update(sp, ds, dt)
-            st.add(t - t0, _ordered(m, "effort") or [], cmd.efforts)
+            st.add(t - t0, joint_values(m, "effort") or [], cmd.efforts)
     if st.n == 0:
         del rep.fields["/hexa/drive_commands.effort"]
 
@@ -425,7 +366,10 @@ def regress(
     ik_params: dict[str, float] | None = None,
     tolerances: dict[str, float] | None = None,
 ) -> Report:
-    recs, meta = read_bag(bag)
+    try:
+        recs, meta = read_bag(bag)
+    except BagReadError as exc:
+        raise RegressError(str(exc)) from None
     tol = {**DEFAULT_TOLERANCES, **(tolerances or {})}
     rep = Report(str(bag))
     t0 = recs[0].log_ns * 1e-9

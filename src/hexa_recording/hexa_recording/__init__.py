@@ -9,6 +9,8 @@
 - :mod:`~hexa_recording.run_metadata`: the geometry and controller gains every bag carries.
 - :mod:`~hexa_recording.replay` (reading and scheduling) and :mod:`~hexa_recording.replay_node`
   (the ``replay`` node).
+- :mod:`~hexa_recording.bag_read`: a bag read back and decoded (``regress`` and the demo use it);
+  :mod:`~hexa_recording.analysis`: tracking and pose-error figures from a topic bag.
 """
 
 from .errors import RecordingError

@@ -5,6 +5,7 @@ the standard type a caller would expect:
 
 - ``RecorderError`` (recording failed; ``RecoverError``: a bag could not be recovered)
 - ``ReplayError`` (a bag that cannot be replayed as asked), a ``ValueError``
+- ``BagReadError`` (a bag that cannot be read back), a ``ValueError``
 """
 
 from __future__ import annotations
