@@ -25,9 +25,10 @@ from dataclasses import dataclass, field
 
 from hexa_runtime.joints import JOINT_NAMES  # the one list of drive names of the suite
 
+from . import feedback as _feedback
 from . import protocol as p
 from .errors import HilBridgeError
-from .protocol import checks as _checks
+from .feedback import make_feedback_axes
 from .protocol import codec as _codec
 
 __all__ = ["JOINT_NAMES", "BridgeConfig", "BridgeCore", "BridgeError", "BridgeFault", "DriveState"]
@@ -47,34 +48,16 @@ def frame_bits(dlc: int) -> int:
 
 _FRAME_BITS = tuple(frame_bits(n) for n in range(9))  # per data length 0..8 (on_frame)
 _FB_BASE = p.ID_FEEDBACK[0]  # feedback ids are _FB_BASE + axis, axis 0..5
-_FB_FIELDS = p.feedback_fields  # the feedback layout of the fast codec, CRC checked
 #: a status or effort frame's counter must be 1.._MAX_GAP ahead of the last on its id (up to two
 #: frames lost); after _RESYNC misses in a row on an id (a longer outage) it is a new start
 _MAX_GAP, _RESYNC = 3, 3
-#: a feedback frame received more than this many cycles after the last taken on its axis starts
-#: the axis again (its counter is not compared: 16 frames may have been lost)
-_FB_STALE_CYCLES = 8
 _AXIS_FLAGS = _codec._AXIS_FLAGS
-_signed_step = _checks._signed_step  # the shortest step modulo one turn (counts)
-_V_LSB = 1.0 / 128.0  # rad/s, the wire velocity's resolution
-_V_WIRE = 15.99  # rad/s; a wire velocity this large may be clipped: no consistency check
-_Q_LSB = 2.0 * math.pi / p.COUNTS_PER_REV  # rad, the wire position's resolution
-
-
-def _consistent(cfg: BridgeConfig, dq: float, v0: float, v1: float) -> bool:
-    """Whether a feedback frame one frame after the last taken on its axis agrees with it:
-    velocity ``v0`` → ``v1`` (rad/s) within max_drive_acceleration, the position step ``dq``
-    (rad) within what the two velocities say (docs/protocol.md, "Plausibility")."""
-    acc = cfg.max_drive_acceleration
-    if not acc or not abs(v0) < _V_WIRE:
-        return True  # off, or the velocity before unknown (none yet: NaN; clipped on the wire)
-    dt = 1.0 / cfg.cycle_hz
-    dv = abs(v1 - v0)
-    if dv > acc * dt + 2.0 * _V_LSB:
-        return False
-    if abs(v1) >= _V_WIRE:
-        return True  # reached the wire's limit from near it; the true speed may be higher
-    return abs(dq - 0.5 * dt * (v0 + v1)) <= dt * (dv + 0.25 * acc * dt + _V_LSB) + 2.0 * _Q_LSB
+_COMPLETE, _CRC, _COUNTER, _IMPLAUSIBLE = (
+    _feedback.COMPLETE,
+    _feedback.CRC,
+    _feedback.COUNTER,
+    _feedback.IMPLAUSIBLE,
+)
 
 
 class BridgeError(HilBridgeError, ValueError):
@@ -172,17 +155,6 @@ class _Link:
     counter_misses: dict[int, int] = field(default_factory=dict)  #: id -> misses in a row
     #: status/effort frame per id waiting for the next to continue its counter (_continued)
     pending: dict[int, p.Status | p.Effort] = field(default_factory=dict)
-    fb_counter: list[int | None] = field(default_factory=lambda: [None] * 6)  #: per axis
-    #: per axis: (counter, wire position, velocity) of a frame waiting for the next to continue it
-    fb_held: list[tuple[int, int, float] | None] = field(default_factory=lambda: [None] * 6)
-    unwrap: list[p.PositionUnwrapper] = field(
-        default_factory=lambda: [p.PositionUnwrapper() for _ in range(6)]
-    )
-    positions: list[float] = field(default_factory=lambda: [math.nan] * 6)
-    last_fb_time: list[float | None] = field(default_factory=lambda: [None] * 6)
-    velocities: list[float] = field(default_factory=lambda: [math.nan] * 6)
-    flags: list[p.AxisFlag] = field(default_factory=lambda: [p.AxisFlag(0)] * 6)
-    fresh: set[int] = field(default_factory=set)  #: axes received since the last complete set
     efforts: tuple[float, ...] = (math.nan,) * 6
     status: p.Status | None = None
     boot_count: int | None = None
@@ -207,6 +179,9 @@ class BridgeCore:
         self._efforts: tuple[float, ...] | None = None
         self._efforts_stamp = -math.inf
         self._link = _Link()
+        cfg = self.config
+        #: the feedback path (C when built): positions, velocities, flags per axis
+        self._fb = make_feedback_axes(cfg.cycle_hz, cfg.max_drive_speed, cfg.max_drive_acceleration)
         self._malformed_times: deque[float] = deque()
         self._silent = 0
         self._last_state: DriveState | None = None
@@ -245,17 +220,12 @@ class BridgeCore:
         commanding (the positions would change under the controller)."""
         if self.active and self._mode != p.Mode.DISABLE:
             raise BridgeError("resync the positions only while disabled")
-        link = self._link
-        for unwrap in link.unwrap:
-            unwrap.reset()
-        link.positions[:] = [math.nan] * 6
-        link.last_fb_time[:] = [None] * 6
-        link.fresh.clear()
+        self._fb.resync()
 
     def frames_dropped(self) -> None:
         """The caller dropped received frames (a backlog): the feedback counters may have
         wrapped, so each axis starts again with its next two consecutive frames."""
-        self._link.fb_counter[:] = [None] * 6
+        self._fb.forget_counters()
 
     def reset(self) -> None:
         """Explicit fault reset: clear the bridge's latched faults and send FAULT_RESET once."""
@@ -307,13 +277,8 @@ class BridgeCore:
             return None
         axis = arbitration_id - _FB_BASE
         if 0 <= axis < 6 and n == 6 and type(data) in (bytes, bytearray):
-            # Feedback, the 6 frames of every cycle: p.decode's result without its objects.
-            fields = _FB_FIELDS(arbitration_id, data)
-            if fields is None:
-                self._malformed(stamp, "CRC error")
-                return None
-            counter, flag_bits, position, vel = fields
-            return self._feedback(axis, counter, _AXIS_FLAGS[flag_bits], position, vel, stamp)
+            # Feedback, the 6 frames of every cycle: CRC, decode and checks in one call.
+            return self._taken(self._fb.take(axis, data, stamp), stamp)
         if arbitration_id in p.HOST_IDS:
             st.rx_host_ids += 1  # our own frames echoed, or a second host: ignore, count
             return None
@@ -324,9 +289,10 @@ class BridgeCore:
             return None
         link = self._link
         if isinstance(msg, p.Feedback):
-            return self._feedback(
-                msg.axis, msg.counter, msg.flags, msg.position_counts, msg.velocity, stamp
+            code = self._fb.take_fields(
+                msg.axis, msg.counter, int(msg.flags), msg.position_counts, msg.velocity, stamp
             )
+            return self._taken(code, stamp)
         assert isinstance(msg, (p.Status, p.Effort))  # host ids were filtered out above
         taken = self._continued(arbitration_id, msg, stamp)
         if taken is None:
@@ -343,73 +309,22 @@ class BridgeCore:
             link.efforts = tuple(msg.efforts)
         return None
 
-    def _feedback(
-        self,
-        a: int,
-        counter: int,
-        flags: p.AxisFlag,
-        position_counts: int,
-        velocity: float,
-        stamp: float,
-    ) -> DriveState | None:
-        """One CRC-checked feedback frame of axis ``a``; the drive state when the set is complete.
-
-        Taken only if its counter is one ahead of the last frame taken on the axis and the motion
-        explains it (position step within max_drive_speed, and :func:`_consistent`). Any other
-        counter (frames lost, the target rebooted, or a forged frame) is held: the next frame
-        is taken if it is one ahead of the held one and consistent with it. A forged frame
-        whose CRC passed never gets through that way: the genuine frame after it cannot be one
-        ahead of it without it repeating the last one taken. Dropped frames are counted and
-        never reach the multi-turn count, the positions or a drive state."""
-        st = self.stats
-        link = self._link
-        cfg = self.config
-        last_counter = link.fb_counter[a]
-        last_t = link.last_fb_time[a]
-        if last_t is not None and stamp - last_t > _FB_STALE_CYCLES / cfg.cycle_hz:
-            last_counter = None  # the 4-bit counter may have wrapped since: start again
-        v0 = link.velocities[a]
-        if last_counter is None or (counter - last_counter) & 0xF != 1:
-            held = link.fb_held[a]
-            if (
-                held is None
-                or (counter - held[0]) & 0xF != 1
-                or not _consistent(
-                    cfg, p.counts_to_rad(_signed_step(position_counts - held[1])), held[2], velocity
-                )
-            ):
-                # wait for the next frame to continue this one (a repeat never can)
-                repeat = counter == last_counter
-                link.fb_held[a] = None if repeat else (counter, position_counts, velocity)
-                if last_counter is not None:  # (the first frame of an axis just starts)
-                    st.rx_counter_errors += 1
-                return None
-            v0 = math.nan  # a new start after the held frame: only the speed bound below
-        link.fb_held[a] = None
-        unwrap = link.unwrap[a]
-        counts = unwrap.peek(position_counts)
-        q = p.counts_to_rad(counts)
-        if last_t is not None:
-            dq = q - link.positions[a]
-            # the allowed step grows with the time since the last good frame
-            allowed = cfg.max_drive_speed * max(stamp - last_t, 2.0 / cfg.cycle_hz)
-            if abs(dq) > allowed or not _consistent(cfg, dq, v0, velocity):
-                st.rx_implausible += 1
-                self._malformed(stamp, "implausible feedback (position or velocity step)")
-                return None
-        link.fb_counter[a] = counter
-        link.last_rx = stamp
-        self._silent = 0
-        unwrap.accept(position_counts, counts)
-        st.rx_feedback += 1
-        link.last_fb_time[a] = stamp
-        link.positions[a] = q
-        link.velocities[a] = velocity
-        link.flags[a] = flags
-        fresh = link.fresh
-        fresh.add(a)
-        if len(fresh) == 6:
-            return self._complete_set(stamp)
+    def _taken(self, code: int, stamp: float) -> DriveState | None:
+        """Count what the feedback path did with a frame (:mod:`.feedback`); the drive state
+        when the set is complete. Dropped frames never reach the multi-turn count, the
+        positions or a drive state."""
+        if code <= _COMPLETE:
+            self.stats.rx_feedback += 1
+            self._link.last_rx = stamp
+            self._silent = 0
+            return self._complete_set(stamp) if code == _COMPLETE else None
+        if code == _CRC:
+            self._malformed(stamp, "CRC error")
+        elif code == _COUNTER:
+            self.stats.rx_counter_errors += 1
+        elif code == _IMPLAUSIBLE:
+            self.stats.rx_implausible += 1
+            self._malformed(stamp, "implausible feedback (position or velocity step)")
         return None
 
     def _continued(
@@ -446,15 +361,14 @@ class BridgeCore:
 
     def _complete_set(self, stamp: float) -> DriveState:
         """Every axis has reported since the last set: the new :class:`DriveState`."""
-        link = self._link
-        link.fresh.clear()
+        fb = self._fb
         self.stats.states_published += 1
         self._last_state = DriveState(
             stamp,
-            tuple(link.positions),
-            tuple(link.velocities),
-            link.efforts,
-            tuple(link.flags),
+            tuple(fb.positions),
+            tuple(fb.velocities),
+            self._link.efforts,
+            tuple([_AXIS_FLAGS[b] for b in fb.flag_bits]),
         )
         return self._last_state
 
@@ -471,7 +385,7 @@ class BridgeCore:
         st = self.stats
         st.cycles += 1
         link = self._link
-        if link.fresh:
+        if self._fb.fresh:
             st.late_feedback += 1  # a set started but did not complete within a cycle
         if link.last_rx is None or now - link.last_rx > 1.5 / self.config.cycle_hz:
             st.cycles_without_feedback += 1
