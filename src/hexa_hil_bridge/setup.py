@@ -1,6 +1,6 @@
 from glob import glob
 
-from setuptools import find_packages, setup
+from setuptools import Extension, find_packages, setup
 
 package_name = "hexa_hil_bridge"
 
@@ -15,8 +15,19 @@ setup(
         ("share/" + package_name + "/protocol", ["protocol/hexa.dbc"]),
         ("share/" + package_name + "/firmware_c", glob("firmware_c/*")),
     ],
+    # The feedback path in C (hexa_hil_bridge.feedback is the reference). Optional: if it does
+    # not build, the Python class runs. -ffp-contract=off: no fused multiply-add, so the results
+    # match the Python ones bit for bit.
+    ext_modules=[
+        Extension(
+            "hexa_hil_bridge._fastbridge",
+            ["hexa_hil_bridge/_fastbridge.c"],
+            extra_compile_args=["-O2", "-ffp-contract=off", "-std=c99", "-Wall", "-Wextra"],
+            optional=True,
+        )
+    ],
     install_requires=["setuptools"],
-    zip_safe=True,
+    zip_safe=False,
     maintainer="hexa maintainers",
     maintainer_email="hexa@example.com",
     description="Hardware-in-the-loop bridge (CAN) of the hexa 6-DOF parallel mechanism.",

@@ -1,0 +1,16 @@
+"""Type stub of the compiled feedback path (_fastbridge.c): hexa_hil_bridge.feedback's class."""
+
+class FeedbackAxes:
+    positions: tuple[float, float, float, float, float, float]
+    velocities: tuple[float, float, float, float, float, float]
+    flag_bits: tuple[int, int, int, int, int, int]
+    fresh: int
+    def __init__(
+        self, cycle_hz: float, max_drive_speed: float, max_drive_acceleration: float
+    ) -> None: ...
+    def take(self, axis: int, data: bytes | bytearray, stamp: float, /) -> int: ...
+    def take_fields(
+        self, a: int, counter: int, flag_bits: int, wire: int, velocity: float, stamp: float, /
+    ) -> int: ...
+    def resync(self) -> None: ...
+    def forget_counters(self) -> None: ...
