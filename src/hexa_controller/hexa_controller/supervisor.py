@@ -1,63 +1,18 @@
 """Supervisor state machine and the step function of the hexa controller (ROS-free).
 
-:class:`Controller` owns six :class:`~hexa_controller.control.AxisLoop` and the state machine.
-:meth:`Controller.update` is the whole control cycle: ``update(setpoints, states, dt) ->
-Commands``. It reads no clock: ``dt`` and the ages of the inputs are arguments, so the same code
-runs in real time (the node's cycle thread) and in lockstep with the simulated target (tests,
-bag replay). Not thread-safe: the node serialises calls (update and the requests) with one lock.
+:class:`Controller` owns six :class:`~hexa_controller.control.AxisLoop` and the state machine;
+:meth:`Controller.update` is the whole control cycle, ``update(setpoints, states, dt) ->
+Commands``. It reads no clock (``dt`` and the inputs' ages and stamps are arguments), so the same
+code runs in real time, in lockstep and in bag regression. Not thread-safe: the node serialises
+calls with one lock.
 
-States and transitions (each with a human-readable reason, :attr:`Controller.reason` and
-:attr:`Controller.transitions`)::
-
-    DISABLED --enable()--> ENABLING
-    ENABLING --fresh, finite feedback and setpoint near the position--> ENABLED
-    ENABLING --setpoint farther than enable_max_following_error--> DISABLED   (refused, reason)
-    ENABLING --no fresh feedback within enable_timeout--> DISABLED            (refused, reason)
-    ENABLING, ENABLED --disable()--> DISABLED
-    ENABLED --following error, stale feedback, NaN/inf, setpoint jump--> FAULT
-    DISABLED, ENABLING --NaN/inf in the inputs--> FAULT
-    FAULT --reset(), every persistent cause gone--> DISABLED
-    any --estop()--> ESTOP (latched)
-    ESTOP --reset(), every persistent cause gone--> DISABLED
-
-Forbidden (refused with a reason, the state does not change): enable() in FAULT or ESTOP,
-reset() while a cause persists, anything out of ESTOP but reset(). ENABLED is reached only
-through ENABLING.
-
-Setpoints:
-
-* While not ENABLED the output is exactly 0.0 on every axis, the integrators are cleared, and
-  the *hold setpoint* follows the measured position.
-* On enabling, if a fresh setpoint is there it must be within ``enable_max_following_error`` of
-  the measured position on every axis (else: refused, "move the setpoint to the position first");
-  without a fresh setpoint the controller holds the measured position (it never jumps).
-* While ENABLED a setpoint older than ``setpoint_max_age`` (or none) is replaced by the hold
-  setpoint: the last active position, zero velocity and acceleration (the drive stops there).
-  A setpoint that moves more than ``max_setpoint_step`` from the last active one in one cycle is
-  a FAULT (this includes a fresh setpoint far from the hold position).
-
-Latency compensation (``latency_compensation``, default off: with ages of tens of ms it
-extrapolates noise and destabilised the loop in a loaded run): the measured positions are
-predicted forward by the feedback's age with the measured velocities, and a fresh setpoint by its
-age with its velocity, before the control law; the hold setpoint and the jump check use the
-predicted setpoint. With ages of 0 (lockstep) nothing changes.
-
-Setpoint alignment (``align_setpoint``, default on; not with latency compensation): when both
-inputs carry stamps (the setpoint's time, the feedback's sample time, on one clock), the position
-error is taken against the setpoint at the feedback's time, ``q_sp + v_sp·s + a_sp·s²/2`` with
-``s = t_feedback - t_setpoint`` clamped to ``±setpoint_max_age``. Feedback that arrives late then
-shows the true following error of its sample time, not that error plus ``v·delay`` (10 mrad at
-1 rad/s and 10 ms, which the loop answered with a 1.6 N·m kick). The hold setpoint, the jump
-check and the feedforward use the setpoint itself. Setpoint acceleration
-(``setpoint_acceleration_from_velocity``, default on): setpoints without accelerations get
-``(v_k - v_{k-1}) / (t_k - t_{k-1})`` from their stamps, so ``ka`` acts.
-
-Faults: following error ``|q_sp - q| > max_following_error`` on any axis (with the aligned
-``q_sp``); feedback older than ``feedback_max_age`` (or missing) for ``feedback_stale_cycles``
-consecutive cycles; a NaN or inf in the setpoints or states; a setpoint jump. Following error and
-setpoint jump are events (gone once reported); NaN/inf and stale feedback persist while the
-latest inputs show them, and block reset() until they are gone. The fault reaches the output in
-the same cycle: the update that sees the cause returns zeros and state FAULT.
+States DISABLED, ENABLING, ENABLED, FAULT, ESTOP; every transition and every refusal has a reason
+(:attr:`Controller.reason`, :attr:`Controller.transitions`). Outside ENABLED the output is exactly
+0.0 N·m and the hold setpoint follows the measured position, so enabling never jumps. Faults:
+following error, stale feedback, NaN/inf in the inputs, a setpoint jump; the cycle that sees
+the cause already returns zeros. The state diagram, the setpoint rules (hold, alignment to the
+feedback's stamp, acceleration from consecutive setpoints, latency compensation) and every
+threshold: docs/control.md, "Supervisor" and "Time alignment and acceleration feedforward".
 """
 
 from __future__ import annotations
