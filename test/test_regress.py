@@ -15,7 +15,7 @@ import pytest
 
 from hexa_bringup import regress as rg
 from hexa_controller.config import ControllerConfig
-from hexa_hil_bridge import protocol
+from hexa_hil_bridge import feedback
 
 DATA = Path(__file__).resolve().parent / "data"
 GOLDEN = sorted(DATA.glob("golden_*.mcap"))
@@ -64,8 +64,9 @@ def test_a_changed_motion_limit_fails_on_the_setpoints() -> None:
 
 
 def test_a_changed_codec_fails_on_the_drive_states(monkeypatch: pytest.MonkeyPatch) -> None:
-    real = protocol.counts_to_rad
-    monkeypatch.setattr(protocol, "counts_to_rad", lambda c: real(c) * (1.0 + 1e-6))
+    # the Python feedback path (the reference of the C one) with counts → rad off by 1e-6
+    monkeypatch.setenv("HEXA_BRIDGE_PURE", "1")
+    monkeypatch.setattr(feedback, "_TWO_PI", feedback._TWO_PI * (1.0 + 1e-6))
     rep = rg.regress(DATA / "golden_home_reject.mcap")
     assert not rep.fields["/hexa/drive_states.position"].ok, rep.table()
 

@@ -13,6 +13,7 @@
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
   <!-- mcap (the MCAP writer and reader) has no rosdep key at all (no python3-mcap, no
        python3-mcap-pip in rosdistro's rosdep/python.yaml, checked 2026-12-15): install it with
        pip (requirements.txt's version), as docker/Dockerfile does. -->

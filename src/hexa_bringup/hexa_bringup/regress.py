@@ -54,9 +54,9 @@ from hexa_recording.bag_read import (
     Record,
     header_stamp,
     joint_values,
-    read_bag,
     recorded_parameters,
 )
+from hexa_recording.bag_read import read_bag as _read_bag
 
 from .errors import BringupError
 from .lockstep import REQUESTS_TOPIC, STATE_TOPIC, apply_request
@@ -188,6 +188,14 @@ class Report:
 
 # ---------------------------------------------------------------------- reading
 # (the reader is hexa_recording.bag_read; these names stay importable from here)
+
+
+def read_bag(path: Path) -> tuple[list[Record], dict[str, str]]:
+    """hexa_recording.bag_read.read_bag, raising :class:`RegressError` (as it always did here)."""
+    try:
+        return _read_bag(path)
+    except BagReadError as exc:
+        raise RegressError(str(exc)) from None
 
 
 def _waypoints(path_msg: Any) -> list[Waypoint]:
@@ -366,10 +374,7 @@ def regress(
     ik_params: dict[str, float] | None = None,
     tolerances: dict[str, float] | None = None,
 ) -> Report:
-    try:
-        recs, meta = read_bag(bag)
-    except BagReadError as exc:
-        raise RegressError(str(exc)) from None
+    recs, meta = read_bag(bag)
     tol = {**DEFAULT_TOLERANCES, **(tolerances or {})}
     rep = Report(str(bag))
     t0 = recs[0].log_ns * 1e-9

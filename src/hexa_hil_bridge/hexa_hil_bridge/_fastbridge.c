@@ -120,7 +120,7 @@ static int take_fields(Axes *s, int a, int counter, int flag_bits, int64_t wire,
     if (s->has_last_t[a]) {
         double dq = q - s->positions[a];
         double gap = stamp - s->last_t[a];
-        double allowed = s->speed * (gap > s->two_dt ? gap : s->two_dt);
+        double allowed = s->speed * (s->two_dt > gap ? s->two_dt : gap); /* as Python's max */
         if (fabs(dq) > allowed || !consistent(s, dq, v0, velocity))
             return IMPLAUSIBLE;
     }
@@ -170,6 +170,9 @@ static PyObject *Axes_take(Axes *s, PyObject *const *args, Py_ssize_t nargs)
     }
     if (read_axis(args[0], &a) < 0)
         return NULL;
+    stamp = PyFloat_AsDouble(args[2]); /* first: it may run Python code */
+    if (stamp == -1.0 && PyErr_Occurred())
+        return NULL;
     if (PyBytes_CheckExact(args[1])) {
         d = (const uint8_t *)PyBytes_AS_STRING(args[1]);
         n = PyBytes_GET_SIZE(args[1]);
@@ -184,9 +187,6 @@ static PyObject *Axes_take(Axes *s, PyObject *const *args, Py_ssize_t nargs)
         PyErr_Format(PyExc_ValueError, "take: a feedback frame has 6 bytes, got %zd", n);
         return NULL;
     }
-    stamp = PyFloat_AsDouble(args[2]);
-    if (stamp == -1.0 && PyErr_Occurred())
-        return NULL;
     c = crc_after_id[a];
     for (int i = 1; i < 6; i++)
         c = crc_table[c ^ d[i]];
@@ -215,21 +215,20 @@ static PyObject *Axes_take_fields(Axes *s, PyObject *const *args, Py_ssize_t nar
     }
     if (read_axis(args[0], &a) < 0)
         return NULL;
-    counter = PyLong_AsLong(args[1]);
-    flags = PyLong_AsLong(args[2]);
-    wire = PyLong_AsLongLong(args[3]);
-    velocity = PyFloat_AsDouble(args[4]);
-    stamp = PyFloat_AsDouble(args[5]);
-    if (PyErr_Occurred())
+    /* each conversion checked at once: the next one must not run with an error set */
+    if ((counter = PyLong_AsLong(args[1])) == -1 && PyErr_Occurred())
         return NULL;
-    if (counter < 0 || counter > 0xF || flags < 0 || flags > 0xF || wire < 0
-        || wire > POS_MASK) {
-        PyErr_SetString(PyExc_ValueError,
-                        "take_fields: counter and flag bits must be 0..15, wire 0..2^20-1");
+    if ((flags = PyLong_AsLong(args[2])) == -1 && PyErr_Occurred())
         return NULL;
-    }
-    return PyLong_FromLong(
-        take_fields(s, a, (int)counter, (int)flags, (int64_t)wire, velocity, stamp));
+    if ((wire = PyLong_AsLongLong(args[3])) == -1 && PyErr_Occurred())
+        return NULL;
+    if ((velocity = PyFloat_AsDouble(args[4])) == -1.0 && PyErr_Occurred())
+        return NULL;
+    if ((stamp = PyFloat_AsDouble(args[5])) == -1.0 && PyErr_Occurred())
+        return NULL;
+    /* modulo their widths, as the Python class takes them */
+    return PyLong_FromLong(take_fields(s, a, (int)(counter & 0xF), (int)(flags & 0xF),
+                                       (int64_t)(wire & POS_MASK), velocity, stamp));
 }
 
 static PyObject *Axes_resync(Axes *s, PyObject *Py_UNUSED(ignored))

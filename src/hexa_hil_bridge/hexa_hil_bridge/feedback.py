@@ -38,8 +38,9 @@ __all__ = [
 TAKEN = 0  #: taken; the set of six is not complete yet
 COMPLETE = 1  #: taken, and every axis has reported since the last set: a new drive state
 CRC = 2  #: the CRC failed (nothing else was looked at)
-HELD = 3  #: held, waiting for the next frame to continue it (an axis's first frame, a repeat)
-COUNTER = 4  #: held, and counted as a counter error (its counter did not continue the axis)
+HELD = 3  #: held, waiting for the next frame to continue it (an axis's first frame, or its first
+#: after a stale gap or forget_counters): not an error
+COUNTER = 4  #: its counter did not continue the axis: counted; held unless it repeats the last
 IMPLAUSIBLE = 5  #: the counter continued, the motion did not explain the step: dropped
 
 _FB_STALE_CYCLES = 8  #: a frame this many cycles after the last taken starts its axis again
@@ -124,7 +125,10 @@ class FeedbackAxes:
         self, a: int, counter: int, flag_bits: int, wire: int, velocity: float, stamp: float
     ) -> int:
         """One CRC-checked feedback frame, decoded: counter, flag bits, 20-bit wire position
-        (counts), velocity (rad/s)."""
+        (counts), velocity (rad/s). Counter, flag bits and wire are taken modulo their widths."""
+        counter &= 0xF
+        flag_bits &= 0xF
+        wire &= _POS_MASK
         last_counter = self._counter[a]
         last_t = self._last_t[a]
         if last_t is not None and stamp - last_t > self._stale:
@@ -158,7 +162,7 @@ class FeedbackAxes:
             # the allowed step grows with the time since the last good frame
             gap = stamp - last_t
             two = self._two_dt
-            allowed = self._speed * (gap if gap > two else two)
+            allowed = self._speed * (two if two > gap else gap)  # max(gap, two), NaN as max
             if abs(dq) > allowed or not self._consistent(dq, v0, velocity):
                 return IMPLAUSIBLE
         self._counter[a] = counter

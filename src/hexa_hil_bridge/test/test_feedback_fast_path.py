@@ -139,8 +139,13 @@ def test_bad_arguments_are_refused_with_the_rule() -> None:
         c.take(0, bytes(5), 0.0)
     with pytest.raises(TypeError, match="bytes or bytearray"):
         c.take(0, memoryview(bytes(6)), 0.0)
-    with pytest.raises(ValueError, match="wire 0..2"):
-        c.take_fields(0, 1, 0, 1 << 20, 0.0, 0.0)
+    with pytest.raises(TypeError):
+        c.take_fields(0, "1", 0, 0, 0.0, 0.0)
+    ref = feedback.FeedbackAxes(500.0, 50.0, 1000.0)
+    for fields in ((0, 17, 20, (1 << 20) + 5, 0.0, 0.0), (0, 18, 0, 6, 0.0, 0.002)):
+        assert ref.take_fields(*fields) == c.take_fields(*fields)  # modulo their widths
+        _same(ref, c)
+    assert c.positions[0] == ref.positions[0] == 6 * 2 * math.pi / (1 << 20)
     with pytest.raises(ValueError, match="max_drive_acceleration >= 0"):
         fast.FeedbackAxes(500.0, 50.0, -1.0)
     assert c.take(0, bytes(6), 0.0) == feedback.CRC  # all zeros: not the CRC of the frame
