@@ -29,31 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from bench.common import print_header, write_json
-
-FEEDER = """
-import time, rclpy
-from sensor_msgs.msg import JointState
-rclpy.init()
-n = rclpy.create_node("bench_feeder")
-sp = n.create_publisher(JointState, "/hexa/drive_setpoints", 10)
-st = n.create_publisher(JointState, "/hexa/drive_states", 10)
-m = JointState()
-m.name = ["drive_a1", "drive_b1", "drive_a2", "drive_b2", "drive_a3", "drive_b3"]
-m.position = [0.1 * i for i in range(6)]
-m.velocity = [0.0] * 6
-t0, k = time.monotonic(), 0
-try:
-    while True:
-        k += 1
-        d = t0 + k * 0.002 - time.monotonic()
-        if d > 0:
-            time.sleep(d)
-        sp.publish(m)
-        st.publish(m)
-except KeyboardInterrupt:
-    pass
-"""
+from bench.common import module_cmd, print_header, subprocess_env, write_json
 
 
 def _cpu() -> float:
@@ -100,7 +76,7 @@ def run(rate: float, seconds: float, reference: bool, executor: str = "events") 
     rclpy.init(context=ctx)
     # The feed comes from another process, as in the suite (bridge and ik_service are processes
     # of their own): a feeder thread here would compete for this process's GIL.
-    feeder = subprocess.Popen([sys.executable, "-c", FEEDER], env=os.environ.copy())
+    feeder = subprocess.Popen(module_cmd("controller_feeder"), env=subprocess_env())
     nodes: list[Any] = []
     ticks: list[float] = []
     ctrl = None
