@@ -22,6 +22,7 @@ import os
 from typing import Any
 
 from .protocol import checks as _checks
+from .protocol.codec import feedback_fields as _feedback_fields
 
 __all__ = [
     "COMPLETE",
@@ -51,9 +52,6 @@ _CPR = _checks.COUNTS_PER_REV
 _Q_LSB = _TWO_PI / _CPR  #: rad, the wire position's resolution
 _POS_MASK = (1 << _checks.POSITION_BITS) - 1
 _HALF = 1 << (_checks.POSITION_BITS - 1)
-_CRC_TABLE = _checks._CRC_TABLE
-_CRC_AFTER_ID = tuple(_checks._CRC_AFTER_ID[0x200 + a] for a in range(6))
-_CRC_XOROUT = _checks._CRC_XOROUT
 
 
 class FeedbackAxes:
@@ -101,25 +99,11 @@ class FeedbackAxes:
 
     def take(self, axis: int, data: bytes | bytearray, stamp: float) -> int:
         """One 6-byte TARGET_FB frame of ``axis`` (0..5) received at ``stamp`` (s)."""
-        table = _CRC_TABLE
-        crc = _CRC_AFTER_ID[axis]
-        crc = table[crc ^ data[1]]
-        crc = table[crc ^ data[2]]
-        crc = table[crc ^ data[3]]
-        crc = table[crc ^ data[4]]
-        crc = table[crc ^ data[5]]
-        if crc ^ _CRC_XOROUT != data[0]:
+        fields = _feedback_fields(0x200 + axis, data)  # CRC-checked decode of the codec
+        if fields is None:
             return CRC
-        v = int.from_bytes(data[1:6], "little")
-        vel = v >> 28
-        return self.take_fields(
-            axis,
-            v & 0xF,
-            (v >> 4) & 0xF,
-            (v >> 8) & _POS_MASK,
-            (vel - 4096 if vel & 0x800 else vel) * _V_LSB,
-            stamp,
-        )
+        counter, flag_bits, wire, velocity = fields
+        return self.take_fields(axis, counter, flag_bits, wire, velocity, stamp)
 
     def take_fields(
         self, a: int, counter: int, flag_bits: int, wire: int, velocity: float, stamp: float
