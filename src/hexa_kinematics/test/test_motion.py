@@ -7,6 +7,7 @@ import time
 
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 
 import hexa_kinematics as hk
 from hexa_kinematics.motion import (
@@ -23,30 +24,11 @@ LIM = MotionLimits()
 TOL = 0.02
 
 
-def _qmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    ax, ay, az, aw = np.moveaxis(a, -1, 0)
-    bx, by, bz, bw = np.moveaxis(b, -1, 0)
-    return np.stack(
-        [
-            aw * bx + ax * bw + ay * bz - az * by,
-            aw * by - ax * bz + ay * bw + az * bx,
-            aw * bz + ax * by - ay * bx + az * bw,
-            aw * bw - ax * bx - ay * by - az * bz,
-        ],
-        axis=-1,
-    )
-
-
 def angular_rates(quats: np.ndarray, dt: float) -> np.ndarray:
-    """Base-frame angular velocity between consecutive samples (N - 1, 3)."""
-    conj = quats[:-1] * np.array([-1.0, -1.0, -1.0, 1.0])
-    r = _qmul(quats[1:], conj)
-    r *= np.where(r[:, 3:] < 0.0, -1.0, 1.0)
-    s = np.linalg.norm(r[:, :3], axis=1)
-    angle = 2.0 * np.arctan2(s, r[:, 3])
-    with np.errstate(invalid="ignore", divide="ignore"):
-        axis = np.where(s[:, None] > 0.0, r[:, :3] / s[:, None], 0.0)
-    return axis * (angle / dt)[:, None]
+    """Base-frame angular velocity between consecutive samples (N - 1, 3), by scipy's rotations
+    (an independent reader of the quaternions, (x, y, z, w) as here)."""
+    r = Rotation.from_quat(quats[1:]) * Rotation.from_quat(quats[:-1]).inv()
+    return r.as_rotvec() / dt
 
 
 def platform_peaks(tr: Trajectory) -> dict[str, float]:
