@@ -1,6 +1,6 @@
 from glob import glob
 
-from setuptools import find_packages, setup
+from setuptools import Extension, find_packages, setup
 
 package_name = "hexa_controller"
 
@@ -13,8 +13,19 @@ setup(
         ("share/" + package_name, ["package.xml"]),
         ("share/" + package_name + "/config", glob("config/*.yaml")),
     ],
+    # The steady ENABLED cycle in C (hexa_controller.supervisor is the reference). Optional: if
+    # it does not build, the Python cycle runs. -ffp-contract=off: no fused multiply-add, so the
+    # results match the Python ones bit for bit.
+    ext_modules=[
+        Extension(
+            "hexa_controller._fastctl",
+            ["hexa_controller/_fastctl.c"],
+            extra_compile_args=["-O2", "-ffp-contract=off", "-std=c99", "-Wall", "-Wextra"],
+            optional=True,
+        )
+    ],
     install_requires=["setuptools"],
-    zip_safe=True,
+    zip_safe=False,
     maintainer="hexa maintainers",
     maintainer_email="hexa@example.com",
     description="Trajectory/setpoint controller of the hexa 6-DOF parallel mechanism.",

@@ -13,18 +13,27 @@ following error, stale feedback, NaN/inf in the inputs, a setpoint jump; the cyc
 the cause already returns zeros. The state diagram, the setpoint rules (hold, alignment to the
 feedback's stamp, acceleration from consecutive setpoints, latency compensation) and every
 threshold: docs/control.md, "Supervisor" and "Time alignment and acceleration feedforward".
+
+The steady ENABLED cycle also exists in C (``_fastctl.c``: the same results bit for bit, a test
+holds the two to that); it declines every other cycle, which this module then runs.
+``HEXA_CONTROLLER_PURE=1`` runs this module's Python for every cycle.
 """
 
 from __future__ import annotations
 
 import enum
 import math
+import os
 from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 from .config import NUM_AXES, ControllerConfig
 from .control import AxisLoop
+
+if TYPE_CHECKING:
+    from ._fastctl import Cycle
 
 __all__ = [
     "Commands",
@@ -115,6 +124,33 @@ def _vec(name: str, values: Sequence[float] | None) -> tuple[float, ...] | None:
     return out
 
 
+def _fast_cycle(controller: Controller) -> Cycle | None:
+    """The C version of the steady ENABLED cycle (``_fastctl``), or None: not built, or
+    ``HEXA_CONTROLLER_PURE=1`` (this module's Python then runs every cycle)."""
+    if os.environ.get("HEXA_CONTROLLER_PURE", "") not in ("", "0"):
+        return None
+    try:
+        from ._fastctl import Cycle
+    except ImportError:
+        return None
+    c = controller.config
+    return Cycle(
+        [loop.gains for loop in controller.loops],
+        c.derivative_source == "position",
+        c.feedback_max_age,
+        c.setpoint_max_age,
+        c.max_setpoint_step,
+        c.max_following_error,
+        c.latency_compensation,
+        c.align_setpoint,
+        c.setpoint_acceleration_from_velocity,
+        Commands,
+        ControllerState.ENABLED,
+        FaultCause.NONE,
+        _ZERO,
+    )
+
+
 class Controller:
     """Six position loops under the supervisor (see the module docstring)."""
 
@@ -136,6 +172,7 @@ class Controller:
         self._sp_prev: tuple[float, tuple[float, ...]] | None = None
         self._sp_acc: tuple[float, ...] = (0.0,) * NUM_AXES
         self._last_q: tuple[float, ...] | None = None
+        self._fast = _fast_cycle(self)
 
     # ------------------------------------------------------------------ requests
     def enable(self) -> tuple[bool, str]:
@@ -210,6 +247,23 @@ class Controller:
         arguments, without building those objects (the node's cycle): ``sp_positions`` None
         means no setpoints (the other ``sp_`` values are then ignored), ``positions`` None no
         drive states (``velocities``, ``age`` and ``stamp`` ignored)."""
+        fast = self._fast
+        if fast is not None:  # the steady ENABLED cycle in C; None: it declined, changed nothing
+            cmd = fast.update(
+                self,
+                sp_positions,
+                sp_velocities,
+                sp_accelerations,
+                sp_age,
+                sp_stamp,
+                positions,
+                velocities,
+                age,
+                stamp,
+                dt,
+            )
+            if cmd is not None:
+                return cmd
         if not (math.isfinite(dt) and dt > 0.0):
             raise ValueError(f"dt must be a positive number of seconds, got {dt!r}")
         c = self.config
