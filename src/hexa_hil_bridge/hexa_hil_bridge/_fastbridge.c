@@ -345,15 +345,119 @@ static PyTypeObject AxesType = {
     .tp_getset = Axes_getset,
 };
 
+/*
+ * The hexa_ipc receive path (IpcBus._take_mmsg is the reference): every packet waiting on one
+ * connection, read with recvmmsg, appended to a list as RawFrame tuples (stamp, arbitration id,
+ * data, is_error, flags, dlc). The packet: "<dIBBB" (15 bytes) then the data. The buffers are
+ * static: the GIL is held throughout (the call never blocks: MSG_DONTWAIT), so two threads never
+ * use them at once.
+ */
+#if defined(__linux__) && defined(__BYTE_ORDER__) && __BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__
+#include <errno.h>
+#include <limits.h>
+#include <sys/socket.h>
+#define HAVE_TAKE_PACKETS 1
+#define PK_HEAD 15
+#define PK_SLOT (PK_HEAD + 64)
+#define PK_VLEN 64
+#define PK_ERROR_FLAG 4
+static unsigned char pk_buf[PK_VLEN * PK_SLOT];
+static struct iovec pk_iov[PK_VLEN];
+static struct mmsghdr pk_hdr[PK_VLEN];
+static PyObject *struct_error;
+
+static PyObject *raw_frame(const unsigned char *p, Py_ssize_t len)
+{
+    double stamp;
+    uint32_t arb;
+    memcpy(&stamp, p, 8);
+    memcpy(&arb, p + 8, 4);
+    unsigned flags = p[12], dlc = p[13];
+    return Py_BuildValue("(dky#Oii)", stamp, (unsigned long)arb, (const char *)p + PK_HEAD, len,
+                         (flags & PK_ERROR_FLAG) ? Py_True : Py_False, (int)flags, (int)dlc);
+}
+
+static PyObject *take_packets(PyObject *Py_UNUSED(mod), PyObject *const *args, Py_ssize_t nargs)
+{
+    if (nargs != 2 || !PyList_Check(args[1])) {
+        PyErr_SetString(PyExc_TypeError, "take_packets(fd, batch: list)");
+        return NULL;
+    }
+    long fd_long = PyLong_AsLong(args[0]);
+    if (fd_long == -1 && PyErr_Occurred())
+        return NULL;
+    if (fd_long < 0 || fd_long > INT_MAX) {
+        PyErr_SetString(PyExc_ValueError, "take_packets: fd out of range");
+        return NULL;
+    }
+    int fd = (int)fd_long;
+    PyObject *batch = args[1];
+    for (;;) {
+        memset(pk_hdr, 0, sizeof(pk_hdr));
+        for (int k = 0; k < PK_VLEN; k++) {
+            pk_iov[k].iov_base = pk_buf + k * PK_SLOT;
+            pk_iov[k].iov_len = PK_SLOT;
+            pk_hdr[k].msg_hdr.msg_iov = &pk_iov[k];
+            pk_hdr[k].msg_hdr.msg_iovlen = 1;
+        }
+        int got = recvmmsg(fd, pk_hdr, PK_VLEN, MSG_DONTWAIT, NULL);
+        if (got < 0) /* EAGAIN: empty; else (reset, ...): as a closed peer */
+            return PyBool_FromLong(errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR);
+        for (int k = 0; k < got; k++) {
+            unsigned size = pk_hdr[k].msg_len;
+            const unsigned char *p = pk_buf + k * PK_SLOT;
+            if (size == 0) /* the peer closed its end */
+                Py_RETURN_FALSE;
+            if (size < PK_HEAD) { /* what struct.unpack_from says of it */
+                PyErr_Format(struct_error,
+                             "unpack_from requires a buffer of at least %d bytes for unpacking "
+                             "%d bytes at offset 0 (actual buffer size is %u)",
+                             PK_HEAD, PK_HEAD, size);
+                return NULL;
+            }
+            unsigned n = p[PK_HEAD - 1];
+            Py_ssize_t len = size >= PK_HEAD + n ? (Py_ssize_t)n : (Py_ssize_t)(size - PK_HEAD);
+            PyObject *frame = raw_frame(p, len);
+            if (frame == NULL)
+                return NULL;
+            int rc = PyList_Append(batch, frame);
+            Py_DECREF(frame);
+            if (rc < 0)
+                return NULL;
+        }
+        if (got < PK_VLEN) /* a short count: nothing more was waiting */
+            Py_RETURN_TRUE;
+    }
+}
+#endif
+
+static PyMethodDef module_methods[] = {
+#ifdef HAVE_TAKE_PACKETS
+    {"take_packets", (PyCFunction)(void (*)(void))take_packets, METH_FASTCALL,
+     "take_packets(fd, batch) -> bool: every hexa_ipc packet waiting on connection fd, appended "
+     "to batch as RawFrame tuples; False once the peer has closed (IpcBus._take_mmsg)"},
+#endif
+    {NULL, NULL, 0, NULL},
+};
+
 static struct PyModuleDef module = {
-    PyModuleDef_HEAD_INIT, "_fastbridge", "The bridge's feedback path in C.", -1, NULL,
-    NULL, NULL, NULL, NULL,
+    PyModuleDef_HEAD_INIT, "_fastbridge", "The bridge's feedback and receive paths in C.", -1,
+    module_methods, NULL, NULL, NULL, NULL,
 };
 
 PyMODINIT_FUNC PyInit__fastbridge(void)
 {
     PyObject *m;
     init_tables();
+#ifdef HAVE_TAKE_PACKETS
+    PyObject *st = PyImport_ImportModule("struct");
+    if (st == NULL)
+        return NULL;
+    struct_error = PyObject_GetAttrString(st, "error");
+    Py_DECREF(st);
+    if (struct_error == NULL)
+        return NULL;
+#endif
     if (PyType_Ready(&AxesType) < 0)
         return NULL;
     m = PyModule_Create(&module);

@@ -110,6 +110,21 @@ def _mmsg_call() -> Any:
 _MMSG = _mmsg_call()
 
 
+def _take_call() -> Any:
+    """The compiled receive path (``_fastbridge.take_packets``: :meth:`IpcBus._take_mmsg` in C,
+    the same frames), or None: not built, or ``HEXA_BRIDGE_PURE=1``."""
+    if _MMSG is None or os.environ.get("HEXA_BRIDGE_PURE", "") not in ("", "0"):
+        return None
+    try:
+        from ._fastbridge import take_packets
+    except ImportError:
+        return None
+    return take_packets
+
+
+_TAKE = _take_call()
+
+
 class _MmsgBuffers:
     """``_MMSG_VLEN`` receive slots of ``_SLOT`` bytes with their headers, for one bus (the bus
     is read by one thread at a time, as python-can buses are)."""
@@ -183,6 +198,7 @@ class IpcBus(can.BusABC):
         self._peers_at = 0.0
         #: recvmmsg buffers (None: one recv per packet, see the module docstring)
         self._mm = _MmsgBuffers() if _MMSG is not None else None
+        self._take_c = _TAKE  #: the compiled _take_mmsg, or None
         super().__init__(channel=channel, **kwargs)
 
     @property
@@ -304,11 +320,12 @@ class IpcBus(can.BusABC):
                 self._inbound[conn.fileno()] = conn
                 self._poll.register(conn.fileno(), select.POLLIN)
                 ready.append(conn.fileno())
-        mm = self._mm
+        mm, take = self._mm, self._take_c
         for fd in ready:
             conn = self._inbound[fd]
             if mm is not None:
-                if not self._take_mmsg(fd, mm, batch):  # the peer closed its end
+                alive = take(fd, batch) if take is not None else self._take_mmsg(fd, mm, batch)
+                if not alive:  # the peer closed its end
                     self._poll.unregister(fd)
                     del self._inbound[fd]
                     conn.close()

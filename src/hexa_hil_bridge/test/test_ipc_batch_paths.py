@@ -8,11 +8,14 @@ read with one.
 
 from __future__ import annotations
 
+import math
+import random
 import socket
 import struct
 import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import can
 import pytest
@@ -123,6 +126,73 @@ def test_malformed_packets_are_read_as_recv_reads_them(batched: bool) -> None:
     finally:
         conn.close()
         receiver.shutdown()
+
+
+def _random_packets(rng: random.Random, count: int) -> list[bytes]:
+    """Packets as peers send them, and as they should not: every length 0..64, any flags and
+    stamp, data shorter than its length field, packets longer than a receive slot."""
+    out = []
+    for _ in range(count):
+        n = rng.randrange(65)
+        data = rng.randbytes(n)
+        stamp = rng.choice([rng.uniform(0, 2e9), -1.0, math.inf, math.nan, 0.0])
+        head = ipc_bus._HEAD.pack(stamp, rng.randrange(1 << 32), rng.randrange(256),
+                                  rng.randrange(256), n)  # fmt: skip
+        kind = rng.random()
+        if kind < 0.1:
+            data = data[: rng.randrange(n + 1)]  # cut short
+        elif kind < 0.15:
+            data += rng.randbytes(rng.randrange(1, 40))  # beyond the slot: truncated
+        out.append(head + data)
+    return out
+
+
+def _read_all(take: Callable[[int, list[Any]], bool], packets: list[bytes], close: bool) -> Any:
+    a, b = socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET)
+    a.setsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF, 1 << 20)
+    b.setblocking(False)
+    try:
+        for packet in packets:
+            a.send(packet)
+        if close:
+            a.close()
+        batch: list[Any] = []
+        try:
+            alive = take(b.fileno(), batch)
+        except struct.error as exc:
+            return repr(batch), "struct.error", str(exc)
+        return repr(batch), alive  # repr: NaN stamps compare equal
+    finally:
+        a.close()
+        b.close()
+
+
+@needs_mmsg
+@pytest.mark.skipif(ipc_bus._take_call() is None, reason="the extension is not built")
+@pytest.mark.parametrize("seed", range(6))
+def test_the_compiled_receive_path_reads_what_the_python_one_reads(seed: int) -> None:
+    rng = random.Random(seed)
+    fast = ipc_bus._take_call()
+    mm = ipc_bus._MmsgBuffers()
+
+    def python(fd: int, batch: list[Any]) -> bool:
+        return ipc_bus.IpcBus._take_mmsg(fd, mm, batch)
+
+    for count in (0, 1, 5, ipc_bus._MMSG_VLEN, ipc_bus._MMSG_VLEN + 1, 3 * ipc_bus._MMSG_VLEN + 7):
+        packets = _random_packets(rng, count)
+        for close in (False, True):
+            want = _read_all(python, packets, close)
+            assert _read_all(fast, packets, close) == want, (count, close)
+    # no header: both raise the same struct.error, after the packets before it
+    packets = [*_random_packets(rng, 3), b"\x00\x01\x02", *_random_packets(rng, 2)]
+    want = _read_all(python, packets, False)
+    assert want[1] == "struct.error"
+    assert _read_all(fast, packets, False) == want
+
+
+def test_pure_python_receive_path_when_asked(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("HEXA_BRIDGE_PURE", "1")
+    assert ipc_bus._take_call() is None
 
 
 def test_send_raw_many_sends_what_send_raw_sends_to_every_peer() -> None:
