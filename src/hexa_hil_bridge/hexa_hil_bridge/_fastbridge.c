@@ -33,6 +33,7 @@ enum { TAKEN = 0, COMPLETE = 1, CRC = 2, HELD = 3, COUNTER = 4, IMPLAUSIBLE = 5 
 
 static uint8_t crc_table[256];
 static uint8_t crc_after_id[AXES]; /* the CRC register after the two id bytes of 0x200 + a */
+static uint8_t crc_after_cmd[2];   /* the same, of 0x100 + group (HOST_CMD_A/B) */
 static double two_pi;
 static double q_lsb;
 
@@ -65,6 +66,12 @@ static void init_tables(void)
         c = crc_table[c ^ (id & 0xFF)];
         c = crc_table[c ^ ((id >> 8) & 0xFF)];
         crc_after_id[a] = (uint8_t)c;
+    }
+    for (int g = 0; g < 2; g++) {
+        unsigned id = 0x100 + (unsigned)g, c = CRC_INIT;
+        c = crc_table[c ^ (id & 0xFF)];
+        c = crc_table[c ^ ((id >> 8) & 0xFF)];
+        crc_after_cmd[g] = (uint8_t)c;
     }
     two_pi = 2.0 * M_PI;
     q_lsb = two_pi / CPR;
@@ -431,7 +438,71 @@ static PyObject *take_packets(PyObject *Py_UNUSED(mod), PyObject *const *args, P
 }
 #endif
 
+/*
+ * The two effort commands of a cycle (codec.encode_command is the reference): HOST_CMD_A/B,
+ * CRC byte then "<Bhhh" (counter, three efforts in mN*m, round half to even as Python's
+ * round()). Anything the reference would refuse (a counter outside 0..15, not six numbers, NaN,
+ * inf, out of the int16 range) gives None, and the caller runs the reference, which raises.
+ */
+#define CMD_BASE 0x100
+#define EFFORT_CMD_SCALE 0.001
+
+static PyObject *encode_commands(PyObject *Py_UNUSED(mod), PyObject *const *args,
+                                 Py_ssize_t nargs)
+{
+    if (nargs != 2) {
+        PyErr_SetString(PyExc_TypeError, "encode_commands(counter, efforts)");
+        return NULL;
+    }
+    long counter = PyLong_Check(args[0]) ? PyLong_AsLong(args[0]) : -1;
+    if (counter == -1 && PyErr_Occurred())
+        PyErr_Clear();
+    if (counter < 0 || counter > 15 || !PyTuple_Check(args[1]) || PyTuple_GET_SIZE(args[1]) != 6)
+        Py_RETURN_NONE;
+    long raw[6];
+    for (int i = 0; i < 6; i++) {
+        double v = PyFloat_AsDouble(PyTuple_GET_ITEM(args[1], i));
+        if (v == -1.0 && PyErr_Occurred()) {
+            PyErr_Clear();
+            Py_RETURN_NONE;
+        }
+        double q = v / EFFORT_CMD_SCALE;
+        if (!isfinite(q))
+            Py_RETURN_NONE;
+        double r = nearbyint(q); /* the default rounding mode: to nearest, ties to even */
+        if (!(r >= -32768.0 && r <= 32767.0))
+            Py_RETURN_NONE;
+        raw[i] = (long)r;
+    }
+    PyObject *out = PyTuple_New(2);
+    if (out == NULL)
+        return NULL;
+    for (int g = 0; g < 2; g++) {
+        unsigned char frame[8];
+        frame[1] = (unsigned char)counter;
+        for (int k = 0; k < 3; k++) {
+            uint16_t u = (uint16_t)(int16_t)raw[3 * g + k];
+            frame[2 + 2 * k] = (unsigned char)(u & 0xFF);
+            frame[3 + 2 * k] = (unsigned char)(u >> 8);
+        }
+        unsigned c = crc_after_cmd[g];
+        for (int k = 1; k < 8; k++)
+            c = crc_table[c ^ frame[k]];
+        frame[0] = (unsigned char)(c ^ CRC_XOROUT);
+        PyObject *item = Py_BuildValue("(iy#)", CMD_BASE + g, (const char *)frame, (Py_ssize_t)8);
+        if (item == NULL) {
+            Py_DECREF(out);
+            return NULL;
+        }
+        PyTuple_SET_ITEM(out, g, item);
+    }
+    return out;
+}
+
 static PyMethodDef module_methods[] = {
+    {"encode_commands", (PyCFunction)(void (*)(void))encode_commands, METH_FASTCALL,
+     "encode_commands(counter, efforts) -> ((0x100, frame), (0x101, frame)), or None: not the "
+     "common case (codec.encode_command then raises)"},
 #ifdef HAVE_TAKE_PACKETS
     {"take_packets", (PyCFunction)(void (*)(void))take_packets, METH_FASTCALL,
      "take_packets(fd, batch) -> bool: every hexa_ipc packet waiting on connection fd, appended "

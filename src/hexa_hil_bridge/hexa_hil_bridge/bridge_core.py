@@ -19,9 +19,11 @@ from __future__ import annotations
 
 import enum
 import math
+import os
 from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 from hexa_runtime.joints import JOINT_NAMES  # the one list of drive names of the suite
 
@@ -38,6 +40,19 @@ CAN_ERR_CRTL = 0x00000004
 CAN_ERR_BUSOFF = 0x00000040
 CAN_ERR_CRTL_RX_PASSIVE = 0x10
 CAN_ERR_CRTL_TX_PASSIVE = 0x20
+
+
+def _compiled_encode_commands() -> Any:
+    """``_fastbridge.encode_commands`` (both command frames of a cycle in C, what two
+    :func:`~.protocol.codec.encode_command` calls give), or None: not built, or
+    ``HEXA_BRIDGE_PURE=1``."""
+    if os.environ.get("HEXA_BRIDGE_PURE", "") not in ("", "0"):
+        return None
+    try:
+        from ._fastbridge import encode_commands
+    except ImportError:
+        return None
+    return encode_commands
 
 
 def frame_bits(dlc: int) -> int:
@@ -182,6 +197,7 @@ class BridgeCore:
         cfg = self.config
         #: the feedback path (C when built): positions, velocities, flags per axis
         self._fb = make_feedback_axes(cfg.cycle_hz, cfg.max_drive_speed, cfg.max_drive_acceleration)
+        self._encode_commands = _compiled_encode_commands()
         self._malformed_times: deque[float] = deque()
         self._silent = 0
         self._last_state: DriveState | None = None
@@ -246,19 +262,20 @@ class BridgeCore:
         ``command_timeout`` and commanding stops.
         """
         try:
-            vals = tuple(float(v) for v in efforts)
+            vals = tuple(map(float, efforts))
         except (TypeError, ValueError):
             self.stats.commands_rejected += 1
             raise BridgeError(f"efforts must be 6 numbers (N·m), got {efforts!r}") from None
         if len(vals) != 6:
             self.stats.commands_rejected += 1
             raise BridgeError(f"efforts must have 6 values (drive_a1..drive_b3), got {len(vals)}")
-        limit = self.config.max_effort
-        for name, v in zip(JOINT_NAMES, vals, strict=True):
-            if not math.isfinite(v) or abs(v) > limit:
+        limit = self.config.max_effort  # finite: NaN and ±inf fail the comparison below
+        lo = -limit
+        for k, v in enumerate(vals):
+            if not lo <= v <= limit:
                 self.stats.commands_rejected += 1
                 raise BridgeError(
-                    f"effort of {name} = {v!r} must be finite and within ±{limit} N·m"
+                    f"effort of {JOINT_NAMES[k]} = {v!r} must be finite and within ±{limit} N·m"
                 )
         self._efforts = vals
         self._efforts_stamp = stamp
@@ -410,11 +427,16 @@ class BridgeCore:
             e = self._efforts
             assert e is not None
             c = self._cmd_counter
-            out.append(p.encode_command(0, c, e[0:3]))
-            out.append(p.encode_command(1, c, e[3:6]))
+            enc = self._encode_commands
+            pair = enc(c, e) if enc is not None else None
+            if pair is not None:  # the compiled codec (None: not the common case)
+                out.extend(pair)
+            else:
+                out.append(p.encode_command(0, c, e[0:3]))
+                out.append(p.encode_command(1, c, e[3:6]))
             self._cmd_counter = p.next_counter(c)
         st.tx_frames += len(out)
-        st.tx_bits += sum([frame_bits(len(d)) for _, d in out])
+        st.tx_bits += sum([_FRAME_BITS[len(d)] for _, d in out])  # classic frames: <= 8
         return out
 
     def commanding(self, now: float) -> bool:

@@ -97,8 +97,11 @@ def test_commands_flow_while_fresh_and_stop_when_stale(core: BridgeCore) -> None
 
 @pytest.mark.parametrize(
     "bad",
-    [[0.0] * 5, [0.0] * 7, [math.nan] + [0.0] * 5, [31.0] + [0.0] * 5, ["x"] * 6, None],
-)
+    [
+        [0.0] * 5, [0.0] * 7, [math.nan] + [0.0] * 5, [31.0] + [0.0] * 5, ["x"] * 6, None,
+        [0.0] * 5 + [-math.inf], [0.0] * 5 + [-30.001],
+    ],
+)  # fmt: skip
 def test_malformed_commands_are_rejected_and_change_nothing(core: BridgeCore, bad: object) -> None:
     core.request_mode(p.Mode.ENABLE)
     core.set_command([0.1] * 6, 0.0)
@@ -107,6 +110,13 @@ def test_malformed_commands_are_rejected_and_change_nothing(core: BridgeCore, ba
     assert core.stats.commands_rejected == 1
     cmd = [p.decode(*f) for f in core.cycle(0.002) if f[0] == p.ID_COMMAND[0]][0]
     assert isinstance(cmd, p.Command) and cmd.efforts == pytest.approx((0.1,) * 3, abs=5e-4)
+
+
+def test_a_command_at_the_limit_is_taken_and_one_beyond_names_its_drive(core: BridgeCore) -> None:
+    limit = core.config.max_effort
+    core.set_command([limit, -limit, 0, 1, -1.5, 2], 0.0)  # ints are numbers
+    with pytest.raises(BridgeError, match=r"effort of drive_b3 = -inf must be finite"):
+        core.set_command([0.0] * 5 + [-math.inf], 0.001)
 
 
 def test_feedback_sets_and_unwrapping() -> None:
