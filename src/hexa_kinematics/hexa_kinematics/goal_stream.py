@@ -21,6 +21,16 @@ passes through all of them smoothly, without stopping.
 Path goals: each pose's stamp is its arrival time, relative to the path's stamp, or, when the
 path's stamp is zero, seconds after receipt; a zero pose stamp means "as soon as the limits
 allow". Frames: ``hexa_base`` or empty (there is no tf).
+
+Planning takes time (20-150 ms in the worker process, seconds on a loaded machine where the
+worker, at the lowest priority, gets little CPU). A motion is planned from the stream's state at
+the goal's ``now``. Given the clock of ``now`` (``clock=``, the node's monotonic clock), the
+stream starts the motion when it is installed, not when the goal came: a motion planned from
+rest starts at its first sample, and one planned from a moving stream is entered where its plan
+began if that is within :data:`MAX_ENTRY_JUMP` of where the stream has got to meanwhile, and
+planned again from there if not (entered part-way, a motion would jump by the difference, and
+the controller faults on a setpoint jump). Without a clock (lockstep, regress: planning takes no
+time on their clocks) a motion starts at ``now``.
 """
 
 from __future__ import annotations
@@ -46,6 +56,11 @@ __all__ = ["FRAME", "GoalEvent", "GoalStatusCode", "GoalStream", "Setpoint", "Wa
 
 FRAME = "hexa_base"
 MAX_GOAL_DURATION = 3600.0  #: s, the longest ``min_duration`` a pose goal may ask for
+#: rad: a motion planned from a moving stream is entered where its plan began, which must then
+#: be within this of the setpoint the stream has got to meanwhile, or it is planned again from
+#: there (the controller faults on a step of 0.15 rad; 20 mrad is a kink it follows)
+MAX_ENTRY_JUMP = 0.02
+PLAN_ATTEMPTS = 3  #: plans of one goal at most (then it is rejected: the machine is too slow)
 
 
 class GoalStatusCode(enum.IntEnum):
@@ -102,7 +117,11 @@ class GoalStream:
         limits: MotionLimits,
         rate: float,
         planner: Callable[..., Trajectory] | None = None,
+        clock: Callable[[], float] | None = None,
     ) -> None:
+        #: the clock of ``now`` (e.g. time.monotonic), read when a planned motion is installed
+        #: (see the module docstring); None: motions start at the ``now`` of their goal
+        self.clock = clock
         #: ``planner(function, *args, **kwargs)`` runs one of the planning functions
         #: (plan_motion, plan_path, plan_timed_path) and returns its trajectory or raises its
         #: error; default: a direct call. :class:`.planner_pool.PlannerPool` runs them in a
@@ -218,7 +237,7 @@ class GoalStream:
         :meth:`MotionLimits.scaled`); ``min_duration`` (s) stretches it to take at least that
         long (exactly that long from rest). ``kind`` prefixes the goal id."""
 
-        def plan() -> Trajectory:
+        def plan(t: float) -> Trajectory:
             check_frame(frame_id)
             goal = Pose(position, orientation)  # ValueError names what is wrong
             scale, duration = float(velocity_scaling), float(min_duration)
@@ -228,7 +247,7 @@ class GoalStream:
                 raise ValueError(
                     f"duration {min_duration!r} s must be in [0, {MAX_GOAL_DURATION:g}] s"
                 )
-            start, angles, twist = self._start_state(now)
+            start, angles, twist = self._start_state(t)
             self._check_reachable(goal, angles, "goal")
 
             def plan_with(factor: float) -> Trajectory:
@@ -281,8 +300,8 @@ class GoalStream:
         path_stamp: float,
         stamp: Any,
     ) -> list[GoalEvent]:
-        def plan() -> Trajectory:
-            start, angles, twist = self._start_state(now)
+        def plan(t: float) -> Trajectory:
+            start, angles, twist = self._start_state(t)
             # Checking and planning in one call of the planner: with PlannerPool all of it (the
             # decoding too, when ``waypoints`` is a function) runs in the worker process.
             return self.planner(
@@ -301,17 +320,48 @@ class GoalStream:
             self.last_reject = reason
         return [GoalEvent(goal_id, stamp, GoalStatusCode.REJECTED, reason)]
 
+    def _plan_in_time(
+        self, plan: Callable[[float], Trajectory], now: float
+    ) -> tuple[Trajectory, float]:
+        """``plan(t)`` from the stream's state at ``t`` (first ``now``), and the time its motion
+        starts (see the module docstring); raises if every one of :data:`PLAN_ATTEMPTS` plans
+        would have been entered more than :data:`MAX_ENTRY_JUMP` from the stream's setpoint."""
+        clock = self.clock
+        t = now
+        gap = 0.0
+        for _ in range(PLAN_ATTEMPTS):
+            with self.lock:
+                before = (self.traj, self.angles)
+            traj = plan(t)
+            if clock is None:
+                return traj, t
+            with self.lock:
+                at = clock()
+                if before[0] is None and self.traj is None and self.angles == before[1]:
+                    return traj, max(t, at)  # planned from rest, still there: start it now
+                # entered where it began (t): how far from the setpoint the stream is at now
+                k = min(len(traj.times) - 1, max(0, int(round((at - t) / traj.dt))))
+                gap = max(abs(a - b) for a, b in zip(traj.angles[k].tolist(), self.angles, strict=True))
+            if gap <= MAX_ENTRY_JUMP:
+                return traj, t
+            t = at  # the stream moved on too far meanwhile: plan again from where it is now
+        raise ValueError(
+            f"not started: planned {PLAN_ATTEMPTS} times, and each plan took so long that the "
+            f"motion had moved on ({gap:.3f} rad from where the plan would enter, limit "
+            f"{MAX_ENTRY_JUMP:g}); the machine is too busy. The current motion continues"
+        )
+
     def _next_id(self, kind: str) -> str:
         with self.lock:  # goals may come from two threads (the node's callbacks and planner)
             self.goal_counter += 1
             return f"{kind}-{self.goal_counter}"
 
     def _handle(
-        self, kind: str, now: float, stamp: Any, plan: Callable[[], Trajectory]
+        self, kind: str, now: float, stamp: Any, plan: Callable[[float], Trajectory]
     ) -> list[GoalEvent]:
         goal_id = self._next_id(kind)
         try:
-            traj = plan()
+            traj, t0 = self._plan_in_time(plan, now)
         except Exception as exc:  # noqa: BLE001 - any bad goal is rejected, never raised
             reason = str(exc) or type(exc).__name__
             with self.lock:  # goals come from two threads of the node (reject and planning)
@@ -333,7 +383,7 @@ class GoalStream:
                 )
             self.traj = traj
             self.stopping = False
-            self.t0 = now
+            self.t0 = t0
             self.goal_id, self.goal_stamp = goal_id, stamp
             self.counts["accepted"] += 1
         target = Pose._trusted(
@@ -374,18 +424,27 @@ class GoalStream:
         with self.lock:
             if self.traj is None or self.goal_id != goal_id or self.stopping:
                 return False
-        start, angles, twist = self._start_state(now)
+
+        def plan(t: float) -> Trajectory:
+            start, angles, twist = self._start_state(t)
+            if twist is not None and any(abs(v) > 0.0 for part in twist for v in part):
+                for goal in (_braking_pose(start, twist, self.limits), start):
+                    try:
+                        return self.planner(
+                            plan_motion, self.geometry, start, goal, self.limits, dt=self.dt,
+                            start_angles=angles, start_twist=twist,
+                        )  # fmt: skip
+                    except (ValueError, KinematicsError):
+                        continue
+            raise _NoStop
+
         stop: Trajectory | None = None
-        if twist is not None and any(abs(v) > 0.0 for part in twist for v in part):
-            for goal in (_braking_pose(start, twist, self.limits), start):
-                try:
-                    stop = self.planner(
-                        plan_motion, self.geometry, start, goal, self.limits, dt=self.dt,
-                        start_angles=angles, start_twist=twist,
-                    )  # fmt: skip
-                    break
-                except (ValueError, KinematicsError):
-                    continue
+        t0 = now
+        try:
+            stop, t0 = self._plan_in_time(plan, now)
+        except (_NoStop, ValueError):  # at rest, no smooth stop found, or no plan in time:
+            # hold the setpoint about to be sent (now, on a clock that went on meanwhile)
+            start, angles, _ = self._start_state(self.clock() if self.clock else now)
         with self.lock:
             if self.traj is None or self.goal_id != goal_id:
                 return False  # it ended meanwhile
@@ -397,7 +456,7 @@ class GoalStream:
                     goal_id, self.goal_stamp, GoalStatusCode.PREEMPTED, "canceled: stopped"
                 )
                 return True
-            self.traj, self.t0, self.stopping = stop, now, True
+            self.traj, self.t0, self.stopping = stop, t0, True
             return True
 
     def take_canceled(self) -> list[GoalEvent]:
@@ -430,6 +489,10 @@ class GoalStream:
             k = min(len(traj.times) - 1, max(0, int(round((now - self.t0) / traj.dt)) + 1))
             pose, twist = traj.state_at(float(traj.times[k]))
             return pose, tuple(float(v) for v in traj.angles[k]), twist
+
+
+class _NoStop(Exception):
+    """cancel(): the stream is at rest, or no smooth stop was found."""
 
 
 def _braking_pose(start: Pose, twist: Any, limits: MotionLimits) -> Pose:

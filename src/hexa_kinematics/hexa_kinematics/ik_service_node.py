@@ -100,7 +100,9 @@ class IkServiceNode(Node):
         self.planner_pool: PlannerPool | None = None
         if self.get_parameter("plan_in_subprocess").value:
             self.planner_pool = PlannerPool()
-        self.stream = GoalStream(self.geometry, self.limits, self.rate, self.planner_pool)
+        self.stream = GoalStream(
+            self.geometry, self.limits, self.rate, self.planner_pool, clock=time.monotonic
+        )
         self.lock = self.stream.lock
         #: how goals end, from the measured pose (None: confirm_arrival off, the stream decides)
         self.outcomes = GoalOutcomes(config.arrival) if config.arrival is not None else None

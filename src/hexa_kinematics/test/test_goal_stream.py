@@ -202,3 +202,105 @@ def test_velocity_scaling_and_duration_stretch_a_pose_goal() -> None:
                      ({"min_duration": -1.0}, "duration")):  # fmt: skip
         ev = s.pose_goal(0.0, *goal, **kw)[0]
         assert ev.status == GoalStatusCode.REJECTED and word in ev.text, ev.text
+
+
+class SlowPlanner:
+    """Plans directly, and moves a fake clock on by ``delays`` (one per plan, the last
+    repeating), as a loaded machine's planning worker would take that long; ``ticks`` ticks the
+    stream meanwhile (the real-time thread goes on while a goal is planned)."""
+
+    def __init__(self, delays: list[float], stream_ref: list[GoalStream]) -> None:
+        self.now = 100.0
+        self.delays, self.calls, self.ref = delays, 0, stream_ref
+        self.last: tuple[float, ...] = ()  #: the last setpoint the stream sent while planning
+
+    def clock(self) -> float:
+        return self.now
+
+    def __call__(self, fn, *args, **kwargs):  # type: ignore[no-untyped-def]
+        delay = self.delays[min(self.calls, len(self.delays) - 1)]
+        self.calls += 1
+        traj = fn(*args, **kwargs)
+        for _ in range(int(round(delay * RATE))):  # the stream is ticked while planning
+            self.now += DT
+            self.last = self.ref[0].tick(self.now).angles
+        return traj
+
+
+def _slow_stream(delays: list[float]) -> tuple[GoalStream, SlowPlanner]:
+    ref: list[GoalStream] = []
+    planner = SlowPlanner(delays, ref)
+    s = GoalStream(G, MotionLimits(), RATE, planner, clock=planner.clock)
+    ref.append(s)
+    return s, planner
+
+
+def _max_step(s: GoalStream, planner: SlowPlanner, seconds: float, before: tuple) -> float:
+    """The largest setpoint change per tick from ``before`` on, ticking on the fake clock."""
+    prev, worst = np.asarray(before), 0.0
+    for _ in range(int(round(seconds * RATE))):
+        planner.now += DT
+        a = np.asarray(s.tick(planner.now).angles)
+        worst = max(worst, float(np.abs(a - prev).max()))
+        prev = a
+    return worst
+
+
+CIRCLE = [  # a 1 cm circle in 4 s, from home and back (a timed path: it moves all along)
+    Waypoint((0.005 - 0.005 * math.cos(w), 0.005 * math.sin(w), Z0), LEVEL, 0.5 * (k + 1))
+    for k, w in enumerate(np.linspace(2.0 * math.pi / 8, 2.0 * math.pi, 8))
+]
+
+
+def test_a_motion_planned_slowly_from_rest_starts_at_its_first_sample() -> None:
+    # 3 s of planning: entered at the goal's time, the motion would start 3 s in (a jump)
+    s, planner = _slow_stream([3.0])
+    before = s.tick(planner.now).angles
+    events = s.trajectory_goal(planner.now, CIRCLE)
+    assert [e.status for e in events] == [GoalStatusCode.ACTIVE] and planner.calls == 1
+    assert s.t0 == pytest.approx(planner.now)  # started when installed
+    assert _max_step(s, planner, 4.0, before) < 1e-3  # rad per 2 ms tick: no jump
+
+
+def test_without_a_clock_a_motion_starts_at_its_goals_time() -> None:
+    s = GoalStream(G, MotionLimits(), RATE)
+    s.trajectory_goal(5.0, CIRCLE)
+    assert s.t0 == 5.0
+
+
+def test_a_preemption_planned_too_slowly_is_planned_again_from_where_the_motion_got() -> None:
+    s, planner = _slow_stream([0.0])
+    s.trajectory_goal(planner.now, CIRCLE)
+    _max_step(s, planner, 1.0, s.tick(planner.now).angles)  # moving now
+    planner.delays, planner.calls = [1.0, 0.01], 0
+    goal = ((0.0, 0.01, Z0 + 0.005), LEVEL)
+    events = s.pose_goal(planner.now, *goal)
+    assert [e.status for e in events] == [GoalStatusCode.PREEMPTED, GoalStatusCode.ACTIVE]
+    assert planner.calls == 2  # the first plan came 1 s late: planned again
+    assert _max_step(s, planner, 3.0, planner.last) < 2e-3  # max speed: ~1 mrad a tick
+    want = hk.inverse(G, hk.Pose(*goal))
+    assert np.abs(np.asarray(s.angles) - np.asarray(want)).max() < 1e-9
+
+
+def test_a_goal_that_can_never_be_planned_in_time_is_rejected_and_the_motion_goes_on() -> None:
+    s, planner = _slow_stream([0.0])
+    s.trajectory_goal(planner.now, CIRCLE)
+    _max_step(s, planner, 0.5, s.tick(planner.now).angles)
+    planner.delays, planner.calls = [0.5], 0
+    events = s.pose_goal(planner.now, (0.0, 0.01, Z0), LEVEL)
+    assert [e.status for e in events] == [GoalStatusCode.REJECTED]
+    assert "planned 3 times, and each plan took so long" in events[0].text
+    assert planner.calls == 3 and s.moving and s.goal_id == "trajectory-1"
+
+
+@pytest.mark.parametrize("delays", [[1.0, 0.01], [0.5]])
+def test_a_cancel_planned_too_slowly_stops_from_where_the_motion_got(delays: list[float]) -> None:
+    # planned again when late; never in time: the setpoint of the moment is held
+    s, planner = _slow_stream([0.0])
+    s.trajectory_goal(planner.now, CIRCLE)
+    _max_step(s, planner, 1.0, s.tick(planner.now).angles)
+    planner.delays, planner.calls = delays, 0
+    assert s.cancel(planner.now, "trajectory-1")
+    assert planner.calls == (2 if len(delays) == 2 else 3)
+    assert _max_step(s, planner, 3.0, planner.last) < 1e-3
+    assert not s.moving
