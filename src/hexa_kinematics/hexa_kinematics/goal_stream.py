@@ -27,10 +27,10 @@ worker, at the lowest priority, gets little CPU). A motion is planned from the s
 the goal's ``now``. Given the clock of ``now`` (``clock=``, the node's monotonic clock), the
 stream starts the motion when it is installed, not when the goal came: a motion planned from
 rest starts at its first sample, and one planned from a moving stream is entered where its plan
-began if that is within :data:`MAX_ENTRY_JUMP` of where the stream has got to meanwhile, and
-planned again from there if not (entered part-way, a motion would jump by the difference, and
-the controller faults on a setpoint jump). Without a clock (lockstep, regress: planning takes no
-time on their clocks) a motion starts at ``now``.
+began if the point it would be at now is within :data:`MAX_ENTRY_JUMP` of where the stream has
+got to meanwhile, and planned again from there if not (entered part-way, a motion would jump by
+the difference, and the controller faults on a setpoint jump). Without a clock (lockstep,
+regress: planning takes no time on their clocks) a motion starts at ``now``.
 """
 
 from __future__ import annotations
@@ -40,7 +40,7 @@ import math
 import threading
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 
@@ -55,10 +55,12 @@ from .timed_path import plan_timed_path
 __all__ = ["FRAME", "GoalEvent", "GoalStatusCode", "GoalStream", "Setpoint", "Waypoint"]
 
 FRAME = "hexa_base"
+_T = TypeVar("_T")
 MAX_GOAL_DURATION = 3600.0  #: s, the longest ``min_duration`` a pose goal may ask for
-#: rad: a motion planned from a moving stream is entered where its plan began, which must then
-#: be within this of the setpoint the stream has got to meanwhile, or it is planned again from
-#: there (the controller faults on a step of 0.15 rad; 20 mrad is a kink it follows)
+#: rad: a motion planned from a moving stream is entered where its plan began; the point it
+#: would then be at now must be within this of the setpoint the stream has got to meanwhile, or
+#: it is planned again from there (the controller faults on a step of 0.15 rad; 20 mrad is a
+#: kink it follows)
 MAX_ENTRY_JUMP = 0.02
 PLAN_ATTEMPTS = 3  #: plans of one goal at most (then it is rejected: the machine is too slow)
 
@@ -146,6 +148,7 @@ class GoalStream:
         self.first_setpoint_latency: list[float] = []  #: s, goal receipt -> first setpoint
         self._received: float | None = None
         self._canceled_now: GoalEvent | None = None
+        self._changes = 0  #: counts every change of the motion or hold other than a tick's
         self.lock = threading.Lock()
 
     # ------------------------------------------------------------------ ticking
@@ -212,6 +215,7 @@ class GoalStream:
             if self.traj is not None:
                 return False
             self.angles, self.pose, self.velocity = q, pose, (0.0,) * 6
+            self._changes += 1
             return True
 
     @property
@@ -321,33 +325,40 @@ class GoalStream:
         return [GoalEvent(goal_id, stamp, GoalStatusCode.REJECTED, reason)]
 
     def _plan_in_time(
-        self, plan: Callable[[float], Trajectory], now: float
-    ) -> tuple[Trajectory, float]:
-        """``plan(t)`` from the stream's state at ``t`` (first ``now``), and the time its motion
-        starts (see the module docstring); raises if every one of :data:`PLAN_ATTEMPTS` plans
-        would have been entered more than :data:`MAX_ENTRY_JUMP` from the stream's setpoint."""
+        self,
+        plan: Callable[[float], Trajectory],
+        now: float,
+        install: Callable[[Trajectory, float], _T],
+    ) -> _T:
+        """``plan(t)`` from the stream's state at ``t`` (first ``now``), then
+        ``install(trajectory, start time)`` under the lock, in the same hold of it as the check
+        that the plan still fits (see the module docstring). Raises if every one of
+        :data:`PLAN_ATTEMPTS` plans would have been entered more than :data:`MAX_ENTRY_JUMP`
+        from the stream's setpoint."""
         clock = self.clock
         t = now
         gap = 0.0
         for _ in range(PLAN_ATTEMPTS):
             with self.lock:
-                before = (self.traj, self.angles)
+                before = (self.traj, self.angles, self._changes)
             traj = plan(t)
-            if clock is None:
-                return traj, t
             with self.lock:
+                if clock is None:
+                    return install(traj, t)
                 at = clock()
-                if before[0] is None and self.traj is None and self.angles == before[1]:
-                    return traj, max(t, at)  # planned from rest, still there: start it now
-                # entered where it began (t): how far from the setpoint the stream is at now
+                if (self.traj, self.angles, self._changes) == before and before[0] is None:
+                    return install(traj, max(t, at))  # planned from rest, still there: now
+                # entered where it began (t): the point it would be at now, against the
+                # setpoint the stream has got to
                 k = min(len(traj.times) - 1, max(0, int(round((at - t) / traj.dt))))
-                gap = max(abs(a - b) for a, b in zip(traj.angles[k].tolist(), self.angles, strict=True))
-            if gap <= MAX_ENTRY_JUMP:
-                return traj, t
+                here = traj.angles[k].tolist()
+                gap = max(abs(a - b) for a, b in zip(here, self.angles, strict=True))
+                if gap <= MAX_ENTRY_JUMP:
+                    return install(traj, t)
             t = at  # the stream moved on too far meanwhile: plan again from where it is now
         raise ValueError(
             f"not started: planned {PLAN_ATTEMPTS} times, and each plan took so long that the "
-            f"motion had moved on ({gap:.3f} rad from where the plan would enter, limit "
+            f"motion had moved on ({gap:.3f} rad from where the plan would be now, limit "
             f"{MAX_ENTRY_JUMP:g}); the machine is too busy. The current motion continues"
         )
 
@@ -360,16 +371,9 @@ class GoalStream:
         self, kind: str, now: float, stamp: Any, plan: Callable[[float], Trajectory]
     ) -> list[GoalEvent]:
         goal_id = self._next_id(kind)
-        try:
-            traj, t0 = self._plan_in_time(plan, now)
-        except Exception as exc:  # noqa: BLE001 - any bad goal is rejected, never raised
-            reason = str(exc) or type(exc).__name__
-            with self.lock:  # goals come from two threads of the node (reject and planning)
-                self.counts["rejected"] += 1
-                self.last_reject = reason
-            return [GoalEvent(goal_id, stamp, GoalStatusCode.REJECTED, reason)]
         events: list[GoalEvent] = []
-        with self.lock:
+
+        def install(traj: Trajectory, t0: float) -> Trajectory:  # under self.lock
             self._received = now  # the next tick measures goal -> first setpoint
             if self.traj is not None:
                 self.counts["preempted"] += 1
@@ -386,6 +390,17 @@ class GoalStream:
             self.t0 = t0
             self.goal_id, self.goal_stamp = goal_id, stamp
             self.counts["accepted"] += 1
+            self._changes += 1
+            return traj
+
+        try:
+            traj = self._plan_in_time(plan, now, install)
+        except Exception as exc:  # noqa: BLE001 - any bad goal is rejected, never raised
+            reason = str(exc) or type(exc).__name__
+            with self.lock:  # goals come from two threads of the node (reject and planning)
+                self.counts["rejected"] += 1
+                self.last_reject = reason
+            return [GoalEvent(goal_id, stamp, GoalStatusCode.REJECTED, reason)]
         target = Pose._trusted(
             tuple(traj.positions[-1].tolist()), tuple(traj.quaternions[-1].tolist())
         )
@@ -438,25 +453,29 @@ class GoalStream:
                         continue
             raise _NoStop
 
-        stop: Trajectory | None = None
-        t0 = now
-        try:
-            stop, t0 = self._plan_in_time(plan, now)
-        except (_NoStop, ValueError):  # at rest, no smooth stop found, or no plan in time:
-            # hold the setpoint about to be sent (now, on a clock that went on meanwhile)
-            start, angles, _ = self._start_state(self.clock() if self.clock else now)
-        with self.lock:
-            if self.traj is None or self.goal_id != goal_id:
-                return False  # it ended meanwhile
+        def install(stop: Trajectory, t0: float) -> bool:  # under self.lock
+            if self.traj is None or self.goal_id != goal_id or self.stopping:
+                return False  # it ended, or another cancel stopped it, meanwhile
             self.counts["canceled"] += 1
-            if stop is None:  # at rest (or no smooth stop found): hold the next setpoint
-                self.traj = None
-                self.pose, self.angles, self.velocity = start, angles, (0.0,) * 6
-                self._canceled_now = GoalEvent(
-                    goal_id, self.goal_stamp, GoalStatusCode.PREEMPTED, "canceled: stopped"
-                )
-                return True
             self.traj, self.t0, self.stopping = stop, t0, True
+            self._changes += 1
+            return True
+
+        try:
+            return self._plan_in_time(plan, now, install)
+        except (_NoStop, ValueError):  # at rest, no smooth stop found, or no plan in time
+            pass
+        with self.lock:  # hold the setpoint about to be sent (on a clock that went on)
+            if self.traj is None or self.goal_id != goal_id or self.stopping:
+                return False
+            self.counts["canceled"] += 1
+            start, angles, _ = self._state_at(self.clock() if self.clock else now)
+            self.traj = None
+            self.pose, self.angles, self.velocity = start, angles, (0.0,) * 6
+            self._changes += 1
+            self._canceled_now = GoalEvent(
+                goal_id, self.goal_stamp, GoalStatusCode.PREEMPTED, "canceled: stopped"
+            )
             return True
 
     def take_canceled(self) -> list[GoalEvent]:
@@ -475,6 +494,7 @@ class GoalStream:
             self.traj, self.stopping = None, False
             self.velocity = (0.0,) * 6
             self.counts["halted"] += 1
+            self._changes += 1
             return True
 
     def _check_reachable(self, pose: Pose, angles: tuple[float, ...], what: str) -> None:
@@ -483,12 +503,16 @@ class GoalStream:
     def _start_state(self, now: float) -> tuple[Pose, tuple[float, ...], Any]:
         """Where a new motion starts: the setpoint the stream sends next, with its twist."""
         with self.lock:
-            traj = self.traj
-            if traj is None:
-                return self.pose, self.angles, None
-            k = min(len(traj.times) - 1, max(0, int(round((now - self.t0) / traj.dt)) + 1))
-            pose, twist = traj.state_at(float(traj.times[k]))
-            return pose, tuple(float(v) for v in traj.angles[k]), twist
+            return self._state_at(now)
+
+    def _state_at(self, now: float) -> tuple[Pose, tuple[float, ...], Any]:
+        """:meth:`_start_state` with the lock held."""
+        traj = self.traj
+        if traj is None:
+            return self.pose, self.angles, None
+        k = min(len(traj.times) - 1, max(0, int(round((now - self.t0) / traj.dt)) + 1))
+        pose, twist = traj.state_at(float(traj.times[k]))
+        return pose, tuple(float(v) for v in traj.angles[k]), twist
 
 
 class _NoStop(Exception):

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 import pytest
@@ -213,6 +215,7 @@ class SlowPlanner:
         self.now = 100.0
         self.delays, self.calls, self.ref = delays, 0, stream_ref
         self.last: tuple[float, ...] = ()  #: the last setpoint the stream sent while planning
+        self.during: Callable[[], Any] | None = None  #: called once while the next plan runs
 
     def clock(self) -> float:
         return self.now
@@ -221,6 +224,9 @@ class SlowPlanner:
         delay = self.delays[min(self.calls, len(self.delays) - 1)]
         self.calls += 1
         traj = fn(*args, **kwargs)
+        during, self.during = self.during, None
+        if during is not None:
+            during()
         for _ in range(int(round(delay * RATE))):  # the stream is ticked while planning
             self.now += DT
             self.last = self.ref[0].tick(self.now).angles
@@ -304,3 +310,32 @@ def test_a_cancel_planned_too_slowly_stops_from_where_the_motion_got(delays: lis
     assert planner.calls == (2 if len(delays) == 2 else 3)
     assert _max_step(s, planner, 3.0, planner.last) < 1e-3
     assert not s.moving
+
+
+def test_a_motion_that_ends_while_the_next_is_planned_is_not_jumped_over() -> None:
+    s, planner = _slow_stream([0.0])
+    s.pose_goal(planner.now, (0.0, 0.0, Z0 + 0.002), LEVEL)  # a short move
+    _max_step(s, planner, 0.1, s.tick(planner.now).angles)
+    planner.delays, planner.calls = [3.0, 0.0], 0  # it ends during the first plan
+    events = s.pose_goal(planner.now, (0.0, 0.01, Z0), LEVEL)
+    assert events[-1].status == GoalStatusCode.ACTIVE and planner.calls == 2
+    assert _max_step(s, planner, 3.0, planner.last) < 2e-3
+
+
+def test_a_hold_that_changes_while_a_goal_is_planned_from_rest_is_planned_from_again() -> None:
+    s, planner = _slow_stream([0.5, 0.0])
+    moved = hk.Pose((0.003, 0.0, Z0), LEVEL)
+    planner.during = lambda: s.hold_at(hk.inverse(G, moved), moved)  # e.g. the measured drives
+    events = s.pose_goal(planner.now, (0.0, 0.01, Z0), LEVEL)
+    assert events[-1].status == GoalStatusCode.ACTIVE and planner.calls == 2
+    assert _max_step(s, planner, 3.0, planner.last) < 2e-3
+
+
+def test_two_cancels_of_one_goal_stop_it_once() -> None:
+    s, planner = _slow_stream([0.0])
+    s.trajectory_goal(planner.now, CIRCLE)
+    _max_step(s, planner, 1.0, s.tick(planner.now).angles)
+    inner: list[bool] = []
+    planner.during = lambda: inner.append(s.cancel(planner.now, "trajectory-1"))
+    outer = s.cancel(planner.now, "trajectory-1")
+    assert inner == [True] and outer is False and s.counts["canceled"] == 1 and s.stopping
