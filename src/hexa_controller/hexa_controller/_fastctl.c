@@ -38,9 +38,12 @@ static PyObject *s_state, *s_hold, *s_loops, *s_reason, *s_sp_prev, *s_sp_acc, *
 static PyObject *s_cycles, *s_stale, *s_present, *s_last_q, *s_gains, *s_integral, *s_rate;
 static PyObject *s_effort, *s_limited, *s_q_prev;
 
-/* Six floats from a sequence (list or tuple); 0 and no exception set if it is not one. */
+/* Six floats from a list or tuple; 0 and no exception set if it is not one. (Other sequences,
+ * iterators among them, are declined: reading one could consume it before the reference.) */
 static int read6(PyObject *obj, double out[AXES])
 {
+    if (!PyList_Check(obj) && !PyTuple_Check(obj))
+        return 0;
     PyObject *seq = PySequence_Fast(obj, "");
     if (seq == NULL) {
         PyErr_Clear();
@@ -324,6 +327,10 @@ static PyObject *cycle_update(Cycle *self, PyObject *const *args, Py_ssize_t nar
         (have_spv && !finite6(spv)) || (have_spa && !finite6(spa)) || isnan(sp_age))
         goto decline;
     if (!(age <= self->feedback_max_age) || !(sp_age <= self->setpoint_max_age))
+        goto decline;
+    /* stamps: floats only (the reference keeps the stamp object itself in _sp_prev) */
+    if ((have_sp_stamp && !PyFloat_CheckExact(o_sp_stamp)) ||
+        (have_stamp && !PyFloat_CheckExact(o_stamp)))
         goto decline;
     if ((have_sp_stamp && !read_double(o_sp_stamp, &sp_stamp)) ||
         (have_stamp && !read_double(o_stamp, &stamp)))

@@ -133,9 +133,12 @@ def _fast_cycle(controller: Controller) -> Cycle | None:
         from ._fastctl import Cycle
     except ImportError:
         return None
+    gains = [loop.gains for loop in controller.loops]
+    if any(type(v) is not float for g in gains for v in vars(g).values()):
+        return None  # int gains (a config built in code): Python keeps the ints, C would not
     c = controller.config
     return Cycle(
-        [loop.gains for loop in controller.loops],
+        gains,
         c.derivative_source == "position",
         c.feedback_max_age,
         c.setpoint_max_age,

@@ -51,21 +51,30 @@ def _pair(cfg: ControllerConfig) -> tuple[Controller, Controller]:
     return ref, got
 
 
+class Gen(list):  # type: ignore[type-arg]
+    """An input given as an iterator (each controller gets a fresh one)."""
+
+
+def _fresh(args: tuple[Any, ...]) -> tuple[Any, ...]:
+    return tuple(iter(a) if isinstance(a, Gen) else a for a in args)
+
+
 def _run(ref: Controller, got: Controller, args: tuple[Any, ...]) -> None:
     try:
-        want = repr(ref.update_values(*args))
+        want = repr(ref.update_values(*_fresh(args)))
     except ValueError as exc:
         with pytest.raises(ValueError, match=str(exc)[:20]):
-            got.update_values(*args)
+            got.update_values(*_fresh(args))
         return
-    assert repr(got.update_values(*args)) == want
+    assert repr(got.update_values(*_fresh(args))) == want
     assert _snapshot(got) == _snapshot(ref)
 
 
 def _scenario(rng: random.Random, k: int, t: float) -> tuple[Any, ...]:
     """One cycle's inputs: a drive following a sine closely, with every kind of upset now and
     then (NaN, stale or missing feedback, old or missing setpoints, jumps, big errors, missing
-    or repeated stamps, ints, tuples, a wrong length)."""
+    or repeated stamps, stamps that go back or leap, ints, tuples, iterators, a wrong length,
+    another dt)."""
     sp = [0.3 * math.sin(1.3 * t + i) for i in range(6)]
     spv = [0.39 * math.cos(1.3 * t + i) for i in range(6)]
     q = [a - rng.gauss(0.0, 2e-4) for a in sp]
@@ -74,6 +83,7 @@ def _scenario(rng: random.Random, k: int, t: float) -> tuple[Any, ...]:
     sp_age, age = rng.choice([0.0, 0.0005, 0.001]), rng.choice([0.0, 0.0004, 0.002])
     sp_stamp: Any = 100.0 + t
     stamp: Any = 100.0 + t - rng.choice([0.0, 0.001, 0.003])
+    dt = DT if rng.random() < 0.9 else rng.choice([0.0019, 0.0031, 0.0005, 0.02])
     u = rng.random()
     if u < 0.01:
         q[rng.randrange(6)] = rng.choice([math.nan, math.inf])
@@ -102,7 +112,17 @@ def _scenario(rng: random.Random, k: int, t: float) -> tuple[Any, ...]:
         q = qd = None
     elif u < 0.11:
         sp_age = math.nan
-    return (sp, spv, sp_acc, sp_age, sp_stamp, q, qd, age, stamp, DT)
+    elif u < 0.12:
+        sp_stamp -= rng.choice([0.004, 0.2])  # back in time
+    elif u < 0.13:
+        sp_stamp += 0.2  # a leap longer than setpoint_max_age
+    elif u < 0.135:
+        sp_stamp = round(sp_stamp)  # an int stamp
+    elif u < 0.14:
+        stamp = round(stamp)
+    elif u < 0.15:
+        q, sp = Gen(q), Gen(sp)  # iterators
+    return (sp, spv, sp_acc, sp_age, sp_stamp, q, qd, age, stamp, dt)
 
 
 CONFIGS = {
@@ -161,3 +181,8 @@ def test_pure_python_when_asked(monkeypatch: pytest.MonkeyPatch) -> None:
     assert Controller()._fast is None
     monkeypatch.setenv("HEXA_CONTROLLER_PURE", "0")
     assert Controller()._fast is not None
+
+
+def test_a_config_with_int_gains_runs_the_reference() -> None:
+    # (ints stay ints through the Python loop, e.g. an effort at the limit; C would give floats)
+    assert Controller(ControllerConfig(effort_limit=(9,) * 6))._fast is None

@@ -356,8 +356,8 @@ static PyTypeObject AxesType = {
  * The hexa_ipc receive path (IpcBus._take_mmsg is the reference): every packet waiting on one
  * connection, read with recvmmsg, appended to a list as RawFrame tuples (stamp, arbitration id,
  * data, is_error, flags, dlc). The packet: "<dIBBB" (15 bytes) then the data. The buffers are
- * static: the GIL is held throughout (the call never blocks: MSG_DONTWAIT), so two threads never
- * use them at once.
+ * the call's own (on its stack, 10 KB): building the tuples can run the garbage collector, and a
+ * finalizer can let another thread read another bus meanwhile.
  */
 #if defined(__linux__) && defined(__BYTE_ORDER__) && __BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__
 #include <errno.h>
@@ -368,9 +368,6 @@ static PyTypeObject AxesType = {
 #define PK_SLOT (PK_HEAD + 64)
 #define PK_VLEN 64
 #define PK_ERROR_FLAG 4
-static unsigned char pk_buf[PK_VLEN * PK_SLOT];
-static struct iovec pk_iov[PK_VLEN];
-static struct mmsghdr pk_hdr[PK_VLEN];
 static PyObject *struct_error;
 
 static PyObject *raw_frame(const unsigned char *p, Py_ssize_t len)
@@ -399,6 +396,9 @@ static PyObject *take_packets(PyObject *Py_UNUSED(mod), PyObject *const *args, P
     }
     int fd = (int)fd_long;
     PyObject *batch = args[1];
+    unsigned char pk_buf[PK_VLEN * PK_SLOT];
+    struct iovec pk_iov[PK_VLEN];
+    struct mmsghdr pk_hdr[PK_VLEN];
     for (;;) {
         memset(pk_hdr, 0, sizeof(pk_hdr));
         for (int k = 0; k < PK_VLEN; k++) {

@@ -115,6 +115,8 @@ def test_malformed_commands_are_rejected_and_change_nothing(core: BridgeCore, ba
 def test_a_command_at_the_limit_is_taken_and_one_beyond_names_its_drive(core: BridgeCore) -> None:
     limit = core.config.max_effort
     core.set_command([limit, -limit, 0, 1, -1.5, 2], 0.0)  # ints are numbers
+    assert core._efforts == (limit, -limit, 0.0, 1.0, -1.5, 2.0)
+    assert core.stats.commands_rejected == 0
     with pytest.raises(BridgeError, match=r"effort of drive_b3 = -inf must be finite"):
         core.set_command([0.0] * 5 + [-math.inf], 0.001)
 
