@@ -20,6 +20,7 @@ setup(
         Extension(
             "hexa_controller._fastctl",
             ["hexa_controller/_fastctl.c"],
+            depends=["hexa_controller/axis_loop.h"],
             extra_compile_args=["-O2", "-ffp-contract=off", "-std=c99", "-Wall", "-Wextra"],
             optional=True,
         )

@@ -19,13 +19,13 @@
 #include <Python.h>
 #include <math.h>
 
+#include "axis_loop.h" /* the control law (AxisLoop.update) */
+
 #define AXES 6
 
 typedef struct {
     PyObject_HEAD
-    /* gains per axis (AxisGains fields) */
-    double kp[AXES], ki[AXES], kd[AXES], kv[AXES], ka[AXES], fr[AXES], band[AXES], tau[AXES];
-    double elim[AXES], slew[AXES], ilim[AXES];
+    LoopGains g[AXES]; /* gains per axis (AxisGains fields) */
     PyObject *gains[AXES]; /* the AxisGains objects read; a loop with another one: declined */
     int deriv_position;
     double feedback_max_age, setpoint_max_age, max_setpoint_step, max_following_error;
@@ -165,13 +165,12 @@ static int cycle_init(Cycle *self, PyObject *args, PyObject *kwds)
     }
     for (int i = 0; i < AXES; i++) {
         PyObject *g = PySequence_Fast_GET_ITEM(seq, i);
-        if (gain(g, "kp", &self->kp[i]) || gain(g, "ki", &self->ki[i]) ||
-            gain(g, "kd", &self->kd[i]) || gain(g, "kv", &self->kv[i]) ||
-            gain(g, "ka", &self->ka[i]) || gain(g, "friction_ff", &self->fr[i]) ||
-            gain(g, "friction_ff_band", &self->band[i]) ||
-            gain(g, "derivative_tau", &self->tau[i]) ||
-            gain(g, "effort_limit", &self->elim[i]) || gain(g, "slew_limit", &self->slew[i]) ||
-            gain(g, "integrator_limit", &self->ilim[i])) {
+        LoopGains *lg = &self->g[i];
+        if (gain(g, "kp", &lg->kp) || gain(g, "ki", &lg->ki) || gain(g, "kd", &lg->kd) ||
+            gain(g, "kv", &lg->kv) || gain(g, "ka", &lg->ka) ||
+            gain(g, "friction_ff", &lg->fr) || gain(g, "friction_ff_band", &lg->band) ||
+            gain(g, "derivative_tau", &lg->tau) || gain(g, "effort_limit", &lg->elim) ||
+            gain(g, "slew_limit", &lg->slew) || gain(g, "integrator_limit", &lg->ilim)) {
             Py_DECREF(seq);
             return -1;
         }
@@ -192,69 +191,6 @@ static int cycle_init(Cycle *self, PyObject *args, PyObject *kwds)
     Py_INCREF(zero);
     Py_XSETREF(self->zero, zero);
     return 0;
-}
-
-typedef struct {
-    double integral, rate, effort, q_prev;
-    int has_q_prev, limited;
-} LoopState;
-
-/* AxisLoop.update, operation for operation. */
-static double loop_update(const Cycle *c, int k, LoopState *s, double sp_position,
-                          double sp_velocity, double sp_acceleration, double position,
-                          double velocity, double dt)
-{
-    double e = sp_position - position;
-    double r;
-    if (!c->deriv_position)
-        r = velocity;
-    else
-        r = s->has_q_prev ? (position - s->q_prev) / dt : 0.0;
-    s->q_prev = position;
-    s->has_q_prev = 1;
-    double tau = c->tau[k];
-    double rate = s->rate;
-    if (tau > 0.0)
-        rate += (1.0 - exp(-dt / tau)) * (r - rate);
-    else
-        rate = r;
-    s->rate = rate;
-    double ff = c->kv[k] * sp_velocity + c->ka[k] * sp_acceleration;
-    double fr = c->fr[k];
-    if (fr > 0.0) {
-        double x = sp_velocity / c->band[k];
-        x = x < 1.0 ? x : 1.0;
-        ff += fr * (x > -1.0 ? x : -1.0);
-    }
-    double base = c->kp[k] * e - c->kd[k] * rate + ff;
-    double il = c->ilim[k];
-    double step = c->ki[k] * e * dt;
-    double i = s->integral + step;
-    i = i < il ? i : il;
-    double integral = i > -il ? i : -il;
-    double u = base + integral;
-    double lim = c->elim[k];
-    double prev = s->effort;
-    double ds = c->slew[k] * dt;
-    double hi = prev + ds, lo = prev - ds;
-    double out = u < lim ? u : lim;
-    out = out > -lim ? out : -lim;
-    out = out < hi ? out : hi;
-    out = out > lo ? out : lo;
-    s->limited = out != u;
-    if (s->limited && (u - out) * step > 0.0) {
-        i = s->integral;
-        i = i < il ? i : il;
-        integral = i > -il ? i : -il;
-        u = base + integral;
-        out = u < lim ? u : lim;
-        out = out > -lim ? out : -lim;
-        out = out < hi ? out : hi;
-        out = out > lo ? out : lo;
-    }
-    s->integral = integral;
-    s->effort = out;
-    return out;
 }
 
 /* Read a loop's state; 0 if the loop is not one this object can run. */
@@ -438,7 +374,8 @@ static PyObject *cycle_update(Cycle *self, PyObject *const *args, Py_ssize_t nar
             goto decline;
     }
     for (int k = 0; k < AXES; k++)
-        eff[k] = loop_update(self, k, &ls[k], aligned[k], vel[k], acc[k], qc[k], qd[k], dt);
+        eff[k] = loop_update(&self->g[k], self->deriv_position, &ls[k], aligned[k], vel[k],
+                             acc[k], qc[k], qd[k], dt);
 
     /* build everything, then commit */
     double t_now;

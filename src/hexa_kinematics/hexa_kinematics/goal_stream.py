@@ -3,9 +3,10 @@
 :class:`GoalStream` owns the setpoint the mechanism is given: it validates and plans pose and
 path goals (:func:`~hexa_kinematics.motion.plan_motion`, :func:`~hexa_kinematics.motion.plan_path`,
 every sample checked before the first is sent), and :meth:`GoalStream.tick` returns the setpoint
-of the moment. It reads no clock: every call takes ``now`` (seconds on any monotonic clock), so the
-node calls it from its real-time thread and ``regress`` calls it in lockstep with a bag's
-recorded times. Thread-safe: goals may arrive on one thread while another ticks.
+of the moment. Every call takes ``now`` (seconds on any monotonic clock), so the node calls it
+from its real-time thread and ``regress`` calls it in lockstep with a bag's recorded times; the
+only clock it reads is one it is given, when a planned motion is installed (below).
+Thread-safe: goals may arrive on one thread while another ticks.
 
 Goal life cycle, as :class:`GoalEvent` values (the codes of actionlib_msgs/GoalStatus):
 ACTIVE (accepted; ``text`` gives duration and samples, ``target`` the last pose), REJECTED
@@ -42,19 +43,22 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any, TypeVar
 
-import numpy as np
-
 from .errors import KinematicsError
 from .geometry import Geometry
+from .goal_plans import (  # FRAME and Waypoint are this module's API too
+    FRAME,
+    Waypoint,
+    braking_pose,
+    check_frame,
+    check_reachable,
+    plan_waypoints,
+)
 from .inverse import inverse
-from .motion import MotionLimits, Trajectory, plan_motion, plan_path
-from .motion.profiles import _qexp, _qmul
+from .motion import MotionLimits, Trajectory, plan_motion
 from .pose import Pose
-from .timed_path import plan_timed_path
 
 __all__ = ["FRAME", "GoalEvent", "GoalStatusCode", "GoalStream", "Setpoint", "Waypoint"]
 
-FRAME = "hexa_base"
 _T = TypeVar("_T")
 MAX_GOAL_DURATION = 3600.0  #: s, the longest ``min_duration`` a pose goal may ask for
 #: rad: a motion planned from a moving stream is entered where its plan began; the point it
@@ -85,29 +89,11 @@ class GoalEvent:
 
 
 @dataclass(frozen=True)
-class Waypoint:
-    """One pose of a path goal: position (m), quaternion (x, y, z, w), stamp (s, 0 = unset)."""
-
-    position: tuple[float, float, float]
-    orientation: tuple[float, float, float, float]
-    stamp: float = 0.0
-    frame_id: str = ""
-
-
-@dataclass(frozen=True)
 class Setpoint:
     angles: tuple[float, ...]  #: rad, drives in JOINT_NAMES order
     velocity: tuple[float, ...]  #: rad/s
     pose: Pose
     events: tuple[GoalEvent, ...]  #: goals that ended with this tick (SUCCEEDED)
-
-
-def check_frame(frame_id: str) -> None:
-    if frame_id not in ("", FRAME):
-        raise ValueError(
-            f"frame_id {frame_id!r} is not {FRAME!r} (or empty): there is no tf here, goals "
-            f"must be given in {FRAME}"
-        )
 
 
 class GoalStream:
@@ -443,7 +429,7 @@ class GoalStream:
         def plan(t: float) -> Trajectory:
             start, angles, twist = self._start_state(t)
             if twist is not None and any(abs(v) > 0.0 for part in twist for v in part):
-                for goal in (_braking_pose(start, twist, self.limits), start):
+                for goal in (braking_pose(start, twist, self.limits), start):
                     try:
                         return self.planner(
                             plan_motion, self.geometry, start, goal, self.limits, dt=self.dt,
@@ -498,7 +484,7 @@ class GoalStream:
             return True
 
     def _check_reachable(self, pose: Pose, angles: tuple[float, ...], what: str) -> None:
-        _check_reachable(self.geometry, pose, angles, what)
+        check_reachable(self.geometry, pose, angles, what)
 
     def _start_state(self, now: float) -> tuple[Pose, tuple[float, ...], Any]:
         """Where a new motion starts: the setpoint the stream sends next, with its twist."""
@@ -517,68 +503,6 @@ class GoalStream:
 
 class _NoStop(Exception):
     """cancel(): the stream is at rest, or no smooth stop was found."""
-
-
-def _braking_pose(start: Pose, twist: Any, limits: MotionLimits) -> Pose:
-    """Where a constant deceleration at the platform limits from ``twist`` would come to rest."""
-    v, w = (np.asarray(part, dtype=float) for part in twist)
-    p = np.asarray(start.position) + v * (np.linalg.norm(v) / (2.0 * limits.linear_acceleration))
-    rotvec = w * (np.linalg.norm(w) / (2.0 * limits.angular_acceleration))
-    q = _qmul(_qexp(rotvec[None, :]), np.asarray(start.quaternion)[None, :])[0]  # base frame
-    return Pose(tuple(p.tolist()), tuple(q.tolist()))
-
-
-def _check_reachable(g: Geometry, pose: Pose, angles: tuple[float, ...], what: str) -> None:
-    """The goal pose itself first: its own error is clearer than one along the way."""
-    try:
-        inverse(g, pose, angles)
-    except KinematicsError as exc:
-        raise ValueError(f"{what} is unreachable: {exc}") from None
-
-
-def plan_waypoints(
-    kind: str,
-    geometry: Geometry,
-    limits: MotionLimits,
-    dt: float,
-    waypoints: Sequence[Waypoint] | Callable[[], Sequence[Waypoint]],
-    frame_id: str,
-    path_stamp: float,
-    start: Pose,
-    angles: tuple[float, ...],
-    twist: Any,
-) -> Trajectory:
-    """Check a path (``kind`` "path") or timed path ("trajectory") goal and plan it from the
-    start state; ValueError names the pose and the rule. ``waypoints`` may be a function that
-    returns them (decoded where this runs)."""
-    timed = kind == "trajectory"
-    check_frame(frame_id)
-    if callable(waypoints):
-        waypoints = waypoints()
-    if not waypoints:
-        raise ValueError(f"the {kind} has no poses")
-    targets: list[tuple[Pose, float | None]] = []
-    for i, wp in enumerate(waypoints):
-        check_frame(wp.frame_id)
-        try:
-            pose = Pose(wp.position, wp.orientation)
-        except ValueError as exc:
-            raise ValueError(f"{kind} pose {i}: {exc}") from None
-        t = float(wp.stamp)
-        if t == 0.0 and timed:
-            raise ValueError(
-                f"trajectory pose {i}: has no time (stamp 0); every pose of a trajectory "
-                "needs its time (use /hexa/goal_path for as-fast-as-allowed waypoints)"
-            )
-        arrival = None if t == 0.0 else (t - path_stamp if path_stamp > 0.0 else t)
-        if arrival is not None and not (math.isfinite(arrival) and arrival >= 0.0):
-            raise ValueError(f"{kind} pose {i}: arrival time {arrival} s is in the past")
-        targets.append((pose, arrival))
-    for i, (pose, _) in enumerate(targets):
-        _check_reachable(geometry, pose, angles, f"{kind} pose {i}")
-    planner: Callable[..., Trajectory] = plan_timed_path if timed else plan_path
-    # timed: every arrival is a float (checked above)
-    return planner(geometry, start, targets, limits, dt=dt, start_angles=angles, start_twist=twist)
 
 
 def _call(function: Callable[..., Trajectory], *args: Any, **kwargs: Any) -> Trajectory:
