@@ -97,13 +97,13 @@ static PyObject *tuple6(const double v[AXES])
     return t;
 }
 
-static int set_double(PyObject *obj, PyObject *name, double v)
+/* obj.name = v, a new reference that this takes over; -1 if v is NULL or the set fails. */
+static int set_new(PyObject *obj, PyObject *name, PyObject *v)
 {
-    PyObject *f = PyFloat_FromDouble(v);
-    if (f == NULL)
+    if (v == NULL)
         return -1;
-    int rc = PyObject_SetAttr(obj, name, f);
-    Py_DECREF(f);
+    int rc = PyObject_SetAttr(obj, name, v);
+    Py_DECREF(v);
     return rc;
 }
 
@@ -219,8 +219,10 @@ static int read_loop(const Cycle *c, int k, PyObject *loop, LoopState *s)
 
 static int write_loop(PyObject *loop, const LoopState *s)
 {
-    if (set_double(loop, s_integral, s->integral) || set_double(loop, s_rate, s->rate) ||
-        set_double(loop, s_effort, s->effort) || set_double(loop, s_q_prev, s->q_prev))
+    if (set_new(loop, s_integral, PyFloat_FromDouble(s->integral)) ||
+        set_new(loop, s_rate, PyFloat_FromDouble(s->rate)) ||
+        set_new(loop, s_effort, PyFloat_FromDouble(s->effort)) ||
+        set_new(loop, s_q_prev, PyFloat_FromDouble(s->q_prev)))
         return -1;
     return PyObject_SetAttr(loop, s_limited, s->limited ? Py_True : Py_False);
 }
@@ -437,26 +439,10 @@ static PyObject *cycle_update(Cycle *self, PyObject *const *args, Py_ssize_t nar
     if (result == NULL)
         goto fail;
     /* commit: nothing above changed the controller */
-    if (set_double(ctrl, s_time, t_now + dt))
+    if (set_new(ctrl, s_time, PyFloat_FromDouble(t_now + dt)) ||
+        set_new(ctrl, s_cycles, PyLong_FromLong(cycles + 1)) ||
+        set_new(ctrl, s_stale, PyLong_FromLong(0)))
         goto fail;
-    {
-        PyObject *cy = PyLong_FromLong(cycles + 1);
-        if (cy == NULL)
-            goto fail;
-        int rc = PyObject_SetAttr(ctrl, s_cycles, cy);
-        Py_DECREF(cy);
-        if (rc)
-            goto fail;
-    }
-    {
-        PyObject *zero_int = PyLong_FromLong(0);
-        if (zero_int == NULL)
-            goto fail;
-        int rc = PyObject_SetAttr(ctrl, s_stale, zero_int);
-        Py_DECREF(zero_int);
-        if (rc)
-            goto fail;
-    }
     if (PyObject_SetAttr(ctrl, s_present, self->none_cause) ||
         PyObject_SetAttr(ctrl, s_last_q, last_q) || PyObject_SetAttr(ctrl, s_hold, target_obj))
         goto fail;
