@@ -19,16 +19,15 @@ from __future__ import annotations
 
 import enum
 import math
-import os
 from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any
 
 from hexa_runtime.joints import JOINT_NAMES  # the one list of drive names of the suite
 
 from . import feedback as _feedback
 from . import protocol as p
+from .compiled import compiled
 from .errors import HilBridgeError
 from .feedback import make_feedback_axes
 from .protocol import codec as _codec
@@ -40,19 +39,6 @@ CAN_ERR_CRTL = 0x00000004
 CAN_ERR_BUSOFF = 0x00000040
 CAN_ERR_CRTL_RX_PASSIVE = 0x10
 CAN_ERR_CRTL_TX_PASSIVE = 0x20
-
-
-def _compiled_encode_commands() -> Any:
-    """``_fastbridge.encode_commands`` (both command frames of a cycle in C, what two
-    :func:`~.protocol.codec.encode_command` calls give), or None: not built, or
-    ``HEXA_BRIDGE_PURE=1``."""
-    if os.environ.get("HEXA_BRIDGE_PURE", "") not in ("", "0"):
-        return None
-    try:
-        from ._fastbridge import encode_commands
-    except ImportError:
-        return None
-    return encode_commands
 
 
 def frame_bits(dlc: int) -> int:
@@ -197,7 +183,8 @@ class BridgeCore:
         cfg = self.config
         #: the feedback path (C when built): positions, velocities, flags per axis
         self._fb = make_feedback_axes(cfg.cycle_hz, cfg.max_drive_speed, cfg.max_drive_acceleration)
-        self._encode_commands = _compiled_encode_commands()
+        #: both command frames of a cycle in C (two encode_command calls), or None
+        self._encode_commands = compiled("encode_commands")
         self._malformed_times: deque[float] = deque()
         self._silent = 0
         self._last_state: DriveState | None = None

@@ -18,9 +18,9 @@ never), and a test holds both to the same results, bit for bit.
 from __future__ import annotations
 
 import math
-import os
 from typing import Any
 
+from .compiled import compiled
 from .protocol import checks as _checks
 from .protocol.codec import feedback_fields as _feedback_fields
 
@@ -195,11 +195,5 @@ def make_feedback_axes(
     cycle_hz: float, max_drive_speed: float, max_drive_acceleration: float
 ) -> Any:
     """The compiled :class:`FeedbackAxes` when it is built and allowed, else this module's."""
-    if os.environ.get("HEXA_BRIDGE_PURE", "") in ("", "0"):
-        try:
-            from ._fastbridge import FeedbackAxes as Fast
-        except ImportError:  # the extension is optional: the reference runs
-            pass
-        else:
-            return Fast(cycle_hz, max_drive_speed, max_drive_acceleration)
-    return FeedbackAxes(cycle_hz, max_drive_speed, max_drive_acceleration)
+    cls = compiled("FeedbackAxes") or FeedbackAxes
+    return cls(cycle_hz, max_drive_speed, max_drive_acceleration)

@@ -53,6 +53,7 @@ from typing import Any
 import can
 
 from .backends import register_backend
+from .compiled import compiled
 
 INTERFACE = "hexa_ipc"
 
@@ -112,14 +113,8 @@ _MMSG = _mmsg_call()
 
 def _take_call() -> Any:
     """The compiled receive path (``_fastbridge.take_packets``: :meth:`IpcBus._take_mmsg` in C,
-    the same frames), or None: not built, or ``HEXA_BRIDGE_PURE=1``."""
-    if _MMSG is None or os.environ.get("HEXA_BRIDGE_PURE", "") not in ("", "0"):
-        return None
-    try:
-        from ._fastbridge import take_packets
-    except ImportError:
-        return None
-    return take_packets
+    the same frames), or None: no recvmmsg, not built, or ``HEXA_BRIDGE_PURE=1``."""
+    return compiled("take_packets") if _MMSG is not None else None
 
 
 _TAKE = _take_call()
