@@ -16,6 +16,7 @@ RUN apt-get update \
         python3-dev \
         python3-pip \
         python3-numpy \
+        python3-cffi \
         python3-scipy \
         python3-yaml \
         python3-matplotlib \

@@ -3,11 +3,14 @@
 <package format="3">
   <name>hexa_kinematics</name>
   <version>0.1.0</version>
-  <description>Kinematics of the hexa 6-DOF parallel mechanism: IK, FK, Jacobian, workspace, benchmark.</description>
+  <description>Kinematics of the hexa 6-DOF parallel mechanism: IK, FK, Jacobian, workspace, inverse dynamics, benchmark.</description>
   <maintainer email="hexa@example.com">hexa maintainers</maintainer>
   <license>Apache-2.0</license>
 
   <build_depend>python3-dev</build_depend>
+  <!-- cffi builds the compiled inverse dynamics (hexa_dynamics.c) and runs it -->
+  <build_depend>python3-cffi</build_depend>
+  <exec_depend>python3-cffi</exec_depend>
 
   <exec_depend>hexa_runtime</exec_depend>
   <exec_depend>rclpy</exec_depend>

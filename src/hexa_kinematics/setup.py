@@ -2,6 +2,13 @@ from glob import glob
 
 from setuptools import Extension, find_packages, setup
 
+try:  # cffi builds the compiled inverse dynamics; without it the pure-Python reference runs
+    import cffi  # noqa: F401
+
+    CFFI_MODULES = ["hexa_kinematics/dynamics/build_cdyn.py:ffibuilder"]
+except ImportError:
+    CFFI_MODULES = []
+
 package_name = "hexa_kinematics"
 
 setup(
@@ -32,6 +39,7 @@ setup(
             optional=True,
         )
     ],
+    cffi_modules=CFFI_MODULES,
     install_requires=["setuptools"],
     zip_safe=False,
     maintainer="hexa maintainers",

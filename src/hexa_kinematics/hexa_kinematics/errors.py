@@ -12,18 +12,27 @@ class KinematicsError(ValueError):
     """Base class of every error raised by hexa_kinematics."""
 
 
-class GeometryError(KinematicsError):
-    """A geometry (YAML file or constructor arguments) breaks a rule.
+class ConfigKeyError(KinematicsError):
+    """A configuration (YAML file or constructor arguments) breaks a rule.
 
-    ``key`` names the offending field (e.g. ``"rod_length"``), ``rule`` says what is allowed.
+    ``key`` names the offending field (e.g. ``"rod_length"``), ``rule`` says what is allowed,
+    ``source`` is the file (or None).
     """
+
+    what = "configuration"
 
     def __init__(self, key: str, rule: str, source: str | None = None) -> None:
         self.key = key
         self.rule = rule
         self.source = source
         where = f"{source}: " if source else ""
-        super().__init__(f"{where}geometry key '{key}': {rule}")
+        super().__init__(f"{where}{self.what} key '{key}': {rule}")
+
+
+class GeometryError(ConfigKeyError):
+    """A geometry (``config/geometry.yaml`` or constructor arguments) breaks a rule."""
+
+    what = "geometry"
 
 
 class UnreachableError(KinematicsError):
@@ -55,3 +64,10 @@ class UnreachableError(KinematicsError):
         self.detail = detail
         prefix = f"vertex C{vertex}: " if vertex is not None else ""
         super().__init__(f"{prefix}{constraint}: {detail}")
+
+
+
+class InertiaError(ConfigKeyError):
+    """An inertial description (``config/inertia.yaml``, a payload, arguments) breaks a rule."""
+
+    what = "inertia"

@@ -283,13 +283,18 @@ def _deg(rad: float) -> float:
 
 def default_geometry_path() -> Path:
     """Path of the installed ``config/geometry.yaml`` (share/ when installed, else the source)."""
+    return config_path("geometry.yaml")
+
+
+def config_path(name: str) -> Path:
+    """Path of the package's ``config/<name>`` (share/ when installed, else the source)."""
     here = Path(__file__).resolve().parent
-    candidates = [here.parent / "config" / "geometry.yaml"]
+    candidates = [here.parent / "config" / name]
     try:
         from ament_index_python.packages import get_package_share_directory
 
         candidates.insert(
-            0, Path(get_package_share_directory("hexa_kinematics")) / "config" / "geometry.yaml"
+            0, Path(get_package_share_directory("hexa_kinematics")) / "config" / name
         )
     except Exception:  # noqa: BLE001 - no ament index outside a ROS workspace
         pass

@@ -1,0 +1,48 @@
+"""The compiled inverse dynamics (``hexa_dynamics.c`` through cffi), if it is built.
+
+``lib`` is None when the extension is missing or ``HEXA_KINEMATICS_PURE=1`` turns the compiled
+paths off; the pure-Python reference then runs (results agree to a few ulps).
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Any
+
+from .model import DynamicsModel
+
+ffi: Any = None
+lib: Any = None
+try:
+    from . import _cdyn  # type: ignore[attr-defined,unused-ignore]
+
+    ffi, lib = _cdyn.ffi, _cdyn.lib
+except ImportError:  # pragma: no cover - the extension is optional
+    pass
+if os.environ.get("HEXA_KINEMATICS_PURE", "") not in ("", "0"):
+    ffi = lib = None
+
+#: True when the compiled inverse dynamics is in use.
+COMPILED = lib is not None
+
+
+def c_model(model: DynamicsModel, singular_pivot: float) -> Any:
+    """The model as a ``hexa_dyn_model_t`` (cached on the frozen model)."""
+    c = model.__dict__.get("_c_model")
+    if c is None:
+        g = model.geometry
+        c = ffi.new("hexa_dyn_model_t *")
+        c.ring_radius = g.ring_radius
+        c.rod_length = g.rod_length
+        c.vertices = [v for xy in g.vertices_local for v in xy]
+        c.gravity = list(model.inertia.gravity)
+        c.mass = model.mass
+        c.com = list(model.com)
+        c.inertia = [v for row in model.inertia_com for v in row]
+        c.rod_mass = list(model.rod_mass_matrix)
+        c.rod_weight = list(model.rod_gravity_share)
+        c.drive_inertia = model.drive_inertia
+        c.carriage_mass = model.inertia.carriage_mass
+        c.singular_pivot = singular_pivot
+        object.__setattr__(model, "_c_model", c)
+    return c
