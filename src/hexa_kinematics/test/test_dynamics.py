@@ -288,3 +288,24 @@ def test_gravity_torques_hold_the_weight_of_a_payload(model: DynamicsModel) -> N
                         .as_quat()))
         _, v1 = _energy(model, p2, np.zeros(6))
         assert tau @ dq == pytest.approx(v1 - v0, rel=1e-4, abs=1e-12)
+
+
+def test_cli_prints_torques_as_json(capsys, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    import json
+
+    from hexa_kinematics.dynamics.__main__ import main
+
+    xml = tmp_path / "hexa.xml"
+    assert main(["--pose", "0", "0", "0.216", "--payload-kg", "3", "--payload-com", "0", "0",
+                 "0.05", "--accel", "0", "0", "2", "0", "0", "0", "--mjcf", str(xml)]) == 0
+    out = json.loads(capsys.readouterr().out)
+    model = DynamicsModel.default().with_payload(Payload.point(3.0, (0.0, 0.0, 0.05)))
+    want = inverse_dynamics(model, model.geometry.home_pose().__class__(
+        (0.0, 0.0, 0.216), (0.0, 0.0, 0.0, 1.0)), None, (0, 0, 2.0, 0, 0, 0))
+    assert list(out["torque_nm"].values()) == pytest.approx(want)
+    assert out["limits_nm"] == {"continuous": 4.0, "peak": 10.0}
+    assert "<connect" in xml.read_text()
+    assert main(["--pose", "0", "0", "0.6"]) == 2
+    assert "height" in capsys.readouterr().err
+    assert main(["--pose", "0", "0", "0.216", "--payload-kg", "-1"]) == 2
+    assert "payload.mass" in capsys.readouterr().err

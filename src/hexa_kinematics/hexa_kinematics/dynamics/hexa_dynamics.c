@@ -5,7 +5,7 @@
 /* a x = b by Gaussian elimination with partial pivoting (virtual_work.py _solve6). */
 static int solve6(double a[6][6], double b[6], double pivot_rel, double x[6])
 {
-    double scale = 0.0;
+    double scale = 0.0, inv_piv[6];
     int r, c, j;
 
     for (r = 0; r < 6; r++) {
@@ -42,6 +42,7 @@ static int solve6(double a[6][6], double b[6], double pivot_rel, double x[6])
             b[piv] = t;
         }
         inv = 1.0 / a[c][c];
+        inv_piv[c] = inv;
         bc = b[c];
         for (r = c + 1; r < 6; r++) {
             double f = a[r][c] * inv;
@@ -58,7 +59,7 @@ static int solve6(double a[6][6], double b[6], double pivot_rel, double x[6])
         for (j = r + 1; j < 6; j++) {
             s -= a[r][j] * x[j];
         }
-        x[r] = s / a[r][r];
+        x[r] = s * inv_piv[r];
     }
     return 0;
 }
@@ -79,10 +80,11 @@ int hexa_dyn_inverse(const hexa_dyn_model_t *m, const double p[3], const double 
     const double *I = m->inertia;
     int i, k = 0, j, side;
 
-    qx /= n;
-    qy /= n;
-    qz /= n;
-    qw /= n;
+    n = 1.0 / n;
+    qx *= n;
+    qy *= n;
+    qz *= n;
+    qw *= n;
     r00 = 1.0 - 2.0 * (qy * qy + qz * qz);
     r01 = 2.0 * (qx * qy - qw * qz);
     r02 = 2.0 * (qx * qz + qw * qy);
