@@ -1,7 +1,8 @@
 # Simulated C2000 target (target_sim): plant, firmware and fault injection.
 # Plain YAML read by hexa_hil_bridge.target_sim (TargetConfig.from_yaml), not ROS parameters:
 # target_sim is a python-can program, not a node. Unknown keys are errors.
-# These are the built-in defaults (a test checks that they agree with the code's defaults).
+# These are the built-in defaults (a test checks that they agree with the code's defaults), but
+# for mechanism.enabled: the code's default is false (the Python oracle), this file's true.
 # Torques are joint side, about the ring axis (the `effort` of the CAN frames and ROS topics).
 
 rate_hz: 500.0                 # control cycle [Hz] (protocol: 500 Hz)
@@ -11,7 +12,8 @@ plant:                         # per drive (all six alike); see hexa_hil_bridge/
   torque_constant: 0.05        # Kt [N·m/A] (= back-EMF constant Ke [V·s/rad])
   gear_ratio: 20.0             # N [-]: motor angle / drive angle
   rotor_inertia: 1.2e-5        # [kg·m²] motor rotor (reflected at the joint: N² · 1.2e-5 = 0.0048)
-  load_inertia: 0.040          # [kg·m²] carriage + rods about the ring axis, joint side
+  load_inertia: 0.040          # [kg·m²] carriage + rods about the ring axis, joint side (without
+                               #   the mechanism; with it, the chain's own inertia is used)
   viscous_friction: 0.05       # b [N·m·s/rad], joint side
   coulomb_friction: 0.06       # Fc [N·m], joint side, while sliding
   static_friction: 0.08        # Fs [N·m], breakaway at rest (>= Fc)
@@ -23,6 +25,16 @@ plant:                         # per drive (all six alike); see hexa_hil_bridge/
   counts_per_rev: 1048576      # encoder counts per revolution of the drive angle (2^20)
   velocity_filter_tau: 1.0e-3  # [s] first-order low-pass of the encoder-difference velocity
   substeps: 2                  # integration sub-steps per cycle (exact linear part; see plant.py)
+
+mechanism:                     # the closed chain in the plant (docs/dynamics.md, "The plant")
+  enabled: true                # true: the drives move carriages, rods, platform and payload under
+                               #   gravity (the C plant); false: six independent drives, each with
+                               #   plant.load_inertia (the Python oracle's model)
+  geometry: null               # geometry YAML, or null: hexa_kinematics' config/geometry.yaml
+  inertia: null                # inertia YAML, or null: hexa_kinematics' config/inertia.yaml
+  payload_mass: 0.0            # [kg] what is really on the simulated platform
+  payload_com: [0.0, 0.0, 0.0] # [m] its centre of mass in hexa_platform
+  payload_inertia: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]  # [kg·m²] about it: ixx iyy izz ixy ixz iyz
 
 firmware:                      # see hexa_hil_bridge/firmware.py
   boot_time: 0.1               # [s] BOOT -> IDLE
@@ -48,6 +60,7 @@ faults:                        # fault injection (also command-line flags and Ta
   tx_bit_flip: 0.0             # fraction of sent frames with one flipped bit
   silent: false                # send nothing
   stuck_axis: null             # axis 0..5 that ignores torque (position frozen), or null
+  dead_axis: null              # axis 0..5 whose motor gives no torque (a lost drive), or null
   encoder_noise_axis: null     # axis 0..5 whose encoder reading gets noise, or null ...
   encoder_noise_counts: 0      # ... uniform in ±counts
   reboot_at: null              # [s] one-shot firmware reboot at this firmware time, or null

@@ -7,13 +7,14 @@
 #include <stdlib.h>
 #include <string.h>
 
-typedef enum { T_DOUBLE, T_INT, T_BOOL, T_OPT_DOUBLE, T_OPT_INT, T_U64 } kind_t;
+typedef enum { T_DOUBLE, T_INT, T_BOOL, T_OPT_DOUBLE, T_OPT_INT, T_U64, T_DVEC } kind_t;
 
 typedef struct {
     const char *key;
     kind_t kind;
     size_t offset;  /* into hexa_config_t */
-    size_t present; /* T_OPT_DOUBLE: offset of the int32 "has" flag; 0: null stored as 0 */
+    size_t present; /* T_OPT_DOUBLE: offset of the int32 "has" flag; 0: null stored as 0;
+                     * T_DVEC: the number of comma-separated doubles */
 } field_t;
 
 #define F(name, kind, member) {name, kind, offsetof(hexa_config_t, member), 0}
@@ -21,6 +22,9 @@ typedef struct {
     {"plant." #name, T_DOUBLE, offsetof(hexa_config_t, plant.member), 0}
 #define FW(name, kind) {"firmware." #name, kind, offsetof(hexa_config_t, firmware.name), 0}
 #define FX(name, kind) {"faults." #name, kind, offsetof(hexa_config_t, faults.name), 0}
+#define FM(name, count)                                                                    \
+    {"mechanism." #name, (count) == 1 ? T_DOUBLE : T_DVEC,                                 \
+     offsetof(hexa_config_t, plant.model.name), (count) == 1 ? 0 : (count)}
 
 static const field_t FIELDS[] = {
     F("rate_hz", T_DOUBLE, rate_hz),
@@ -40,6 +44,19 @@ static const field_t FIELDS[] = {
     {"plant.counts_per_rev", T_INT, offsetof(hexa_config_t, plant.counts_per_rev), 0},
     FP(velocity_filter_tau, velocity_filter_tau),
     {"plant.substeps", T_INT, offsetof(hexa_config_t, plant.substeps), 0},
+    {"mechanism.enabled", T_BOOL, offsetof(hexa_config_t, plant.mechanism), 0},
+    FM(ring_radius, 1),
+    FM(rod_length, 1),
+    FM(vertices, 6),
+    FM(gravity, 3),
+    FM(mass, 1),
+    FM(com, 3),
+    FM(inertia, 9),
+    FM(rod_mass, 3),
+    FM(rod_weight, 2),
+    FM(drive_inertia, 1),
+    FM(carriage_mass, 1),
+    FM(singular_pivot, 1),
     FW(boot_time, T_DOUBLE),
     FW(heartbeat_timeout, T_DOUBLE),
     FW(command_timeout, T_DOUBLE),
@@ -61,6 +78,7 @@ static const field_t FIELDS[] = {
     FX(tx_bit_flip, T_DOUBLE),
     FX(silent, T_BOOL),
     FX(stuck_axis, T_OPT_INT),
+    FX(dead_axis, T_OPT_INT),
     FX(encoder_noise_axis, T_OPT_INT),
     FX(encoder_noise_counts, T_INT),
     {"faults.reboot_at", T_OPT_DOUBLE, offsetof(hexa_config_t, faults.reboot_at),
@@ -216,6 +234,28 @@ int hexa_config_set(hexa_config_t *cfg, const char *key, const char *value, char
                 return fail(err, errlen, key, value, "must be an integer in 0..2^64-1");
             }
             memcpy(base + f->offset, &v, sizeof v);
+            return 0;
+        }
+        case T_DVEC: {
+            double vals[16];
+            const char *p = value;
+            size_t k;
+            for (k = 0; k < f->present; k++) {
+                char *end;
+                errno = 0;
+                vals[k] = strtod(p, &end);
+                if (end == p || errno == ERANGE || !isfinite(vals[k])) {
+                    return fail(err, errlen, key, value, "need finite comma-separated numbers");
+                }
+                while (*end == ' ') {
+                    end++;
+                }
+                if (k + 1 < f->present ? *end != ',' : *end != '\0') {
+                    return fail(err, errlen, key, value, "wrong number of values");
+                }
+                p = end + (k + 1 < f->present ? 1 : 0);
+            }
+            memcpy(base + f->offset, vals, f->present * sizeof vals[0]);
             return 0;
         }
         default:

@@ -90,7 +90,10 @@ int hexa_target_init(hexa_target_t *t, const hexa_config_t *cfg, const char **wh
     t->cfg = *cfg;
     f = &t->cfg.firmware;
     t->dt = 1.0 / cfg->rate_hz;
-    hexa_plant_init(&t->plant, &cfg->plant, t->dt, cfg->initial_positions);
+    if (hexa_plant_init(&t->plant, &cfg->plant, t->dt, cfg->initial_positions) != 0) {
+        *what = "initial_positions: the mechanism has no assembly at these drive angles";
+        return -1;
+    }
     t->boot_cycles = cycles(t, f->boot_time);
     t->hb_timeout = cycles(t, f->heartbeat_timeout);
     t->cmd_timeout = cycles(t, f->command_timeout);
@@ -530,6 +533,9 @@ size_t hexa_target_step(hexa_target_t *t, hexa_frame_t *out, size_t max)
         t->plant.stuck[k] = (k == f->stuck_axis);
         torque[k] = enabled ? t->command[k] : 0.0;
         t->output[k] = torque[k];
+        if (k == f->dead_axis) {
+            torque[k] = 0.0; /* a lost drive: commanded, but its motor gives nothing */
+        }
     }
     t->brake = !enabled;
     hexa_plant_step(&t->plant, torque, t->brake);

@@ -69,6 +69,7 @@ typedef struct {
     uint64_t seed;
     int32_t tx_delay_cycles, encoder_noise_counts;
     int32_t stuck_axis, encoder_noise_axis; /* -1: none */
+    int32_t dead_axis;                      /* -1: none; else its motor gives no torque */
     int32_t silent, has_reboot_at;
 } hexa_faults_t;
 

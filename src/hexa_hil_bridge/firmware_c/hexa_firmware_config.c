@@ -41,6 +41,7 @@ void hexa_config_defaults(hexa_config_t *cfg)
     x->tx_bit_flip = 0.0;
     x->silent = 0;
     x->stuck_axis = -1;
+    x->dead_axis = -1;
     x->encoder_noise_axis = -1;
     x->encoder_noise_counts = 0;
     x->has_reboot_at = 0;
@@ -68,8 +69,9 @@ int hexa_faults_check(const hexa_faults_t *x, const char **what)
     if (x->encoder_noise_counts < 0 || x->encoder_noise_counts > HEXA_MAX_NOISE_COUNTS) {
         return -1;
     }
-    *what = "faults.stuck_axis, encoder_noise_axis: must be null or an axis 0..5";
-    if (x->stuck_axis < -1 || x->stuck_axis >= HEXA_NUM_AXES || x->encoder_noise_axis < -1
+    *what = "faults.stuck_axis, dead_axis, encoder_noise_axis: must be null or an axis 0..5";
+    if (x->stuck_axis < -1 || x->stuck_axis >= HEXA_NUM_AXES || x->dead_axis < -1
+        || x->dead_axis >= HEXA_NUM_AXES || x->encoder_noise_axis < -1
         || x->encoder_noise_axis >= HEXA_NUM_AXES) {
         return -1;
     }

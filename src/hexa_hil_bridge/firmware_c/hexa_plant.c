@@ -2,6 +2,7 @@
 
 #include <math.h>
 #include <stddef.h>
+#include <string.h>
 
 #define TWO_PI (2.0 * 3.14159265358979323846)
 #define EXPM_MAX 5
@@ -35,6 +36,9 @@ void hexa_plant_defaults(hexa_plant_params_t *p)
     p->counts_per_rev = 1L << 20;
     p->velocity_filter_tau = 1.0e-3;
     p->substeps = 2;
+    p->mechanism = 0;
+    memset(&p->model, 0, sizeof p->model);
+    p->model.singular_pivot = 1e-9;
 }
 
 double hexa_plant_inertia(const hexa_plant_params_t *p)
@@ -87,6 +91,22 @@ int hexa_plant_check(const hexa_plant_params_t *p, const char **what)
     *what = "plant.substeps: must be an integer in 1..100";
     if (p->substeps < 1 || p->substeps > 100) {
         return -1;
+    }
+    if (p->mechanism) {
+        const hexa_dyn_model_t *m = &p->model;
+        const double *all_m = (const double *)(const void *)m;
+        size_t n = sizeof *m / sizeof(double);
+        *what = "mechanism: every value must be finite";
+        for (i = 0; i < n; i++) {
+            if (!isfinite(all_m[i])) {
+                return -1;
+            }
+        }
+        *what = "mechanism: ring_radius, rod_length, mass, drive_inertia must be > 0";
+        if (!(m->ring_radius > 0.0 && m->rod_length > 0.0 && m->mass > 0.0
+              && m->drive_inertia > 0.0 && m->singular_pivot > 0.0)) {
+            return -1;
+        }
     }
     *what = "";
     return 0;
@@ -214,8 +234,8 @@ static void discretise(const hexa_plant_params_t *p, double h, hexa_discrete_t *
     d->qf = e[1][3];
 }
 
-void hexa_plant_init(hexa_plant_t *pl, const hexa_plant_params_t *p, double dt,
-                     const double q0[HEXA_NUM_AXES])
+int hexa_plant_init(hexa_plant_t *pl, const hexa_plant_params_t *p, double dt,
+                    const double q0[HEXA_NUM_AXES])
 {
     int k;
 
@@ -231,11 +251,69 @@ void hexa_plant_init(hexa_plant_t *pl, const hexa_plant_params_t *p, double dt,
         pl->saturated[k] = 0;
     }
     pl->time = 0.0;
+    /* mean of the current lag over a sub-step: i_ref + (i - i_ref) avg_current */
+    pl->avg_current = p->current_loop_tau > 0.0 ? (1.0 - pl->d.ii) * p->current_loop_tau / pl->h
+                                                : 0.0;
+    memset(&pl->mech, 0, sizeof pl->mech);
+    if (p->mechanism) {
+        return hexa_mech_init(&pl->mech, &p->model, q0);
+    }
+    return 0;
 }
 
 double hexa_plant_torque(const hexa_plant_t *pl, int axis)
 {
     return (pl->p.gear_ratio * pl->p.torque_constant) * pl->current[axis];
+}
+
+/* The closed chain: each sub-step, the currents as in the independent model (limit, back-EMF,
+ * lag), their mean torque into one step of the mechanism with viscous and dry friction. */
+static void step_mechanism(hexa_plant_t *pl, const double torque[HEXA_NUM_AXES], int brake)
+{
+    const hexa_plant_params_t *p = &pl->p;
+    const hexa_discrete_t *d = &pl->d;
+    double kt = p->gear_ratio * p->torque_constant, imax = p->current_limit;
+    double res = p->winding_resistance, vbus = p->supply_voltage;
+    double fb = brake ? p->brake_torque : 0.0;
+    double req[HEXA_NUM_AXES], tau[HEXA_NUM_AXES], dry[HEXA_NUM_AXES];
+    int k, n;
+
+    for (k = 0; k < HEXA_NUM_AXES; k++) {
+        req[k] = torque[k] / kt;
+        if (!isfinite(req[k])) {
+            req[k] = 0.0;
+        }
+        pl->saturated[k] = 0;
+    }
+    for (n = 0; n < p->substeps; n++) {
+        for (k = 0; k < HEXA_NUM_AXES; k++) {
+            double lo = -imax, hi = imax, iref, vk = pl->v[k];
+            if (p->has_supply_voltage) {
+                double emf = kt * vk;
+                lo = py_min(imax, py_max(lo, (-vbus - emf) / res));
+                hi = py_max(-imax, py_min(hi, (vbus - emf) / res));
+            }
+            if (req[k] > hi) {
+                iref = hi;
+                pl->saturated[k] = 1;
+            } else if (req[k] < lo) {
+                iref = lo;
+                pl->saturated[k] = 1;
+            } else {
+                iref = req[k];
+            }
+            tau[k] = kt * (iref + (pl->current[k] - iref) * pl->avg_current);
+            pl->current[k] = d->ii * pl->current[k] + d->iu * iref;
+            dry[k] = pl->stuck[k] ? INFINITY
+                                  : (vk == 0.0 ? p->static_friction : p->coulomb_friction) + fb;
+        }
+        (void)hexa_mech_step(&pl->mech, &p->model, pl->h, tau, p->viscous_friction, dry);
+        for (k = 0; k < HEXA_NUM_AXES; k++) {
+            pl->q[k] = pl->mech.q[k];
+            pl->v[k] = pl->mech.v[k];
+        }
+    }
+    pl->time += pl->dt;
 }
 
 void hexa_plant_step(hexa_plant_t *pl, const double torque[HEXA_NUM_AXES], int brake)
@@ -249,6 +327,10 @@ void hexa_plant_step(hexa_plant_t *pl, const double torque[HEXA_NUM_AXES], int b
     double half_h = 0.5 * pl->h;
     int k, n;
 
+    if (p->mechanism) {
+        step_mechanism(pl, torque, brake);
+        return;
+    }
     for (k = 0; k < HEXA_NUM_AXES; k++) {
         double req = torque[k] / kt;
         double fc = fc0, fs = fs0;

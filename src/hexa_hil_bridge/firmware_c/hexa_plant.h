@@ -5,6 +5,8 @@
 
 #include <stdint.h>
 
+#include "hexa_mechanism.h"
+
 #define HEXA_NUM_AXES 6
 
 typedef struct {
@@ -24,6 +26,9 @@ typedef struct {
     int32_t counts_per_rev;     /* encoder counts per revolution */
     int32_t substeps;           /* 1..100 */
     int32_t has_supply_voltage; /* 0: no back-EMF voltage limit */
+    int32_t mechanism;          /* 1: the drives move the closed chain (model); 0: six
+                                 * independent drives, each with load_inertia */
+    hexa_dyn_model_t model;     /* the mechanism, when mechanism = 1 (load_inertia unused) */
 } hexa_plant_params_t;
 
 /* Exact sub-step map of the linear part (plant.py _Discrete). */
@@ -40,6 +45,8 @@ typedef struct {
     double current[HEXA_NUM_AXES]; /* [A] */
     int stuck[HEXA_NUM_AXES];
     int saturated[HEXA_NUM_AXES];
+    double avg_current; /* mechanism: the lag's mean over a sub-step, (i - i_ref) weight */
+    hexa_mech_t mech;   /* mechanism: platform pose and twist */
 } hexa_plant_t;
 
 typedef struct {
@@ -53,8 +60,9 @@ void hexa_plant_defaults(hexa_plant_params_t *p);
 /* 0 if the parameters are valid (plant.py PlantParams checks), else -1 and *what names one. */
 int hexa_plant_check(const hexa_plant_params_t *p, const char **what);
 double hexa_plant_inertia(const hexa_plant_params_t *p);
-void hexa_plant_init(hexa_plant_t *pl, const hexa_plant_params_t *p, double dt,
-                     const double q0[HEXA_NUM_AXES]);
+/* 0, or -1 when the mechanism has no assembly at q0. */
+int hexa_plant_init(hexa_plant_t *pl, const hexa_plant_params_t *p, double dt,
+                    const double q0[HEXA_NUM_AXES]);
 void hexa_plant_step(hexa_plant_t *pl, const double torque[HEXA_NUM_AXES], int brake);
 void hexa_plant_encoder_counts(const hexa_plant_t *pl, int64_t counts[HEXA_NUM_AXES]);
 /* Joint-side motor torque N Kt i [N m]. */

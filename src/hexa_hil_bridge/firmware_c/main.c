@@ -408,6 +408,11 @@ static void print_config(const hexa_config_t *c)
     } else {
         printf("faults.stuck_axis = null\n");
     }
+    if (x->dead_axis >= 0) {
+        printf("faults.dead_axis = %ld\n", (long)x->dead_axis);
+    } else {
+        printf("faults.dead_axis = null\n");
+    }
     if (x->encoder_noise_axis >= 0) {
         printf("faults.encoder_noise_axis = %ld\n", (long)x->encoder_noise_axis);
     } else {

@@ -37,6 +37,7 @@ CORE_SOURCES = (
     "hexa_bytes.c",
     "hexa_rng.c",
     "hexa_plant.c",
+    "hexa_mechanism.c",
     "hexa_firmware.c",
     "hexa_firmware_config.c",
     "hexa_receive.c",
@@ -71,6 +72,20 @@ def source_dir() -> Path:
     except (ImportError, LookupError, ValueError):
         pass
     return Path(__file__).resolve().parents[1] / "firmware_c"
+
+
+def dynamics_dir() -> Path:
+    """The mechanism's dynamics in C (``hexa_dynamics.c/.h``): hexa_kinematics' own source, so
+    the plant and the Python package run one implementation."""
+    import importlib.util
+
+    spec = importlib.util.find_spec("hexa_kinematics")
+    if spec is None or not spec.submodule_search_locations:
+        raise BuildError("hexa_kinematics is not importable: its hexa_dynamics.c is needed")
+    return Path(next(iter(spec.submodule_search_locations))) / "dynamics"
+
+
+DYNAMICS_SOURCES = ("hexa_dynamics.c",)
 
 
 def cache_root() -> Path:
@@ -158,7 +173,9 @@ def build(force: bool = False) -> BuildPaths:
     missing = [n for n in names if not (src / n).is_file()]
     if missing:
         raise BuildError(f"{src}: missing C sources {missing}")
+    dyn = dynamics_dir()
     parts = [n.encode() + b"\0" + (src / n).read_bytes() for n in names]
+    parts += [(dyn / n).read_bytes() for n in (*DYNAMICS_SOURCES, "hexa_dynamics.h")]
     parts += [(codec / n).read_bytes() for n in ("hexa.h", "hexa.c")]
     parts += [" ".join((cc, *CFLAGS)).encode(), _compiler_version(cc).encode()]
     out = root / f"target-{_digest(parts)}"
@@ -167,9 +184,10 @@ def build(force: bool = False) -> BuildPaths:
         root.mkdir(parents=True, exist_ok=True)
         tmp = Path(tempfile.mkdtemp(prefix="target-tmp-", dir=root))
         try:
-            inc = ["-I", str(codec), "-I", str(src)]
-            core = [str(codec / "hexa.c"), *(str(src / n) for n in CORE_SOURCES)]
-            exe = [str(codec / "hexa.c"), *(str(src / n) for n in EXE_SOURCES)]
+            inc = ["-I", str(codec), "-I", str(src), "-I", str(dyn)]
+            shared = [str(codec / "hexa.c"), *(str(dyn / n) for n in DYNAMICS_SOURCES)]
+            core = [*shared, *(str(src / n) for n in CORE_SOURCES)]
+            exe = [*shared, *(str(src / n) for n in EXE_SOURCES)]
             _run([cc, *CFLAGS, *inc, "-shared", "-o", str(tmp / LIBRARY_NAME), *core, "-lm"], "gcc")
             _run([cc, *CFLAGS, *inc, "-o", str(tmp / EXECUTABLE_NAME), *exe, "-lm"], "gcc")
             if force and out.exists():

@@ -91,7 +91,7 @@ def config_items(
         ("faults", config.faults),
     ):
         items += [(f"{section}.{f.name}", _text(getattr(obj, f.name))) for f in fields(obj)]
-    return items
+    return items + config.mechanism.c_items()
 
 
 def write_config(

@@ -161,6 +161,7 @@ class FaultInjection:
     tx_bit_flip: float = 0.0  # fraction of sent frames with one flipped bit
     silent: bool = False  # send nothing (the firmware keeps running)
     stuck_axis: int | None = None  # this axis ignores torque, its position frozen
+    dead_axis: int | None = None  # this axis's motor gives no torque (a lost drive)
     encoder_noise_axis: int | None = None  # add noise to this axis's encoder reading ...
     encoder_noise_counts: int = 0  # ... uniform in ±counts
     reboot_at: float | None = None  # [s] firmware time of a one-shot reboot
@@ -176,7 +177,7 @@ class FaultInjection:
             v = getattr(self, name)
             if not isinstance(v, int) or isinstance(v, bool) or v < 0:
                 raise FirmwareConfigError(f"{s}.{name}: must be an integer >= 0, got {v!r}")
-        for name in ("stuck_axis", "encoder_noise_axis"):
+        for name in ("stuck_axis", "dead_axis", "encoder_noise_axis"):
             v = getattr(self, name)
             if v is not None and (not isinstance(v, int) or isinstance(v, bool) or not 0 <= v < 6):
                 raise FirmwareConfigError(f"{s}.{name}: must be null or an axis 0..5, got {v!r}")
@@ -485,6 +486,9 @@ class Firmware:
         self.plant.stuck = [k == stuck for k in range(NUM_AXES)]
         torque = list(self._command) if enabled else [0.0] * NUM_AXES
         self.output = torque
+        if f.dead_axis is not None:
+            torque = list(torque)
+            torque[f.dead_axis] = 0.0  # commanded, but the motor gives nothing
         self.brake = not enabled
         self.plant.step(torque, self.brake)
         self.applied = self.plant.torque

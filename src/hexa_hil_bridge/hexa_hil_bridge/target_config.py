@@ -14,11 +14,12 @@ from hexa_runtime.yaml_config import check_mapping, read_yaml
 from . import protocol as p
 from .errors import HilBridgeError
 from .firmware import FaultInjection, FirmwareConfig
+from .mechanism_config import MechanismConfig
 from .plant import PlantParams
 
-__all__ = ["TargetConfig", "TargetConfigError"]
+__all__ = ["TargetConfig", "TargetConfigError", "default_config_path"]
 
-_TOP_KEYS = ("rate_hz", "initial_positions_deg", "plant", "firmware", "faults")
+_TOP_KEYS = ("rate_hz", "initial_positions_deg", "plant", "mechanism", "firmware", "faults")
 
 
 class TargetConfigError(HilBridgeError, ValueError):
@@ -32,6 +33,7 @@ class TargetConfig:
     rate_hz: float = float(p.CYCLE_HZ)
     initial_positions_deg: tuple[float, ...] | None = None  # None: home of the default geometry
     plant: PlantParams = field(default_factory=PlantParams)
+    mechanism: MechanismConfig = field(default_factory=MechanismConfig)
     firmware: FirmwareConfig = field(default_factory=FirmwareConfig)
     faults: FaultInjection = field(default_factory=FaultInjection)
 
@@ -62,6 +64,7 @@ class TargetConfig:
             kwargs["initial_positions_deg"] = data["initial_positions_deg"]
         try:
             kwargs["plant"] = PlantParams.from_mapping(data.get("plant"))
+            kwargs["mechanism"] = MechanismConfig.from_mapping(data.get("mechanism"))
             kwargs["firmware"] = FirmwareConfig.from_mapping(data.get("firmware"))
             kwargs["faults"] = FaultInjection.from_mapping(data.get("faults"))
         except ValueError as exc:
@@ -75,3 +78,19 @@ class TargetConfig:
             return cls.from_mapping(data)
         except TargetConfigError as exc:
             raise TargetConfigError(f"{path}: {exc}") from None
+
+
+def default_config_path() -> Path:
+    """The installed ``config/target_sim.yaml`` (share/ when installed, else the source)."""
+    candidates = [Path(__file__).resolve().parents[1] / "config" / "target_sim.yaml"]
+    try:
+        from ament_index_python.packages import get_package_share_directory
+
+        share = Path(get_package_share_directory("hexa_hil_bridge"))
+        candidates.insert(0, share / "config" / "target_sim.yaml")
+    except Exception:  # noqa: BLE001 - no ament index outside a ROS workspace
+        pass
+    for c in candidates:
+        if c.is_file():
+            return c
+    return candidates[-1]

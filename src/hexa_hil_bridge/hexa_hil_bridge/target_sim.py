@@ -58,7 +58,7 @@ from .firmware import REJECT_REASONS, Firmware
 from .ipc_bus import INTERFACE as IPC_INTERFACE
 from .ipc_bus import register as register_ipc
 from .plant import Plant
-from .target_config import TargetConfig, TargetConfigError
+from .target_config import TargetConfig, TargetConfigError, default_config_path
 
 # Linux <linux/can/error.h>: error-class bits in the id of an error frame, data[1] and counters.
 _CAN_ERR_CRTL = 0x004
@@ -143,6 +143,11 @@ class TargetSim:
             self.firmware = CFirmware(c)  # initial positions: the config's, else home
             self.plant: Any = self.firmware.plant
         else:
+            if c.mechanism.enabled:
+                raise TargetConfigError(
+                    "mechanism.enabled: the Python plant (impl='python', the oracle of the "
+                    "independent-drive model) has no mechanism; use impl='c'"
+                )
             q0 = None
             if c.initial_positions_deg is not None:
                 q0 = [math.radians(x) for x in c.initial_positions_deg]
@@ -393,7 +398,20 @@ def _parser() -> argparse.ArgumentParser:
     ap.add_argument("--channel", default="vcan0", help="CAN channel (vcan0)")
     ap.add_argument("--bitrate", type=int, default=None, help="bitrate, if the interface sets it")
     ap.add_argument("--rate", type=float, default=None, help="cycle rate in Hz (config: 500)")
-    ap.add_argument("--config", type=Path, default=None, help="target_sim YAML (built-in defaults)")
+    ap.add_argument(
+        "--config", type=Path, default=None,
+        help="target_sim YAML (default: the package's config/target_sim.yaml)",
+    )  # fmt: skip
+    mech = ap.add_argument_group("mechanism (override the config's mechanism: section)")
+    mech.add_argument(
+        "--mechanism", choices=("on", "off"), default=None,
+        help="on: the drives move the closed chain (the YAML's default); off: six independent "
+        "drives (what --impl python always runs)",
+    )  # fmt: skip
+    mech.add_argument("--payload-kg", type=float, default=None,
+                      help="payload on the simulated platform [kg] (a point mass)")
+    mech.add_argument("--payload-com", type=float, nargs=3, default=None, metavar="M",
+                      help="its centre of mass in hexa_platform [m] (default 0 0 0)")
     ap.add_argument("--duration", type=float, default=0.0, help="seconds; 0 = until SIGINT/TERM")
     ap.add_argument(
         "--stats-file", type=Path, default=None,
@@ -427,6 +445,7 @@ def _parser() -> argparse.ArgumentParser:
     fi.add_argument("--tx-bit-flip", type=float, help="fraction of sent frames with a flipped bit")
     fi.add_argument("--silent", action="store_true", default=None, help="send nothing")
     fi.add_argument("--stuck-axis", type=int, help="this axis ignores torque")
+    fi.add_argument("--dead-axis", type=int, help="this axis's motor gives no torque")
     fi.add_argument("--encoder-noise", type=_encoder_noise, metavar="AXIS:COUNTS")
     fi.add_argument("--reboot-at", type=float, help="reboot the firmware at this time (s)")
     fi.add_argument("--seed", type=int, help="seed of the fault injection")
@@ -434,18 +453,31 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _config_from_args(args: argparse.Namespace) -> TargetConfig:
-    config = TargetConfig.from_yaml(args.config) if args.config is not None else TargetConfig()
+    config = TargetConfig.from_yaml(args.config or default_config_path())
+    mech: dict[str, Any] = {}
+    if args.mechanism is not None:
+        mech["enabled"] = args.mechanism == "on"
+    elif getattr(args, "impl", "c") == "python":
+        mech["enabled"] = False  # the Python plant (the oracle) has no mechanism
+    if args.payload_kg is not None:
+        mech["payload_mass"] = args.payload_kg
+        mech["payload_inertia"] = (0.0,) * 6
+    if args.payload_com is not None:
+        mech["payload_com"] = tuple(args.payload_com)
     faults: dict[str, Any] = {}
     for name in ("rx_drop", "tx_drop", "tx_delay_cycles", "tx_bit_flip", "silent"):
         if getattr(args, name) is not None:
             faults[name] = getattr(args, name)
-    for name in ("stuck_axis", "reboot_at", "seed"):
+    for name in ("stuck_axis", "dead_axis", "reboot_at", "seed"):
         if getattr(args, name) is not None:
             faults[name] = getattr(args, name)
     if args.encoder_noise is not None:
         faults["encoder_noise_axis"], faults["encoder_noise_counts"] = args.encoder_noise
     try:
-        changes: dict[str, Any] = {"faults": dataclasses.replace(config.faults, **faults)}
+        changes: dict[str, Any] = {
+            "faults": dataclasses.replace(config.faults, **faults),
+            "mechanism": dataclasses.replace(config.mechanism, **mech),
+        }
         if args.rate is not None:
             changes["rate_hz"] = args.rate
         return dataclasses.replace(config, **changes)

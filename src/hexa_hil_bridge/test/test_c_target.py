@@ -310,10 +310,12 @@ def test_driver_under_address_and_undefined_sanitizers(
         pytest.skip("gcc here has no ASan/UBSan runtime (libasan/libubsan)")
     src = c_target.source_dir()
     exe = tmp_path / "fuzz_main"
+    dyn = c_build.dynamics_dir()
     sources = [paths.codec_dir / "hexa.c", *(src / n for n in c_build.CORE_SOURCES)]
+    sources += [dyn / n for n in c_build.DYNAMICS_SOURCES]
     cmd = [str(GCC), *c_target.CFLAGS, "-O1", "-g"]
     cmd += ["-fsanitize=address,undefined", "-fno-omit-frame-pointer"]
-    cmd += ["-I", str(paths.codec_dir), "-I", str(src), "-o", str(exe)]
+    cmd += ["-I", str(paths.codec_dir), "-I", str(src), "-I", str(dyn), "-o", str(exe)]
     cmd += [*map(str, sources), str(src / "fuzz_main.c"), "-lm"]
     built = subprocess.run(cmd, capture_output=True, text=True)
     assert built.returncode == 0, built.stderr

@@ -1,5 +1,6 @@
 """TargetSim on a python-can virtual bus: lockstep closed loop, real time, console script."""
 
+import dataclasses
 import itertools
 import json
 import math
@@ -199,8 +200,11 @@ def test_real_time_mode_one_second_at_500_hz(buses):
 
 
 def test_config_file_matches_the_built_in_defaults():
+    """All but one value: the file turns the mechanism on (the code's default, for the Python
+    oracle, is off)."""
     cfg = TargetConfig.from_yaml(PKG_DIR / "config" / "target_sim.yaml")
-    assert cfg == TargetConfig()
+    assert cfg.mechanism.enabled and not TargetConfig().mechanism.enabled
+    assert dataclasses.replace(cfg, mechanism=TargetConfig().mechanism) == TargetConfig()
 
 
 def test_config_errors_name_the_problem(tmp_path):

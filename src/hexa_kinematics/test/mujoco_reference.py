@@ -125,6 +125,15 @@ class MujocoReference:
             out[3 * k:3 * k + 3] = (jp1 - jp2) @ d.qvel
         return out
 
+    def drive_rates(self, pose: Pose, twist: Sequence[float]) -> np.ndarray:
+        """The six hinge rates [rad/s] of a platform twist, through MuJoCo's loop Jacobian."""
+        self.set_pose(pose)
+        rot = np.asarray(pose.rotation_matrix())
+        tw = np.asarray(twist, float)
+        qvel = self._solve_dependent(np.concatenate((tw[:3], rot.T @ tw[3:])),
+                                     np.zeros(self.eq_rows))
+        return qvel[self.hinge_dof]
+
     def inverse_dynamics(
         self,
         pose: Pose,

@@ -30,19 +30,8 @@ def c_model(model: DynamicsModel, singular_pivot: float) -> Any:
     """The model as a ``hexa_dyn_model_t`` (cached on the frozen model)."""
     c = model.__dict__.get("_c_model")
     if c is None:
-        g = model.geometry
         c = ffi.new("hexa_dyn_model_t *")
-        c.ring_radius = g.ring_radius
-        c.rod_length = g.rod_length
-        c.vertices = [v for xy in g.vertices_local for v in xy]
-        c.gravity = list(model.inertia.gravity)
-        c.mass = model.mass
-        c.com = list(model.com)
-        c.inertia = [v for row in model.inertia_com for v in row]
-        c.rod_mass = list(model.rod_mass_matrix)
-        c.rod_weight = list(model.rod_gravity_share)
-        c.drive_inertia = model.drive_inertia
-        c.carriage_mass = model.inertia.carriage_mass
-        c.singular_pivot = singular_pivot
+        for name, values in model.c_fields(singular_pivot).items():
+            setattr(c, name, values[0] if len(values) == 1 else list(values))
         object.__setattr__(model, "_c_model", c)
     return c

@@ -3,7 +3,7 @@
 #include <math.h>
 
 /* a x = b by Gaussian elimination with partial pivoting (virtual_work.py _solve6). */
-static int solve6(double a[6][6], double b[6], double pivot_rel, double x[6])
+int hexa_dyn_solve6(double a[6][6], double b[6], double pivot_rel, double x[6])
 {
     double scale = 0.0, inv_piv[6];
     int r, c, j;
@@ -179,7 +179,7 @@ int hexa_dyn_inverse(const hexa_dyn_model_t *m, const double p[3], const double 
         W[4] += ez * fcx - ex * fcz;
         W[5] += ex * fcy - ey * fcx;
     }
-    if (solve6(S, W, m->singular_pivot, f) != 0) {
+    if (hexa_dyn_solve6(S, W, m->singular_pivot, f) != 0) {
         return 1;
     }
     for (k = 0; k < 6; k++) {

@@ -33,6 +33,10 @@ typedef struct {
 int hexa_dyn_inverse(const hexa_dyn_model_t *m, const double p[3], const double quat[4],
                      const double twist[6], const double accel[6], double tau[6]);
 
+/* a x = b (6x6; a and b overwritten) by Gaussian elimination with partial pivoting; 1 when a
+ * pivot is below pivot_rel of a's largest entry (singular), else 0. */
+int hexa_dyn_solve6(double a[6][6], double b[6], double pivot_rel, double x[6]);
+
 /* n points, row-major (n x 3, n x 4, n x 6); twist/accel may be NULL. valid (in/out): rows
  * with 0 are skipped; on return 1 where the row's torques are finite (tau NaN elsewhere). */
 void hexa_dyn_inverse_batch(const hexa_dyn_model_t *m, size_t n, const double *p,

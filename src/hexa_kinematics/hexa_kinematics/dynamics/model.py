@@ -318,3 +318,22 @@ class DynamicsModel:
     def with_payload(self, payload: Payload) -> DynamicsModel:
         """This model with ``payload`` on the platform (the geometry is shared)."""
         return DynamicsModel(self.geometry, self.inertia.with_payload(payload))
+
+    def c_fields(self, singular_pivot: float) -> dict[str, tuple[float, ...]]:
+        """The fields of ``hexa_dyn_model_t`` (hexa_dynamics.h), in its order: what the compiled
+        path and the simulated target's C plant read."""
+        g = self.geometry
+        return {
+            "ring_radius": (g.ring_radius,),
+            "rod_length": (g.rod_length,),
+            "vertices": tuple(v for xy in g.vertices_local for v in xy),
+            "gravity": tuple(self.inertia.gravity),
+            "mass": (self.mass,),
+            "com": tuple(self.com),
+            "inertia": tuple(v for row in self.inertia_com for v in row),
+            "rod_mass": tuple(self.rod_mass_matrix),
+            "rod_weight": tuple(self.rod_gravity_share),
+            "drive_inertia": (self.drive_inertia,),
+            "carriage_mass": (self.inertia.carriage_mass,),
+            "singular_pivot": (singular_pivot,),
+        }
