@@ -43,6 +43,8 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any, TypeVar
 
+from .dynamics.feasibility import TorqueCheck
+from .dynamics.virtual_work import gravity_torques
 from .errors import KinematicsError
 from .geometry import Geometry
 from .goal_plans import (  # FRAME and Waypoint are this module's API too
@@ -51,10 +53,12 @@ from .goal_plans import (  # FRAME and Waypoint are this module's API too
     braking_pose,
     check_frame,
     check_reachable,
+    plan_pose_goal,
+    plan_stop,
     plan_waypoints,
 )
 from .inverse import inverse
-from .motion import MotionLimits, Trajectory, plan_motion
+from .motion import MotionLimits, Trajectory
 from .pose import Pose
 
 __all__ = ["FRAME", "GoalEvent", "GoalStatusCode", "GoalStream", "Setpoint", "Waypoint"]
@@ -94,6 +98,7 @@ class Setpoint:
     velocity: tuple[float, ...]  #: rad/s
     pose: Pose
     events: tuple[GoalEvent, ...]  #: goals that ended with this tick (SUCCEEDED)
+    effort: tuple[float, ...] = ()  #: N·m at the drive shaft (empty: the stream has no dynamics)
 
 
 class GoalStream:
@@ -106,6 +111,7 @@ class GoalStream:
         rate: float,
         planner: Callable[..., Trajectory] | None = None,
         clock: Callable[[], float] | None = None,
+        torque: TorqueCheck | None = None,
     ) -> None:
         #: the clock of ``now`` (e.g. time.monotonic), read when a planned motion is installed
         #: (see the module docstring); None: motions start at the ``now`` of their goal
@@ -121,6 +127,10 @@ class GoalStream:
         self.pose = geometry.home_pose()
         self.angles: tuple[float, ...] = tuple(float(v) for v in inverse(geometry, self.pose))
         self.velocity: tuple[float, ...] = (0.0,) * 6
+        #: the dynamics (payload) and torque rules of every plan and of the held effort; None:
+        #: no efforts and no torque check (:meth:`set_torque_check` changes it)
+        self.torque = torque
+        self.effort: tuple[float, ...] = self._static_effort(self.pose, self.angles)
         self.traj: Trajectory | None = None
         self.stopping = False  #: traj is the stop of a canceled goal (cancel())
         self.t0 = 0.0  # start time of traj (the caller's clock)
@@ -157,15 +167,23 @@ class GoalStream:
                 k = min(max(int(math.floor(x + 1e-6)), 0), n - 1)
                 s = x - k
                 # (row.tolist(): the same Python floats as float() of each element, cheaper)
+                eff = traj.efforts
                 if k == n - 1 or s <= 1e-6:
                     self.angles = tuple(traj.angles[k].tolist())
                     self.velocity = tuple(traj.velocities[k].tolist())
+                    if eff is not None:
+                        self.effort = tuple(eff[k].tolist())
                     near = k
                 else:
                     self.angles, self.velocity = _hermite(
                         traj.angles[k], traj.velocities[k],
                         traj.angles[k + 1], traj.velocities[k + 1], s, traj.dt,
                     )  # fmt: skip
+                    if eff is not None:  # linear between the samples
+                        self.effort = tuple([
+                            a + s * (b - a)
+                            for a, b in zip(eff[k].tolist(), eff[k + 1].tolist(), strict=True)
+                        ])  # fmt: skip
                     near = k + 1 if s >= 0.5 and k + 1 < n - 1 else k
                 self.pose = Pose._trusted(
                     tuple(traj.positions[near].tolist()),
@@ -188,7 +206,9 @@ class GoalStream:
             if self._received is not None:
                 self.first_setpoint_latency.append(now - self._received)
                 self._received = None
-            return Setpoint(self.angles, self.velocity, self.pose, (reached,) if reached else ())
+            return Setpoint(
+                self.angles, self.velocity, self.pose, (reached,) if reached else (), self.effort
+            )
 
     def hold_at(self, angles: Sequence[float], pose: Pose) -> bool:
         """Hold ``angles`` (with their ``pose``) from now on, if no motion is active: e.g. the
@@ -197,16 +217,35 @@ class GoalStream:
         q = tuple(float(v) for v in angles)
         if len(q) != 6 or not all(math.isfinite(v) for v in q):
             raise ValueError(f"hold_at: need six finite drive angles, got {angles!r}")
+        effort = self._static_effort(pose, q)
         with self.lock:
             if self.traj is not None:
                 return False
             self.angles, self.pose, self.velocity = q, pose, (0.0,) * 6
+            self.effort = effort
             self._changes += 1
             return True
 
     @property
     def moving(self) -> bool:
         return self.traj is not None
+
+    def set_torque_check(self, torque: TorqueCheck | None) -> None:
+        """Plan every goal from now on with ``torque`` (e.g. a new payload), and hold with its
+        gravity torque. A motion being followed keeps the efforts it was planned with."""
+        with self.lock:
+            self.torque = torque
+            if self.traj is None:
+                self.effort = self._static_effort(self.pose, self.angles)
+
+    def _static_effort(self, pose: Pose, angles: Sequence[float]) -> tuple[float, ...]:
+        """The torques that hold ``pose`` still (empty without dynamics; NaN where none does)."""
+        if self.torque is None:
+            return ()
+        try:
+            return tuple(gravity_torques(self.torque.model, pose, angles=angles))
+        except (KinematicsError, ValueError):
+            return (math.nan,) * 6
 
     # ------------------------------------------------------------------ goals
     def pose_goal(
@@ -240,17 +279,10 @@ class GoalStream:
             start, angles, twist = self._start_state(t)
             self._check_reachable(goal, angles, "goal")
 
-            def plan_with(factor: float) -> Trajectory:
-                limits = self.limits if factor == 1.0 else self.limits.scaled(factor)
-                return self.planner(
-                    plan_motion, self.geometry, start, goal, limits, dt=self.dt,
-                    start_angles=angles, start_twist=twist,
-                )  # fmt: skip
-
-            traj = plan_with(scale)
-            if traj.duration < duration:
-                traj = plan_with(scale * traj.duration / duration)
-            return traj
+            return self.planner(
+                plan_pose_goal, self.geometry, self.limits, self.dt, goal, start, angles, twist,
+                scale, duration, self.torque,
+            )  # fmt: skip
 
         return self._handle(kind, now, stamp, plan)
 
@@ -296,7 +328,7 @@ class GoalStream:
             # decoding too, when ``waypoints`` is a function) runs in the worker process.
             return self.planner(
                 plan_waypoints, kind, self.geometry, self.limits, self.dt, waypoints, frame_id,
-                path_stamp, start, angles, twist,
+                path_stamp, start, angles, twist, self.torque,
             )  # fmt: skip
 
         return self._handle(kind, now, stamp, plan)
@@ -395,7 +427,8 @@ class GoalStream:
                 goal_id,
                 stamp,
                 GoalStatusCode.ACTIVE,
-                f"accepted: {traj.duration:.3f} s, {len(traj.times)} samples",
+                f"accepted: {traj.duration:.3f} s, {len(traj.times)} samples"
+                + (f"; {traj.note}" if traj.note else ""),
                 target,
             )
         )
@@ -432,8 +465,8 @@ class GoalStream:
                 for goal in (braking_pose(start, twist, self.limits), start):
                     try:
                         return self.planner(
-                            plan_motion, self.geometry, start, goal, self.limits, dt=self.dt,
-                            start_angles=angles, start_twist=twist,
+                            plan_stop, self.torque, self.geometry, start, goal, self.limits,
+                            dt=self.dt, start_angles=angles, start_twist=twist,
                         )  # fmt: skip
                     except (ValueError, KinematicsError):
                         continue
@@ -458,6 +491,7 @@ class GoalStream:
             start, angles, _ = self._state_at(self.clock() if self.clock else now)
             self.traj = None
             self.pose, self.angles, self.velocity = start, angles, (0.0,) * 6
+            self.effort = self._static_effort(start, angles)
             self._changes += 1
             self._canceled_now = GoalEvent(
                 goal_id, self.goal_stamp, GoalStatusCode.PREEMPTED, "canceled: stopped"
@@ -479,6 +513,7 @@ class GoalStream:
                 return False
             self.traj, self.stopping = None, False
             self.velocity = (0.0,) * 6
+            self.effort = self._static_effort(self.pose, self.angles)
             self.counts["halted"] += 1
             self._changes += 1
             return True

@@ -45,7 +45,7 @@ def _lower_priority() -> None:
 
 
 def _warm() -> bool:
-    from . import motion, timed_path  # noqa: F401 - the imports are the warm-up
+    from . import motion, timed_path, torque_plans  # noqa: F401 - the imports are the warm-up
 
     return True
 

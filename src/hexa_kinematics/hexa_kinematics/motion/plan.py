@@ -231,7 +231,11 @@ def plan_path(
     }
     for arr in arrays.values():
         arr.setflags(write=False)
-    return Trajectory(dt=dt, arrival_indices=tuple(arrivals), **arrays)
+    return Trajectory(
+        dt, arrays["times"], arrays["positions"], arrays["quaternions"], arrays["angles"],
+        arrays["velocities"], arrays["linear_velocities"], arrays["angular_velocities"],
+        tuple(arrivals),
+    )  # fmt: skip
 
 
 def plan_motion(

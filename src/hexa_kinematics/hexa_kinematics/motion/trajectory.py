@@ -19,7 +19,10 @@ class Trajectory:
     angles); ``velocities`` (N, 6) drive rates rad/s; ``linear_velocities`` and
     ``angular_velocities`` (N, 3) the platform twist (base frame); ``duration`` = ``times[-1]``;
     ``arrival_indices`` the sample index at which each waypoint is reached (one entry for a
-    single goal). The first sample is the start, the last is exactly the goal.
+    single goal). The first sample is the start, the last is exactly the goal. ``efforts``
+    (N, 6) N·m: the drive torques of every sample when the plan computed them (None: not), the
+    last row the torques that hold the goal still; ``note``: what the planner did beyond the
+    limits' plan (e.g. slowed down for the drive torques), "" if nothing.
     """
 
     dt: float
@@ -31,6 +34,8 @@ class Trajectory:
     linear_velocities: FloatArray
     angular_velocities: FloatArray
     arrival_indices: tuple[int, ...]
+    efforts: FloatArray | None = None
+    note: str = ""
 
     @property
     def duration(self) -> float:
