@@ -12,6 +12,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/CanFrame.msg"
   "srv/SolveIK.srv"
   "srv/SolveFK.srv"
+  "srv/CheckPayload.srv"
   "action/MoveToPose.action"
   "action/FollowPath.action"
   DEPENDENCIES geometry_msgs std_msgs nav_msgs action_msgs

@@ -27,3 +27,8 @@ ik_service:
     goal_feedback_timeout: 0.25  # s without a drive state while a goal runs: ABORTED
     goal_queue_size: 16        # goals waiting to be planned; a goal finding it full: "busy"
     max_path_poses: 20000      # poses in one path/trajectory goal, at most
+    inertia_file: ""           # inertia YAML; empty: the package's config/inertia.yaml (its payload: the payload_* below)
+    payload_mass: 0.0          # kg: the part on the platform (0: none; 0..1000); settable at run time
+    payload_com: [0.0, 0.0, 0.0]  # m: the payload's centre of mass [x, y, z] in hexa_platform
+    payload_inertia: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]  # kg·m²: [ixx, iyy, izz, ixy, ixz, iyz] about its centre of mass
+    torque_stretch: false      # a goal too hard for the drive torques is slowed until it fits (false: REJECTED)

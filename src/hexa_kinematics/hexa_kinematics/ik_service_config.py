@@ -14,7 +14,8 @@ from typing import Any
 
 from hexa_runtime.params import Param, ParameterError
 
-from .errors import KinematicsError
+from .dynamics.model import Body, Inertia, Payload, default_inertia_path
+from .errors import InertiaError, KinematicsError
 from .geometry import Geometry, default_geometry_path
 from .goal_outcome import ArrivalConfig
 from .motion import MotionLimits
@@ -82,7 +83,30 @@ PARAMETERS: dict[str, Param] = {
         "poses",
         (1, 1_000_000),
     ),
+    "inertia_file": Param(
+        "", "inertia YAML (empty: the package's config/inertia.yaml); its payload is replaced "
+        "by the payload_* parameters"
+    ),
+    "payload_mass": Param(
+        0.0, "kg: the part on the platform (0: none); settable at run time", "kg", (0.0, 1000.0)
+    ),
+    "payload_com": Param(
+        [0.0, 0.0, 0.0], "m: the payload's centre of mass [x, y, z] in hexa_platform"
+    ),
+    "payload_inertia": Param(
+        [0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        "kg·m²: the payload's inertia [ixx, iyy, izz, ixy, ixz, iyz] about its centre of mass",
+    ),
+    "torque_stretch": Param(
+        False,
+        "a goal whose drive torques break a limit is slowed down until they fit (false: "
+        "REJECTED, naming the drive, the time, the torque and the limit)",
+    ),
 }
+
+#: The parameters that take effect when set at run time (the node's parameter callback).
+RUNTIME_PARAMETERS = ("inertia_file", "payload_mass", "payload_com", "payload_inertia",
+                      "torque_stretch")
 
 
 class ConfigError(KinematicsError):
@@ -100,6 +124,8 @@ class IkServiceConfig:
     pose_period: float  #: s between /hexa/platform_pose messages (0: one per drive state)
     goal_queue_size: int
     max_path_poses: int
+    inertia: Inertia  #: inertia_file with the payload_* parameters
+    torque_stretch: bool
 
 
 def read_config(value: Mapping[str, Any]) -> IkServiceConfig:
@@ -139,4 +165,31 @@ def read_config(value: Mapping[str, Any]) -> IkServiceConfig:
         )
     queue_size = int(value["goal_queue_size"])
     max_poses = int(value["max_path_poses"])
-    return IkServiceConfig(geometry, limits, rate, arrival, pose_period, queue_size, max_poses)
+    return IkServiceConfig(
+        geometry, limits, rate, arrival, pose_period, queue_size, max_poses,
+        read_inertia(value), bool(value["torque_stretch"]),
+    )  # fmt: skip
+
+
+def read_inertia(value: Mapping[str, Any]) -> Inertia:
+    """The inertia of ``inertia_file`` with the payload of ``payload_mass``, ``payload_com``
+    and ``payload_inertia``; ConfigError names the parameter and the rule."""
+    path = value["inertia_file"] or str(default_inertia_path())
+    if not Path(path).is_file():
+        raise ConfigError(f"parameter inertia_file: no such file {path!r}")
+    try:
+        inertia = Inertia.from_yaml(path)
+    except InertiaError as exc:
+        raise ConfigError(f"parameter inertia_file: {exc}") from None
+    data = {k: value[f"payload_{k}"] for k in ("mass", "com", "inertia")}
+    for k, v in data.items():
+        if isinstance(v, (list, tuple)) and any(isinstance(x, bool) for x in v):
+            raise ConfigError(f"parameter payload_{k}: must be numbers, got {list(v)!r}")
+    try:
+        body = Body.from_mapping(data, "payload")
+    except InertiaError as exc:
+        raise ConfigError(f"parameter {exc.key.replace('.', '_')}: {exc.rule}") from None
+    if not body.mass <= PARAMETERS["payload_mass"].range[1]:  # type: ignore[index]
+        raise ConfigError(f"parameter payload_mass = {body.mass} must be in "
+                          f"{PARAMETERS['payload_mass'].range_text()}")
+    return inertia.with_payload(Payload(body.mass, body.com, body.inertia))

@@ -10,9 +10,13 @@ A thin node around the ROS-free core (:mod:`hexa_kinematics.motion`, :func:`inve
   ``/hexa/goal_trajectory`` (nav_msgs/Path, every pose with its time, same time rules: followed
   smoothly through every pose, see :mod:`hexa_kinematics.timed_path`). Frame ``hexa_base`` or
   empty;
-- ``/hexa/drive_setpoints`` (sensor_msgs/JointState, position + velocity) streamed at
-  ``control_rate`` from a thread sleeping to absolute deadlines (rclpy timers drop ticks); when idle
-  it holds the last setpoint;
+- ``/hexa/drive_setpoints`` (sensor_msgs/JointState, position + velocity + effort: the drive
+  torques of the motion, N·m, from the plan) streamed at ``control_rate`` from a thread sleeping
+  to absolute deadlines (rclpy timers drop ticks); when idle it holds the last setpoint, with
+  the gravity torque of its pose;
+- the payload (parameters ``payload_*``, settable at run time) and ``/hexa/check_payload``
+  (hexa_msgs_py/CheckPayload): :mod:`.ik_dynamics`; every goal's torques are checked against
+  the drive limits before it is accepted (:mod:`.torque_plans`);
 - actions ``/hexa/move_to_pose`` (hexa_msgs_py/MoveToPose) and ``/hexa/follow_path``
   (FollowPath): the same goals with feedback, cancel (a braking stop) and a result that says how
   the goal ended and what was measured;
@@ -65,6 +69,7 @@ from .geometry import JOINT_NAMES
 from .goal_outcome import GoalOutcomes, Outcome, OutcomeCode
 from .goal_stream import GoalEvent, GoalStatusCode, GoalStream, Setpoint
 from .ik_actions import GoalActions
+from .ik_dynamics import IkDynamics
 from .ik_service_config import PARAMETERS, ConfigError, read_config
 from .inverse import inverse
 from .jacobian import condition_number
@@ -104,6 +109,8 @@ class IkServiceNode(Node):
             self.geometry, self.limits, self.rate, self.planner_pool, clock=time.monotonic
         )
         self.lock = self.stream.lock
+        #: the payload (parameters payload_*, set at run time too) and /hexa/check_payload
+        self.dynamics = IkDynamics(self, config)
         #: how goals end, from the measured pose (None: confirm_arrival off, the stream decides)
         self.outcomes = GoalOutcomes(config.arrival) if config.arrival is not None else None
         self.fk_pose: Pose | None = None
@@ -210,7 +217,7 @@ class IkServiceNode(Node):
         # is sampled for; the controller aligns it with the feedback's stamp. Published as CDR
         # bytes (joint_state_cdr): rclpy's message conversion would hold the GIL ~25 µs more.
         ns = time.time_ns() if wall_ns is None else wall_ns
-        self.pub_sp.publish(self._setpoint_encoder.encode(ns, sp.angles, sp.velocity))
+        self.pub_sp.publish(self._setpoint_encoder.encode(ns, sp.angles, sp.velocity, sp.effort))
         self._publish_events(sp.events)
         return sp
 
@@ -519,6 +526,7 @@ class IkServiceNode(Node):
             "fk_failures": self.fk_failures,
             "fk_last_error": self.fk_last_error,
             "moving": self.stream.moving,
+            "payload_kg": self.dynamics.model.inertia.payload.mass,
         }
         d.values = [KeyValue(key=k, value=str(v)) for k, v in vals.items()]
         arr = DiagnosticArray()
