@@ -7,7 +7,13 @@ the batch IK rate measured in the same run (the ratio carries across machines):
   acceleration), IK included; goal >= 1,000,000/s;
 - ``inverse_dynamics`` microseconds per call (compiled, and the pure-Python reference), IK
   check included; goal <= 50 us;
-- ``inverse_batch`` poses/s on the same poses (the reference figure).
+- ``inverse_batch`` poses/s on the same poses (the reference figure);
+- the torque check of 10,000 trajectory samples (``check_motion``: IK, the motion's and the
+  gravity part's torques, peak/RMS/hold rules); goal <= 100 ms; reference: ``inverse_batch`` of
+  the same 10,000 poses;
+- the payload capacity of 1,000,000 poses (``payload_capacity``: IK and two batch inverse
+  dynamics); goal <= 10 s; reference: ``inverse_batch`` of the same poses (``--quick``: 200,000
+  poses, the time scaled to 1,000,000).
 
 Timings are the best of several repeats. Exit status 0 when every goal is met (``--no-fail``:
 always 0).
@@ -33,9 +39,13 @@ from hexa_kinematics.dynamics import (
     inverse_dynamics_batch,
     inverse_dynamics_py,
 )
+from hexa_kinematics.dynamics.capacity import payload_capacity
+from hexa_kinematics.dynamics.feasibility import check_motion
 
 GOAL_BATCH_PER_S = 1_000_000
 GOAL_SCALAR_US = 50.0
+GOAL_CHECK_10K_S = 0.100
+GOAL_CAPACITY_1M_S = 10.0
 
 
 def motion_points(model: DynamicsModel, n: int, seed: int = 0) -> tuple[np.ndarray, ...]:
@@ -90,6 +100,29 @@ def run(quick: bool = False) -> dict[str, Any]:
     }
 
 
+def run_plans(quick: bool = False) -> dict[str, Any]:
+    """The torque check of 10,000 samples and the capacity of 1,000,000 poses."""
+    model = DynamicsModel.default().with_payload(Payload.point(3.0, (0.0, 0.0, 0.05)))
+    repeat = 3 if quick else 7
+    n_cap = 200_000 if quick else 1_000_000
+    P, Q, T, A = motion_points(model, n_cap, seed=1)
+    n = 10_000
+    t_ik10 = best_of(lambda: inverse_batch(model.geometry, P[:n], Q[:n]), repeat)
+    t_check = best_of(lambda: check_motion(model, P[:n], Q[:n], T[:n], A[:n], 0.002), repeat)
+    t_ik = best_of(lambda: inverse_batch(model.geometry, P, Q), max(1, repeat // 2))
+    t_cap = best_of(lambda: payload_capacity(model, P, Q, (0.0, 0.0, 0.05), mass=3.0),
+                    max(1, repeat // 2))
+    scale = 1_000_000 / n_cap
+    return {
+        "check_samples": n,
+        "check_10k_s": t_check,
+        "inverse_batch_10k_s": t_ik10,
+        "capacity_poses": n_cap,
+        "capacity_1m_s": t_cap * scale,
+        "inverse_batch_1m_s": t_ik * scale,
+    }
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="fewer points and repeats")
@@ -108,9 +141,21 @@ def main(argv: list[str] | None = None) -> int:
     print(f"inverse_dynamics (one point)   {r['inverse_dynamics_us']:8.2f} us   goal <= "
           f"{GOAL_SCALAR_US:.0f} us  {'PASS' if ok_scalar else 'FAIL'}  "
           f"(pure-Python reference {r['inverse_dynamics_py_us']:.1f} us)")
+    p = run_plans(args.quick)
+    r.update(p)
+    ok_check = p["check_10k_s"] <= GOAL_CHECK_10K_S
+    ok_cap = p["capacity_1m_s"] <= GOAL_CAPACITY_1M_S
+    print(f"torque check, 10,000 samples   {p['check_10k_s'] * 1e3:8.2f} ms   goal <= "
+          f"{GOAL_CHECK_10K_S * 1e3:.0f} ms  {'PASS' if ok_check else 'FAIL'}  "
+          f"(inverse_batch of the same poses {p['inverse_batch_10k_s'] * 1e3:.2f} ms)")
+    scaled = "" if p["capacity_poses"] == 1_000_000 else f", scaled from {p['capacity_poses']:,}"
+    print(f"payload capacity, 1,000,000    {p['capacity_1m_s']:8.2f} s    goal <= "
+          f"{GOAL_CAPACITY_1M_S:.0f} s   {'PASS' if ok_cap else 'FAIL'}  "
+          f"(inverse_batch of the same poses {p['inverse_batch_1m_s']:.2f} s{scaled})")
     if args.json:
         write_json(args.json, r)
-    return 0 if (ok_batch and ok_scalar) or args.no_fail else 1
+    ok = ok_batch and ok_scalar and ok_check and ok_cap
+    return 0 if ok or args.no_fail else 1
 
 
 if __name__ == "__main__":

@@ -10,8 +10,10 @@ import time
 from pathlib import Path
 from typing import Any
 
+from ..dynamics.model import DynamicsModel, Inertia, default_inertia_path
 from ..geometry import Geometry, default_geometry_path
 from .analysis import analyse
+from .capacity import capacity_map, write_capacity
 from .plots import write_plots
 
 
@@ -71,6 +73,24 @@ def main(argv: list[str] | None = None) -> int:
         help="voxel grid step in metres (default 0.002, or 0.006 with --quick)",
     )
     parser.add_argument("--quick", action="store_true", help="coarse, fast run (for tests)")
+    parser.add_argument(
+        "--inertia", type=Path, default=None,
+        help="inertia YAML for the payload capacity map (default: the package's "
+        "config/inertia.yaml)",
+    )
+    parser.add_argument(
+        "--payload-com", type=float, nargs=3, default=(0.0, 0.0, 0.0), metavar=("X", "Y", "Z"),
+        help="centre of mass of the capacity map's point payload, m in hexa_platform (default 0)",
+    )
+    parser.add_argument(
+        "--payload-accel", type=float, nargs=6, default=(0.0, 0.0, 2.0, 0.0, 0.0, 0.0),
+        metavar="A", help="the platform acceleration (a m/s², alpha rad/s², base frame) of the "
+        "map's accel_kg column (default 0 0 2 0 0 0)",
+    )
+    parser.add_argument(
+        "--payload-kg", type=float, default=3.0,
+        help="payload whose worst holding torque the map gives (default 3 kg)",
+    )
     args = parser.parse_args(argv)
     t0 = time.perf_counter()
     resolution = args.resolution
@@ -90,11 +110,27 @@ def main(argv: list[str] | None = None) -> int:
     t = time.perf_counter()
     files = write_plots(a, g, out)
     a.report["timings_s"]["plots_s"] = round(time.perf_counter() - t, 3)
+    t = time.perf_counter()
+    try:
+        inertia = Inertia.from_yaml(args.inertia or default_inertia_path())
+        cm = capacity_map(DynamicsModel(g, inertia), a.voxels, args.payload_com,
+                          args.payload_accel, args.payload_kg)
+    except ValueError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    files += write_capacity(cm, out, g.home_height)
+    a.report["timings_s"]["capacity_s"] = round(time.perf_counter() - t, 3)
+    a.report["payload_capacity"] = cm.report((0.0, 0.0, g.home_height))
     a.report["files"] = [p.name for p in files] + ["workspace.json"]
     a.report["run_time_s"] = round(time.perf_counter() - t0, 3)
     (out / "workspace.json").write_text(json.dumps(a.report, indent=2) + "\n", encoding="utf-8")
     print(summary(a.report))
-    print(f"wrote {out / 'workspace.json'} and {len(files)} PNG files")
+    cap = a.report["payload_capacity"]
+    print(f"payload capacity (point payload at {cap['payload_com_m']} m): held still "
+          f"{cap['static_capacity_kg']['min']:.2f} .. {cap['static_capacity_kg']['max']:.2f} kg "
+          f"over {cap['nodes']} nodes, {cap['at_home']['static_capacity_kg']:.2f} kg at home; "
+          f"in {cap['acceleration'][:3]} m/s² {cap['accel_capacity_kg']['min']:.2f} kg at least")
+    print(f"wrote {out / 'workspace.json'} and {len(files)} figure and table files")
     return 0
 
 
