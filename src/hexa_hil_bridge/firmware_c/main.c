@@ -353,6 +353,16 @@ static int parse_int(const char *text, long lo, long hi, long *out)
     return end != text && *end == '\0' && errno == 0 && *out >= lo && *out <= hi ? 0 : -1;
 }
 
+/* "key = axis", or "key = null" for none (-1) */
+static void print_axis(const char *key, int32_t axis)
+{
+    if (axis >= 0) {
+        printf("%s = %ld\n", key, (long)axis);
+    } else {
+        printf("%s = null\n", key);
+    }
+}
+
 static void print_config(const hexa_config_t *c)
 {
     const hexa_plant_params_t *p = &c->plant;
@@ -403,21 +413,9 @@ static void print_config(const hexa_config_t *c)
            "faults.tx_bit_flip = %.17g\nfaults.silent = %s\n",
            x->rx_drop, x->tx_drop, (long)x->tx_delay_cycles, x->tx_bit_flip,
            x->silent ? "true" : "false");
-    if (x->stuck_axis >= 0) {
-        printf("faults.stuck_axis = %ld\n", (long)x->stuck_axis);
-    } else {
-        printf("faults.stuck_axis = null\n");
-    }
-    if (x->dead_axis >= 0) {
-        printf("faults.dead_axis = %ld\n", (long)x->dead_axis);
-    } else {
-        printf("faults.dead_axis = null\n");
-    }
-    if (x->encoder_noise_axis >= 0) {
-        printf("faults.encoder_noise_axis = %ld\n", (long)x->encoder_noise_axis);
-    } else {
-        printf("faults.encoder_noise_axis = null\n");
-    }
+    print_axis("faults.stuck_axis", x->stuck_axis);
+    print_axis("faults.dead_axis", x->dead_axis);
+    print_axis("faults.encoder_noise_axis", x->encoder_noise_axis);
     printf("faults.encoder_noise_counts = %ld\n", (long)x->encoder_noise_counts);
     if (x->has_reboot_at) {
         printf("faults.reboot_at = %.17g\n", x->reboot_at);

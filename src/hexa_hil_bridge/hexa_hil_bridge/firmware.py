@@ -486,9 +486,7 @@ class Firmware:
         self.plant.stuck = [k == stuck for k in range(NUM_AXES)]
         torque = list(self._command) if enabled else [0.0] * NUM_AXES
         self.output = torque
-        if f.dead_axis is not None:
-            torque = list(torque)
-            torque[f.dead_axis] = 0.0  # commanded, but the motor gives nothing
+        torque = [0.0 if k == f.dead_axis else x for k, x in enumerate(torque)]  # a lost drive
         self.brake = not enabled
         self.plant.step(torque, self.brake)
         self.applied = self.plant.torque

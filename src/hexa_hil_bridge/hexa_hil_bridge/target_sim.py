@@ -144,10 +144,8 @@ class TargetSim:
             self.plant: Any = self.firmware.plant
         else:
             if c.mechanism.enabled:
-                raise TargetConfigError(
-                    "mechanism.enabled: the Python plant (impl='python', the oracle of the "
-                    "independent-drive model) has no mechanism; use impl='c'"
-                )
+                raise TargetConfigError("mechanism.enabled: the Python plant (impl='python', "
+                                        "the oracle) has no mechanism; use impl='c'")
             q0 = None
             if c.initial_positions_deg is not None:
                 q0 = [math.radians(x) for x in c.initial_positions_deg]
@@ -398,10 +396,8 @@ def _parser() -> argparse.ArgumentParser:
     ap.add_argument("--channel", default="vcan0", help="CAN channel (vcan0)")
     ap.add_argument("--bitrate", type=int, default=None, help="bitrate, if the interface sets it")
     ap.add_argument("--rate", type=float, default=None, help="cycle rate in Hz (config: 500)")
-    ap.add_argument(
-        "--config", type=Path, default=None,
-        help="target_sim YAML (default: the package's config/target_sim.yaml)",
-    )  # fmt: skip
+    ap.add_argument("--config", type=Path, default=None,
+                    help="target_sim YAML (default: the package's config/target_sim.yaml)")
     mech = ap.add_argument_group("mechanism (override the config's mechanism: section)")
     mech.add_argument(
         "--mechanism", choices=("on", "off"), default=None,
