@@ -7,6 +7,7 @@ decline (None), so the caller runs the reference and the error is the reference'
 
 from __future__ import annotations
 
+import importlib
 import math
 import random
 from typing import Any
@@ -15,8 +16,14 @@ import pytest
 
 from hexa_hil_bridge import bridge_core
 from hexa_hil_bridge import protocol as p
+from hexa_runtime.compiled import required
 
-fast = pytest.importorskip("hexa_hil_bridge._fastbridge", reason="the extension is not built")
+# (not built: skipped, or an ImportError under HEXA_REQUIRE_COMPILED=1, as in make test)
+fast = (
+    importlib.import_module("hexa_hil_bridge._fastbridge")
+    if required()
+    else pytest.importorskip("hexa_hil_bridge._fastbridge", reason="the extension is not built")
+)
 
 
 def _reference(counter: Any, efforts: Any) -> Any:

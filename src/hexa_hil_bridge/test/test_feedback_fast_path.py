@@ -9,6 +9,7 @@ velocities, flag bits and the pending mask must be the same, bit for bit.
 
 from __future__ import annotations
 
+import importlib
 import math
 import random
 import struct
@@ -19,8 +20,14 @@ from hexa_hil_bridge import feedback
 from hexa_hil_bridge import protocol as p
 from hexa_hil_bridge.bridge_core import BridgeConfig, BridgeCore
 from hexa_hil_bridge.c_target import CFirmware
+from hexa_runtime.compiled import required
 
-fast = pytest.importorskip("hexa_hil_bridge._fastbridge", reason="the extension is not built")
+# (not built: skipped, or an ImportError under HEXA_REQUIRE_COMPILED=1, as in make test)
+fast = (
+    importlib.import_module("hexa_hil_bridge._fastbridge")
+    if required()
+    else pytest.importorskip("hexa_hil_bridge._fastbridge", reason="the extension is not built")
+)
 
 
 def _bits(values: tuple[float, ...] | list[float]) -> tuple[bytes, ...]:

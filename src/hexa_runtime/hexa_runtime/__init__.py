@@ -8,6 +8,7 @@
 - :mod:`.yaml_config`: reading and checking the YAML configuration files
 - :mod:`.joint_state_cdr`: the 500 Hz JointStates as CDR bytes, both ways
 - :mod:`.joints`: the drive names and their order on the ring
+- :mod:`.compiled`: ``HEXA_REQUIRE_COMPILED``, a missing compiled extension as an error
 """
 
 __version__ = "0.1.0"
