@@ -1,5 +1,14 @@
 """hil_bridge over real DDS: a helper process runs the node and target_sim; this test is the
-outside ROS client (drive commands, drive states, services, diagnostics, raw CAN frames)."""
+outside ROS client (drive commands, drive states, services, diagnostics, raw CAN frames).
+
+Live, over DDS, between processes that share the machine with whatever else runs: so these
+tests check the wiring and the order of events (what reaches the bus, what the target's own
+frames say, what is counted), with generous deadlines, never how fast or how well. The outcomes
+in time (a state every 2 ms, held within 0.2 deg, the bus load, the watchdog's 0.1 s) are
+measured on the simulated clock (src/hexa_hil_bridge/test/test_bridge_lockstep.py): in this
+test's closed loop (its PD, in this process, at normal priority) a stall of this process trips
+the target's watchdog, which is right, and no measure of the bridge.
+"""
 
 from __future__ import annotations
 
@@ -31,10 +40,13 @@ class BridgeClient(Client):
         node = self.node
         self.states: list[JointState] = []
         self.diag: dict[str, str] = {}
-        # ~3,000 frames/s: read from an unspun reader, not with a callback each (rosproc)
-        self.rx = self.joint_state_log("/hexa/can/rx", None, CanFrame)
-        self.tx = self.joint_state_log("/hexa/can/tx", None, CanFrame)
+        # ~3,000 frames/s: read from an unspun reader, not with a callback each (rosproc); the
+        # tests read the target's status frames from it, every one: 10 s of them may wait
+        self.rx = self.joint_state_log("/hexa/can/rx", None, CanFrame, depth=30_000)
+        self.tx = self.joint_state_log("/hexa/can/tx", None, CanFrame, depth=10_000)
         self.hold: list[float] | None = None
+        #: the efforts of every command the PD sent, in the wire's units (0.001 N·m)
+        self.sent: set[tuple[int, ...]] = set()
         self.pub = node.create_publisher(JointState, "/hexa/drive_commands", 10)
         node.create_subscription(JointState, "/hexa/drive_states", self._on_state, 50)
         node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, 10)
@@ -47,6 +59,7 @@ class BridgeClient(Client):
                 for t, q, v in zip(self.hold, msg.position, msg.velocity, strict=True)
             ]
             self.command(list(msg.name), eff)
+            self.sent.add(tuple(round(e / 0.001) for e in eff))
 
     def _on_diag(self, msg: DiagnosticArray) -> None:
         for st in msg.status:
@@ -87,27 +100,18 @@ def client(tmp_path_factory):  # type: ignore[no-untyped-def]
         yield c
 
 
-def test_drive_states_at_the_feedback_rate(client: BridgeClient) -> None:
+def test_drive_states_arrive_in_order_stamped_with_the_receive_time(client: BridgeClient) -> None:
     client.states.clear()
-    client.spin(1.0)
-    n = len(client.states)
-    # The cadence from the states' own stamps (the CAN receive times), not a count per second
-    # of wall time: on a loaded machine this process or the helper lags, and a count then
-    # measures the machine. One state per 2 ms feedback cycle: most gaps are one cycle.
-    assert 100 <= n <= 560, n
-    gaps = sorted(
-        (b.header.stamp.sec - a.header.stamp.sec)
-        + (b.header.stamp.nanosec - a.header.stamp.nanosec) * 1e-9
-        for a, b in zip(client.states, client.states[1:], strict=False)
-    )
-    assert 0.0015 <= gaps[len(gaps) // 2] <= 0.0025, gaps[len(gaps) // 2]
+    client.wait(lambda: len(client.states) > 100, "100 drive states")
     home = Geometry.default().home_angles
     last = client.states[-1]
     assert list(last.name) == list(JOINT_NAMES)
     assert list(last.position) == pytest.approx(list(home), abs=2 * math.pi / 2**20 * 2)
+    # stamped with each set's CAN receive time: one per set, in order, on the ROS (epoch) clock
+    # (the bound tells the clocks apart: the monotonic one is this machine's uptime)
     stamps = [s.header.stamp.sec + s.header.stamp.nanosec * 1e-9 for s in client.states]
     assert all(b > a for a, b in zip(stamps, stamps[1:], strict=False))
-    assert abs(stamps[-1] - time.time()) < 5.0  # CAN receive time, on the ROS (epoch) clock
+    assert abs(stamps[-1] - time.time()) < 60.0
     assert all(math.isfinite(e) for e in last.effort)  # applied effort reported at 25 Hz
 
 
@@ -124,29 +128,63 @@ def test_raw_can_frames_are_published(client: BridgeClient) -> None:
     assert {f.header.frame_id for f in client.rx[:] + client.tx[:]} == {CHANNEL}
 
 
-def test_enable_hold_reject_malformed_then_watchdog(client: BridgeClient) -> None:
+def _stamp(msg: CanFrame | JointState) -> float:
+    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+
+
+def _status(frames: list[CanFrame]) -> list[tuple[float, p.Status]]:
+    """The TARGET_STATUS frames among ``frames``, decoded, with their receive stamps."""
+    return [
+        (_stamp(f), p.decode(f.id, bytes(f.data)))  # type: ignore[misc]
+        for f in frames
+        if f.id == p.ID_STATUS
+    ]
+
+
+def _commands(client: BridgeClient) -> list[tuple[p.Command, bool]]:
+    """The HOST_CMD frames on /hexa/can/tx, decoded, each with whether its three efforts are
+    those of a command this test's PD published (to the wire's 0.001 N·m)."""
+    out = []
+    for f in client.tx[:]:
+        if f.id in p.ID_COMMAND:
+            cmd = p.decode(f.id, bytes(f.data))
+            assert isinstance(cmd, p.Command)
+            raw, k = tuple(round(e / 0.001) for e in cmd.efforts), 3 * cmd.group
+            out.append((cmd, any(c[k : k + 3] == raw for c in client.sent)))
+    return out
+
+
+def test_enable_commands_reach_the_bus_then_malformed_are_refused_and_the_watchdog_brakes(
+    client: BridgeClient,
+) -> None:
+    """The sequence, from the bus's own frames: reset, enable, the target ENABLED, this test's
+    commands on the wire, malformed ones refused and counted, then no command and the target's
+    watchdog braking. (Timings and the hold: test_bridge_lockstep.py.)"""
     res = client.call(Trigger, "/hexa/hil_bridge/reset", Trigger.Request())
     assert res.success, res.message
     client.wait(lambda: client.fresh_diag().get("target_faults") == "none", "REBOOTED acked")
+    client.rx.clear()
+    client.tx.clear()
+    client.sent.clear()
     client.hold = list(client.states[-1].position)
     res = client.call(SetBool, "/hexa/hil_bridge/enable", SetBool.Request(data=True))
     assert res.success, res.message
-    client.wait(lambda: client.fresh_diag().get("target_state") == "ENABLED", "target ENABLED")
-    client.spin(2.0)
-    d = client.fresh_diag()
-    assert d["commanding"] == "True" and d["bridge_faults"] == "none", d
-    # Diagnostics carry rates and the worst-case bus load: 49.1 % at 500 Hz (docs/protocol.md).
-    assert 35.0 < float(d["bus_load_percent"]) < 60.0, d
-    assert 0.7 * 6 * 500 < float(d["rx_frames_per_s"]) < 1.3 * 6 * 500, d  # 6 feedback/cycle
-    worst = max(
-        abs(q - t)
-        for s in client.states[-200:]
-        for q, t in zip(s.position, client.hold, strict=True)
+    # The target's own status frames (every one, not a diagnostics sample) say ENABLED ...
+    client.wait(
+        lambda: any(s.state == p.State.ENABLED for _, s in _status(client.rx[:])),
+        "a TARGET_STATUS frame saying ENABLED",
     )
-    assert math.degrees(worst) < 0.2, math.degrees(worst)
+    # ... and the bridge puts this test's commands on the bus: HOST_CMD frames whose efforts are
+    # those of a command the PD published (to the wire's 0.001 N·m), both groups.
+
+    def on_the_wire() -> set[int]:
+        return {cmd.group for cmd, pd in _commands(client) if pd}
+
+    client.wait(lambda: on_the_wire() == {0, 1}, "this test's commands on the bus")
     # Malformed commands are rejected with a reason and counted; they never reach the target.
-    before = int(d["commands_rejected"])
-    hold, client.hold = client.hold, None
+    before = int(client.fresh_diag()["commands_rejected"])
+    client.hold = None
+    client.tx.clear()
     client.command(["drive_a1"], [1.0])
     client.command(list(JOINT_NAMES), [math.nan] * 6)
     client.command(list(JOINT_NAMES), [100.0] * 6)
@@ -155,15 +193,25 @@ def test_enable_hold_reject_malformed_then_watchdog(client: BridgeClient) -> Non
         lambda: int(client.fresh_diag().get("commands_rejected", before)) >= before + 4,
         "4 rejected commands",
     )
-    # With no valid command the bridge stops commanding and the target's watchdog brakes.
-    client.wait(lambda: client.fresh_diag().get("target_state") == "FAULT", "target FAULT", 3.0)
-    assert "COMMAND_TIMEOUT" in client.diag["target_faults"]
-    flags = [p.AxisFlag(0)]  # brake flags are not on ROS topics; the positions must stand still
-    q1 = list(client.states[-1].position)
-    client.spin(0.3)
-    q2 = list(client.states[-1].position)
-    assert max(abs(a - b) for a, b in zip(q1, q2, strict=True)) < math.radians(0.01), flags
-    assert max(abs(a - b) for a, b in zip(q2, hold, strict=True)) < math.radians(0.5)
+    # With no valid command the bridge stops commanding and the target's watchdog brakes: a
+    # status frame says FAULT with COMMAND_TIMEOUT (if a stall of this process tripped it
+    # before, that frame is there already: the same fault, as it should be).
+    client.wait(lambda: client.fresh_diag().get("target_state") == "FAULT", "target FAULT")
+    assert "COMMAND_TIMEOUT" in client.diag["target_faults"], client.diag
+    assert client.diag["commanding"] == "False", client.diag
+    faults = [(t, s) for t, s in _status(client.rx[:]) if s.state == p.State.FAULT]
+    assert faults and faults[0][1].faults & p.Fault.COMMAND_TIMEOUT, faults[:1]
+    # every command frame since is one the PD sent (the last, until it aged out): none of the
+    # malformed ones reached the bus
+    assert all(pd for _cmd, pd in _commands(client)), [c for c, pd in _commands(client) if not pd]
+    # Braked: the positions stand still, in the states received from 0.1 s after the fault on
+    # (by their stamps, the bus's receive times, whenever this process gets to them).
+    t_fault = faults[0][0]
+    client.wait(lambda: _stamp(client.states[-1]) > t_fault + 0.1, "a state after the fault")
+    first = client.states[-1]
+    client.wait(lambda: _stamp(client.states[-1]) > _stamp(first) + 0.3, "0.3 s of states more")
+    q1, q2 = first.position, client.states[-1].position
+    assert max(abs(a - b) for a, b in zip(q1, q2, strict=True)) < math.radians(0.01), (q1, q2)
 
 
 def test_estop_latches_until_reset(client: BridgeClient) -> None:

@@ -96,14 +96,19 @@ class Client:
         self._drained = 0.0
 
     def joint_state_log(
-        self, topic: str, field: str | None = "position", msg_type: Any = JointState
+        self,
+        topic: str,
+        field: str | None = "position",
+        msg_type: Any = JointState,
+        depth: int = 2000,
     ) -> JointStateLog:
         """A :class:`JointStateLog` of ``topic`` (of ``msg_type`` messages with ``field=None``),
-        drained while this client waits or spins."""
+        drained while this client waits or spins. ``depth``: the reader's KEEP_LAST history,
+        what a stall of this process between two drains may leave waiting."""
         if self._side is None:  # a node of the same context that no executor spins
             name = f"{self.node.get_name()}_logs"
             self._side = rclpy.create_node(name, context=self.node.context)
-        log = JointStateLog(self._side, topic, field, msg_type=msg_type)
+        log = JointStateLog(self._side, topic, field, depth=depth, msg_type=msg_type)
         self._joint_logs.append(log)
         return log
 
