@@ -20,20 +20,24 @@ def run_at_rate(
     stop: threading.Event,
     cycle: Callable[[float], object],
     on_late: Callable[[int], None] | None = None,
+    *,
+    clock: Callable[[], float] = time.monotonic,
+    sleep: Callable[[float], object] = time.sleep,
 ) -> None:
     """Call ``cycle(now)`` (``now`` = ``time.monotonic()`` at the start) every ``1/rate_hz`` s
     from absolute deadlines until ``stop`` is set. When a cycle would start more than one period
-    late, the missed deadlines are skipped and ``on_late(missed)`` is called first."""
+    late, the missed deadlines are skipped and ``on_late(missed)`` is called first. ``clock``
+    and ``sleep``: the time source (a simulated one in tests)."""
     dt = 1.0 / rate_hz
-    deadline = time.monotonic()
+    deadline = clock()
     while not stop.is_set():
         deadline += dt
-        delay = deadline - time.monotonic()
+        delay = deadline - clock()
         if delay > 0:
-            time.sleep(delay)
+            sleep(delay)
         elif delay < -dt:
             missed = int(-delay / dt)
             deadline += missed * dt
             if on_late is not None:
                 on_late(missed)
-        cycle(time.monotonic())
+        cycle(clock())
