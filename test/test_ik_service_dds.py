@@ -86,8 +86,7 @@ def client(tmp_path_factory):  # type: ignore[no-untyped-def]
 
 def test_idle_stream_holds_home(client: IkClient) -> None:
     client.setpoints.clear()
-    client.spin(0.5)
-    assert len(client.setpoints) > 100  # 500 Hz, less what DDS drops
+    client.wait(lambda: len(client.setpoints) > 100, "100 setpoints")  # (the rate: bench/)
     last = client.setpoints[-1]
     assert list(last.name) == list(hk.JOINT_NAMES)
     assert list(last.position) == pytest.approx(list(G.home_angles), abs=1e-12)
@@ -221,14 +220,18 @@ def test_path_goal_with_arrival_times(client: IkClient) -> None:
         ps = pose_stamped(hk.Pose.from_rpy(x, 0.0, h, yaw=0.1 * (k + 1)))
         ps.header.stamp.sec = int(t)
         path.poses.append(ps)
-    start = time.monotonic()
+    client.status.clear()
     client.pub_path.publish(path)
     client.wait(
         lambda: (s := client.last_status("path")) is not None and s.status == GoalStatus.SUCCEEDED,
         "path reached",
-        20.0,
     )
-    assert 2.5 < time.monotonic() - start < 6.0  # arrives at about 3 s
+    # planned to arrive 3 s after receipt (the pose stamps, the path's being zero): the node's
+    # plan says so; that the stream then keeps to its plan's times is GoalStream's test, on a
+    # simulated clock (src/hexa_kinematics/test/test_goal_stream.py), not a wall-clock one here
+    active = [s.text for s in client.status if s.status == GoalStatus.ACTIVE]
+    assert len(active) == 1 and active[0].startswith("accepted: "), active
+    assert float(active[0].split()[1]) == pytest.approx(3.0, abs=0.01), active
     last_goal = hk.Pose.from_rpy(-0.01, 0.0, h, yaw=0.3)
     client.spin(0.05)
     final = list(client.setpoints[-1].position)
