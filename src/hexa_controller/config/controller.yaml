@@ -10,6 +10,8 @@
 #
 # Control law per drive:  u = kp·e + ki·∫e + kd·(−dq/dt filtered) + kv·v_sp + ka·a_sp
 #                             + friction_ff·sat(v_sp / friction_ff_band),   e = q_sp − q
+#   with effort feedforward (setpoints carrying efforts): ka·a_sp becomes
+#                             (ka − ff_inertia)·a_sp + τ_sp   (τ_sp: the setpoint's effort)
 controller:
   ros__parameters:
     # ---- per-axis loop gains and limits
@@ -24,6 +26,8 @@ controller:
     effort_limit: 9.0          # N·m: output saturation (drive saturates at 10, target rejects > 12)
     slew_limit: 3000.0         # N·m/s: rate limit of the output (6 N·m per 2 ms cycle)
     integrator_limit: 2.0      # N·m: bound of the integral term ki·∫e (clamping anti-windup)
+    ff_inertia: 0.0448         # kg·m²: the drive inertia in ka; taken out of ka under effort
+                               # feedforward (the setpoints' efforts carry the whole mechanism's)
     # ---- loop
     derivative_source: velocity  # "velocity": the drive's measured velocity (jitter-free);
                                  # "position": backward difference of the position over dt
@@ -40,3 +44,5 @@ controller:
     align_setpoint: true        # error against the setpoint at the feedback's stamp (q_sp + v_sp·s,
                                 # s = state stamp − setpoint stamp, within ±setpoint_max_age)
     setpoint_acceleration_from_velocity: true  # a_sp = Δv/Δstamp of consecutive setpoints (ka acts)
+    effort_feedforward: true    # add the setpoints' efforts (N·m, the inverse dynamics of the
+                                # motion, from ik_service) as torque feedforward

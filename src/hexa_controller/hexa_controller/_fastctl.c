@@ -170,7 +170,8 @@ static int cycle_init(Cycle *self, PyObject *args, PyObject *kwds)
             gain(g, "kv", &lg->kv) || gain(g, "ka", &lg->ka) ||
             gain(g, "friction_ff", &lg->fr) || gain(g, "friction_ff_band", &lg->band) ||
             gain(g, "derivative_tau", &lg->tau) || gain(g, "effort_limit", &lg->elim) ||
-            gain(g, "slew_limit", &lg->slew) || gain(g, "integrator_limit", &lg->ilim)) {
+            gain(g, "slew_limit", &lg->slew) || gain(g, "integrator_limit", &lg->ilim) ||
+            gain(g, "ff_inertia", &lg->fi)) {
             Py_DECREF(seq);
             return -1;
         }
@@ -229,19 +230,21 @@ static int write_loop(PyObject *loop, const LoopState *s)
 
 /*
  * update(controller, sp_positions, sp_velocities, sp_accelerations, sp_age, sp_stamp,
- *        positions, velocities, age, stamp, dt) -> Commands or None (declined, nothing changed)
+ *        positions, velocities, age, stamp, dt[, sp_efforts]) -> Commands or None (declined,
+ *        nothing changed); sp_efforts: None (zero) or six torques fed forward
  */
 static PyObject *cycle_update(Cycle *self, PyObject *const *args, Py_ssize_t nargs)
 {
-    if (nargs != 11) {
-        PyErr_SetString(PyExc_TypeError, "update() takes 11 arguments");
+    if (nargs != 11 && nargs != 12) {
+        PyErr_SetString(PyExc_TypeError, "update() takes 11 or 12 arguments");
         return NULL;
     }
     PyObject *ctrl = args[0];
     PyObject *o_sp = args[1], *o_spv = args[2], *o_spa = args[3], *o_sp_age = args[4];
     PyObject *o_sp_stamp = args[5], *o_q = args[6], *o_qd = args[7], *o_age = args[8];
-    PyObject *o_stamp = args[9], *o_dt = args[10];
+    PyObject *o_stamp = args[9], *o_dt = args[10], *o_spe = nargs == 12 ? args[11] : Py_None;
     double dt, age, sp_age, q[AXES], qd[AXES], sp[AXES], spv[AXES], spa[AXES], hold[AXES];
+    double spe[AXES] = {0.0, 0.0, 0.0, 0.0, 0.0, 0.0};
     double sp_stamp = 0.0, stamp = 0.0;
     int have_spv = o_spv != Py_None, have_spa = o_spa != Py_None;
     int have_sp_stamp = o_sp_stamp != Py_None, have_stamp = o_stamp != Py_None;
@@ -260,6 +263,8 @@ static PyObject *cycle_update(Cycle *self, PyObject *const *args, Py_ssize_t nar
         !read_double(o_sp_age, &sp_age))
         goto decline;
     if ((have_spv && !read6(o_spv, spv)) || (have_spa && !read6(o_spa, spa)))
+        goto decline;
+    if (o_spe != Py_None && (!read6(o_spe, spe) || !finite6(spe)))
         goto decline;
     if (!finite6(q) || !finite6(qd) || !isfinite(age) || !finite6(sp) ||
         (have_spv && !finite6(spv)) || (have_spa && !finite6(spa)) || isnan(sp_age))
@@ -375,9 +380,13 @@ static PyObject *cycle_update(Cycle *self, PyObject *const *args, Py_ssize_t nar
         if (isnan(a) || a > self->max_following_error)
             goto decline;
     }
+    /* torque feedforward (Controller.update_values): the inertia ka holds comes out */
+    if (o_spe != Py_None)
+        for (int k = 0; k < AXES; k++)
+            spe[k] = spe[k] - self->g[k].fi * acc[k];
     for (int k = 0; k < AXES; k++)
         eff[k] = loop_update(&self->g[k], self->deriv_position, &ls[k], aligned[k], vel[k],
-                             acc[k], qc[k], qd[k], dt);
+                             acc[k], qc[k], qd[k], dt, spe[k]);
 
     /* build everything, then commit */
     double t_now;
@@ -489,7 +498,7 @@ static PyObject *cycle_counts(Cycle *self, PyObject *Py_UNUSED(ignored))
 static PyMethodDef cycle_methods[] = {
     {"update", (PyCFunction)(void (*)(void))cycle_update, METH_FASTCALL,
      "update(controller, sp_positions, sp_velocities, sp_accelerations, sp_age, sp_stamp, "
-     "positions, velocities, age, stamp, dt) -> Commands, or None: declined (nothing "
+     "positions, velocities, age, stamp, dt[, sp_efforts]) -> Commands, or None: declined (nothing "
      "changed; the reference runs the cycle)"},
     {"counts", (PyCFunction)cycle_counts, METH_NOARGS,
      "counts() -> (cycles taken, cycles declined)"},

@@ -33,6 +33,7 @@ class Cycle:
         age: float,
         stamp: float | None,
         dt: float,
+        sp_efforts: Sequence[float] | None = None,
         /,
     ) -> Any: ...
     def counts(self) -> tuple[int, int]: ...

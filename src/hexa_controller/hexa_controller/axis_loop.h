@@ -11,7 +11,7 @@
 
 /* The fields of AxisGains. */
 typedef struct {
-    double kp, ki, kd, kv, ka, fr, band, tau, elim, slew, ilim;
+    double kp, ki, kd, kv, ka, fr, band, tau, elim, slew, ilim, fi;
 } LoopGains;
 
 /* AxisLoop's state: integral, rate (filtered), effort (the last output), _q_prev, limited. */
@@ -23,7 +23,7 @@ typedef struct {
 /* AxisLoop.update, operation for operation. deriv_position: derivative_source "position". */
 static double loop_update(const LoopGains *g, int deriv_position, LoopState *s,
                           double sp_position, double sp_velocity, double sp_acceleration,
-                          double position, double velocity, double dt)
+                          double position, double velocity, double dt, double sp_effort)
 {
     double e = sp_position - position;
     double r;
@@ -40,7 +40,7 @@ static double loop_update(const LoopGains *g, int deriv_position, LoopState *s,
     else
         rate = r;
     s->rate = rate;
-    double ff = g->kv * sp_velocity + g->ka * sp_acceleration;
+    double ff = g->kv * sp_velocity + g->ka * sp_acceleration + sp_effort;
     double fr = g->fr;
     if (fr > 0.0) {
         double x = sp_velocity / g->band;

@@ -48,6 +48,9 @@ class AxisGains:
     effort_limit: float = 9.0  # N·m, output saturation (the drive saturates at 10)
     slew_limit: float = 3000.0  # N·m/s, rate limit of the output
     integrator_limit: float = 2.0  # N·m, bound of the integral term ki·∫e
+    #: kg·m², the drive inertia that ka includes; with effort feedforward (the setpoints'
+    #: efforts carry the whole mechanism's inertia) it is taken out: (ka - ff_inertia)·a_sp
+    ff_inertia: float = 0.0448
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -90,6 +93,7 @@ class ControllerConfig:
     effort_limit: tuple[float, ...] = (AxisGains.effort_limit,) * NUM_AXES
     slew_limit: tuple[float, ...] = (AxisGains.slew_limit,) * NUM_AXES
     integrator_limit: tuple[float, ...] = (AxisGains.integrator_limit,) * NUM_AXES
+    ff_inertia: tuple[float, ...] = (AxisGains.ff_inertia,) * NUM_AXES
     #: "velocity": the drive's measured velocity (sampled on the target, free of host jitter);
     #: "position": backward difference of the measured position over dt.
     derivative_source: str = "velocity"
@@ -115,6 +119,9 @@ class ControllerConfig:
     #: Without accelerations in the setpoints, derive them from consecutive setpoints (the
     #: change of velocity over the change of stamp), so the acceleration feedforward ka acts.
     setpoint_acceleration_from_velocity: bool = True
+    #: Add the setpoints' efforts (N·m, the inverse dynamics of the motion, from ik_service) to
+    #: the output as torque feedforward, with (ka - ff_inertia)·a_sp in place of ka·a_sp.
+    effort_feedforward: bool = True
 
     def __post_init__(self) -> None:
         for name in _AXIS_KEYS:
@@ -146,7 +153,12 @@ class ControllerConfig:
                 raise ControllerConfigError(
                     f"{name}: must be a number in [{lo:g}, {hi:g}], got {v!r}"
                 )
-        flags = ("latency_compensation", "align_setpoint", "setpoint_acceleration_from_velocity")
+        flags = (
+            "latency_compensation",
+            "align_setpoint",
+            "setpoint_acceleration_from_velocity",
+            "effort_feedforward",
+        )
         for flag in flags:
             if not isinstance(getattr(self, flag), bool):
                 raise ControllerConfigError(

@@ -2,7 +2,7 @@
 
 Control law (one drive; units rad, rad/s, rad/s², N·m; ``e = q_sp - q``)::
 
-    u = kp·e + I + D + kv·v_sp + ka·a_sp + friction_ff·sat(v_sp / friction_ff_band)
+    u = kp·e + I + D + kv·v_sp + ka·a_sp + τ_sp + friction_ff·sat(v_sp / friction_ff_band)
     I += ki·e·dt                       (clamped to ±integrator_limit, conditional, see below)
     D = -kd·r_f,  r_f += α (r - r_f),  α = 1 - exp(-dt / derivative_tau)
     effort = slew(clamp(u, ±effort_limit), ±slew_limit·dt around the previous effort)
@@ -75,8 +75,10 @@ class AxisLoop:
         position: float,
         velocity: float,
         dt: float,
+        sp_effort: float = 0.0,
     ) -> float:
-        """One cycle: setpoint and measurement in, effort [N·m] out (``dt`` in s, > 0)."""
+        """One cycle: setpoint and measurement in, effort [N·m] out (``dt`` in s, > 0).
+        ``sp_effort``: the torque the motion needs (N·m, the inverse dynamics), fed forward."""
         # Written out with conditionals instead of min/max calls (the same values, NaN
         # included: min(a, b) is b if b < a else a): this runs six times per cycle.
         g = self.gains
@@ -94,7 +96,7 @@ class AxisLoop:
         else:
             rate = r
         self.rate = rate
-        ff = g.kv * sp_velocity + g.ka * sp_acceleration
+        ff = g.kv * sp_velocity + g.ka * sp_acceleration + sp_effort
         fr = g.friction_ff
         if fr > 0.0:
             x = sp_velocity / g.friction_ff_band

@@ -161,7 +161,10 @@ class ControllerNode(Node):
         self.core = Controller(self.config)
         self.lock = threading.Lock()
         # (positions, velocities, receive time (monotonic), header stamp (s) or None)
-        self._setpoint: tuple[list[float], list[float] | None, float, float | None] | None = None
+        #: (positions, velocities, received, stamp, efforts)
+        self._setpoint: (
+            tuple[list[float], list[float] | None, float, float | None, list[float] | None] | None
+        ) = None
         self._state: tuple[list[float], list[float], float, float | None] | None = None
         self.rejected_inputs = 0
         self.periods = Samples()  #: s, start-to-start time of consecutive cycles
@@ -229,21 +232,26 @@ class ControllerNode(Node):
             return None
 
     def _on_setpoint_raw(self, buf: bytes) -> None:
-        fast = self._decoder.decode(buf)
+        fast = self._decoder.decode_all(buf)
         if fast is None:  # not the common layout: the reference path decides
             msg = self._deserialize(buf)
             if msg is not None:
                 self._on_setpoint(msg)
             return
-        self.feed_setpoint(fast[0], fast[1], _stamp_of(buf))  # little-endian: decode() checked
+        # little-endian: decode_all() checked
+        self.feed_setpoint(fast[0], fast[1], _stamp_of(buf), fast[2])
 
     def feed_setpoint(
-        self, positions: list[float], velocities: list[float] | None, stamp: float | None
+        self,
+        positions: list[float],
+        velocities: list[float] | None,
+        stamp: float | None,
+        efforts: list[float] | None = None,
     ) -> None:
-        """The newest setpoint (rad, rad/s, JOINT_NAMES order; stamp s since the epoch or None),
-        received now."""
+        """The newest setpoint (rad, rad/s, JOINT_NAMES order; stamp s since the epoch or None;
+        efforts N·m, the torque feedforward, or None), received now."""
         with self.lock:
-            self._setpoint = (positions, velocities, time.monotonic(), stamp)
+            self._setpoint = (positions, velocities, time.monotonic(), stamp, efforts)
 
     def _on_state_raw(self, buf: bytes) -> None:
         fast = self._decoder.decode(buf)
@@ -273,8 +281,9 @@ class ControllerNode(Node):
             )
             return
         vel = _ordered(msg, "velocity") if len(msg.velocity) else None
+        eff = _ordered(msg, "effort") if len(msg.effort) else None
         with self.lock:
-            self._setpoint = (pos, vel, time.monotonic(), _header_stamp(msg))
+            self._setpoint = (pos, vel, time.monotonic(), _header_stamp(msg), eff)
 
     def _on_state(self, msg: JointState) -> None:
         """Reference path of a drive state; the fast path must agree with it."""
@@ -329,10 +338,11 @@ class ControllerNode(Node):
             sp, st = self._setpoint, self._state
             # The core's values entry point: no Setpoints/DriveStates objects per cycle.
             if sp is None:
-                sp_pos = sp_vel = sp_stamp = None
+                sp_pos = sp_vel = sp_stamp = sp_eff = None
                 sp_age = 0.0
             else:
                 sp_pos, sp_vel, sp_age, sp_stamp = sp[0], sp[1], now - sp[2], sp[3]
+                sp_eff = sp[4]
             q = qd = st_stamp = None
             age = 0.0
             if st is not None:
@@ -344,7 +354,7 @@ class ControllerNode(Node):
                     if self._age_from_stamp and stamp_age > age:
                         age = stamp_age
             cmd = self.core.update_values(
-                sp_pos, sp_vel, None, sp_age, sp_stamp, q, qd, age, st_stamp, dt
+                sp_pos, sp_vel, None, sp_age, sp_stamp, q, qd, age, st_stamp, dt, sp_eff
             )
             self.last = cmd
         if cmd.state != ControllerState.ENABLED and any(e != 0.0 for e in cmd.efforts):

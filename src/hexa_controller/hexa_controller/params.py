@@ -25,6 +25,7 @@ _CONFIG = {
     "effort_limit": ("N·m", "output saturation (> 0, <= 12: the target rejects more)"),
     "slew_limit": ("N·m/s", "rate limit of the output (> 0)"),
     "integrator_limit": ("N·m", "bound of the integral term ki·∫e (<= effort_limit)"),
+    "ff_inertia": ("kg·m²", "the inertia in ka, taken out of it under effort feedforward"),
     "derivative_source": ("", "velocity: the drive's measured velocity; position: its difference"),
     "rate_hz": ("Hz", "loop rate of the node (1..10000)"),
     "enable_max_following_error": ("rad", "|setpoint - position| allowed on every axis to enable"),
@@ -37,6 +38,7 @@ _CONFIG = {
     "latency_compensation": ("", "predict measured positions and setpoints forward by their ages"),
     "align_setpoint": ("", "take the error against the setpoint at the feedback's stamp"),
     "setpoint_acceleration_from_velocity": ("", "derive a_sp from consecutive setpoints"),
+    "effort_feedforward": ("", "add the setpoints' efforts (inverse dynamics) as feedforward"),
 }
 
 #: the node's own parameters (not in config/controller.yaml, whose loader rejects unknown keys)

@@ -78,6 +78,9 @@ class Setpoints:
     #: s, the time the setpoint is for (header stamp), on the clock of DriveStates.stamp;
     #: None: unknown (no alignment, no acceleration estimate)
     stamp: float | None = None
+    #: N·m at the drive shaft: the torque the motion needs (the setpoints' ``effort``, from the
+    #: inverse dynamics), fed forward when ``effort_feedforward`` is on; None: zero
+    efforts: Sequence[float] | None = None
 
 
 @dataclass(frozen=True)
@@ -231,6 +234,7 @@ class Controller:
             0.0 if st is None else st.age,
             None if st is None else st.stamp,
             dt,
+            None if sp is None else sp.efforts,
         )
 
     def update_values(
@@ -245,11 +249,14 @@ class Controller:
         age: float,
         stamp: float | None,
         dt: float,
+        sp_efforts: Sequence[float] | None = None,
     ) -> Commands:
         """:meth:`update` with the fields of :class:`Setpoints` and :class:`DriveStates` as
         arguments, without building those objects (the node's cycle): ``sp_positions`` None
         means no setpoints (the other ``sp_`` values are then ignored), ``positions`` None no
         drive states (``velocities``, ``age`` and ``stamp`` ignored)."""
+        if not self.config.effort_feedforward:
+            sp_efforts = None
         fast = self._fast
         if fast is not None:  # the steady ENABLED cycle in C; None: it declined, changed nothing
             cmd = fast.update(
@@ -264,6 +271,7 @@ class Controller:
                 age,
                 stamp,
                 dt,
+                sp_efforts,
             )
             if cmd is not None:
                 return cmd
@@ -415,9 +423,20 @@ class Controller:
             )
             return self._zero(target)
         loops = self.loops
+        if sp_efforts is None:
+            ffe = _ZERO
+        else:  # torque feedforward; the inertia ka holds comes out of the acceleration term
+            spe = _vec("setpoints.efforts", sp_efforts)
+            if not _finite(spe):
+                self._fault(FaultCause.NONFINITE, "NaN or inf in the setpoints' efforts")
+                return self._zero(None)
+            assert spe is not None
+            ffe = tuple(
+                [e - loop.gains.ff_inertia * a for e, loop, a in zip(spe, loops, acc, strict=True)]
+            )
         efforts = tuple(
             [
-                loop.update(aligned[i], vel[i], acc[i], q[i], qd[i], dt)
+                loop.update(aligned[i], vel[i], acc[i], q[i], qd[i], dt, ffe[i])
                 for i, loop in enumerate(loops)
             ]
         )

@@ -122,7 +122,18 @@ def _scenario(rng: random.Random, k: int, t: float) -> tuple[Any, ...]:
         stamp = round(stamp)
     elif u < 0.15:
         q, sp = Gen(q), Gen(sp)  # iterators
-    return (sp, spv, sp_acc, sp_age, sp_stamp, q, qd, age, stamp, dt)
+    # the setpoints' efforts (torque feedforward): mostly there, sometimes not, or broken
+    spe: Any = [0.8 * math.sin(1.3 * t + i) + rng.gauss(0.0, 0.01) for i in range(6)]
+    w = rng.random()
+    if w < 0.1:
+        spe = None
+    elif w < 0.11:
+        spe[rng.randrange(6)] = math.nan
+    elif w < 0.115:
+        spe = spe[:5]
+    elif w < 0.12:
+        spe = tuple(spe)
+    return (sp, spv, sp_acc, sp_age, sp_stamp, q, qd, age, stamp, dt, spe)
 
 
 CONFIGS = {
@@ -133,6 +144,7 @@ CONFIGS = {
         setpoint_acceleration_from_velocity=False, align_setpoint=False, feedback_stale_cycles=2
     ),
     "tight_slew": ControllerConfig(slew_limit=(40.0,) * 6, effort_limit=(2.0,) * 6),
+    "no_effort_ff": ControllerConfig(effort_feedforward=False),
 }
 
 

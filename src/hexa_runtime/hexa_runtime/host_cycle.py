@@ -89,7 +89,12 @@ class CycleController(Protocol):
     def feed_state(self, q: list[float], v: list[float], stamp: float | None, /) -> None: ...
 
     def feed_setpoint(
-        self, q: list[float], v: list[float] | None, stamp: float | None, /
+        self,
+        q: list[float],
+        v: list[float] | None,
+        stamp: float | None,
+        efforts: list[float] | None = None,
+        /,
     ) -> None: ...
 
     def step(self, now: float) -> list[float] | None:
@@ -187,7 +192,11 @@ class HostCycle:
         if self.ik is not None:
             sp = self.ik.step(now, wall_ns)  # never raises
             if sp is not None:
-                self.controller.feed_setpoint(list(sp.angles), list(sp.velocity), wall_ns * 1e-9)
+                effort = getattr(sp, "effort", ())  # the torque feedforward, if it has one
+                self.controller.feed_setpoint(
+                    list(sp.angles), list(sp.velocity), wall_ns * 1e-9,
+                    list(effort) if effort else None,
+                )  # fmt: skip
         t2 = clock() if prof is not None else 0
         efforts = self.controller.step(now)  # never raises
         t3 = clock() if prof is not None else 0

@@ -120,12 +120,22 @@ class JointStateDecoder:
 
         None: not the fast path's case (see the module docstring); decode it the slow way.
         """
+        out = self.decode_all(buf)
+        return None if out is None else (out[0], out[1])
+
+    def decode_all(
+        self, buf: bytes
+    ) -> tuple[list[float], list[float] | None, list[float] | None] | None:
+        """``(positions, velocities, efforts)`` (velocities and efforts None if empty), or
+        None as :meth:`decode`; a message with another number of efforts is not its case."""
         try:
             return self._decode(buf)
         except (struct.error, IndexError):
             return None
 
-    def _decode(self, buf: bytes) -> tuple[list[float], list[float] | None] | None:
+    def _decode(
+        self, buf: bytes
+    ) -> tuple[list[float], list[float] | None, list[float] | None] | None:
         if buf[0:2] != _CDR_LE:
             return None
         u32 = _U32.unpack_from
@@ -159,9 +169,12 @@ class JointStateDecoder:
             o += 8 * n
         elif count != 0:
             return None
-        # The effort is not used, but a message cut short there is no JointState: check it.
         count = u32(buf, o)[0]
         o += 4
-        if count and o + (-(o - 4) & 7) + 8 * count > len(buf):
+        efforts = None
+        if count == n:
+            o += -(o - 4) & 7
+            efforts = list(self._vec.unpack_from(buf, o))
+        elif count != 0:
             return None
-        return positions, velocities
+        return positions, velocities, efforts
