@@ -63,6 +63,30 @@ def test_a_changed_motion_limit_fails_on_the_setpoints() -> None:
     assert "/hexa/drive_states.position" not in bad  # the decoder is untouched
 
 
+def test_efforts_are_checked_a_changed_payload_fails_on_them(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """The golden bags carry the setpoints' efforts (the inverse dynamics with the demo's
+    payload): they come again, and an IK core with another payload fails on them (the
+    controller stage feeds the recorded efforts forward, so it stays as recorded)."""
+    rep = rg.regress(DATA / "golden_tilt.mcap")
+    assert rep.fields["/hexa/drive_setpoints.effort"].n > 1000 and rep.ok, rep.table()
+    real = rg._dynamics
+
+    def heavier(meta, g):  # type: ignore[no-untyped-def]
+        from hexa_kinematics.dynamics import Payload
+
+        model = real(meta, g)
+        assert model is not None
+        return model.with_payload(Payload.point(3.05, model.inertia.payload.com))
+
+    monkeypatch.setattr(rg, "_dynamics", heavier)
+    rep = rg.regress(DATA / "golden_tilt.mcap")
+    bad = {k for k, f in rep.fields.items() if not f.ok}
+    assert bad == {"/hexa/drive_setpoints.effort"}, rep.table()
+    assert rep.fields["/hexa/drive_setpoints.effort"].max_dev > 1e-3
+
+
 def test_a_changed_codec_fails_on_the_drive_states(monkeypatch: pytest.MonkeyPatch) -> None:
     # the Python feedback path (the reference of the C one) with counts → rad off by 1e-6
     monkeypatch.setenv("HEXA_BRIDGE_PURE", "1")

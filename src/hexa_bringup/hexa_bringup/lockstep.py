@@ -46,6 +46,8 @@ from hexa_hil_bridge import protocol as p
 from hexa_hil_bridge.bridge_core import JOINT_NAMES, BridgeCore, DriveState
 from hexa_hil_bridge.target_sim import IMPLS, TargetConfig, TargetSim
 from hexa_kinematics import Geometry
+from hexa_kinematics.dynamics import DynamicsModel
+from hexa_kinematics.dynamics.feasibility import TorqueCheck
 from hexa_kinematics.goal_outcome import MeasuredGoals
 from hexa_kinematics.goal_stream import GoalEvent, GoalStream, Waypoint
 from hexa_kinematics.motion import MotionLimits
@@ -146,6 +148,7 @@ class LockstepRig:
         sink: BagSink | None = None,
         keep_log: bool = True,
         impl: str = "c",
+        dynamics: DynamicsModel | None = None,
     ) -> None:
         if impl not in IMPLS:
             raise ValueError(f"lockstep: impl must be one of {IMPLS}, got {impl!r}")
@@ -161,7 +164,11 @@ class LockstepRig:
         self.bridge = BridgeCore()
         self.bridge.activate()
         self.ctrl = Controller(self.controller_config)
-        self.goals = GoalStream(self.geometry, limits or MotionLimits(), self.rate)
+        #: the IK core's dynamics (its payload belief): efforts in every setpoint and the torque
+        #: check of every plan; None: positions and velocities only
+        self.dynamics = dynamics
+        torque = None if dynamics is None else TorqueCheck.of(dynamics)
+        self.goals = GoalStream(self.geometry, limits or MotionLimits(), self.rate, torque=torque)
         self.measured = MeasuredGoals(self.goals, self.geometry)
         self._controller_text = ""
         self.sink = sink
@@ -203,7 +210,9 @@ class LockstepRig:
                 self._publish(self.measured.drive_state(s.positions, t))
         sp = self.goals.tick(t)
         if sink is not None:
-            sink.write("/hexa/drive_setpoints", msgs.joint_state(t, sp.angles, sp.velocity), t)
+            sink.write(
+                "/hexa/drive_setpoints", msgs.joint_state(t, sp.angles, sp.velocity, sp.effort), t
+            )
         self._goal_events(sp.events)
         self._publish(self.measured.check(t))
         st = self.state
@@ -212,7 +221,7 @@ class LockstepRig:
             if st is None
             else DriveStates(st.positions, st.velocities, t - st.stamp, stamp_s(st.stamp))
         )
-        setpoints = Setpoints(sp.angles, sp.velocity, None, 0.0, stamp_s(t))
+        setpoints = Setpoints(sp.angles, sp.velocity, None, 0.0, stamp_s(t), sp.effort or None)
         cmd = self.ctrl.update(setpoints, states, self.dt)
         self.last = cmd
         if sink is not None:
@@ -369,6 +378,24 @@ DEMO_IK_OVERRIDES: dict[str, float] = {"angular_velocity": 1.0}
 #: The golden bags run the same scenario with a faster yaw turn (1.5 rad/s) so that the yaw bag
 #: stays under 2 MB; regress takes the limits from each bag's metadata (``ik_overrides``).
 GOLDEN_IK_OVERRIDES: dict[str, float] = {"angular_velocity": 1.5}
+#: The demo's payload (kg, centre of mass [m] in hexa_platform): on the simulated platform (the
+#: target's mechanism) and in the IK core (the efforts it feeds forward). The golden bags too.
+DEMO_PAYLOAD: tuple[float, tuple[float, float, float]] = (3.0, (0.0, 0.0, 0.05))
+
+
+def demo_rig_setup(
+    payload: tuple[float, tuple[float, float, float]] = DEMO_PAYLOAD,
+) -> tuple[TargetConfig, DynamicsModel]:
+    """The simulated target with the mechanism and ``payload``, and the IK core's dynamics
+    with the same payload: the demo's configuration."""
+    from hexa_hil_bridge.mechanism_config import MechanismConfig
+    from hexa_kinematics.dynamics import Payload
+
+    mass, com = payload
+    target = TargetConfig(
+        mechanism=MechanismConfig(enabled=True, payload_mass=mass, payload_com=com)
+    )
+    return target, DynamicsModel.default().with_payload(Payload.point(mass, com))
 
 
 def demo_limits(overrides: Mapping[str, float] | None = None) -> MotionLimits:
@@ -384,16 +411,24 @@ def record_phase(
     from .scenario import demo_scenario
 
     steps = {s.phase: s for s in demo_scenario()}
+    target, dynamics = demo_rig_setup()
+    mass, com = DEMO_PAYLOAD
     meta = run_metadata(
         {
             "scenario_steps": list(step_names),
             "ik_overrides": GOLDEN_IK_OVERRIDES,
             "control_rate_hz": ControllerConfig().rate_hz,
             "target_impl": impl,
+            # the IK core's dynamics: the payload it planned and fed forward with
+            "dynamics": {"payload_mass": mass, "payload_com": list(com)},
+            "target_mechanism": True,
         }
     )
     sink = BagSink(directory, stem, meta)
-    rig = LockstepRig(limits=demo_limits(GOLDEN_IK_OVERRIDES), sink=sink, impl=impl)
+    rig = LockstepRig(
+        limits=demo_limits(GOLDEN_IK_OVERRIDES), sink=sink, impl=impl, target=target,
+        dynamics=dynamics,
+    )  # fmt: skip
     try:
         rig.enable()
         rig.run_for(0.05)

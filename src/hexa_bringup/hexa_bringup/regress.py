@@ -5,15 +5,17 @@ the same ROS-free core its node runs:
 
 * **ik**: the goals (``/hexa/goal_pose``, ``/hexa/goal_path``, ``/hexa/goal_trajectory``,
   given at their ``log_time``) go into :class:`~hexa_kinematics.goal_stream.GoalStream`, which is
-  ticked at the stamp of every recorded ``/hexa/drive_setpoints``; compared: setpoint position
-  and velocity, and the ``/hexa/goal_status`` sequence (id, status, text).
+  ticked at the stamp of every recorded ``/hexa/drive_setpoints``; compared: setpoint position,
+  velocity and effort (the stream has the bag's dynamics: a lockstep bag's ``dynamics``
+  metadata or a live bag's ik_service ``payload_*`` parameters), and the ``/hexa/goal_status``
+  sequence (id, status, text).
 * **bridge**: the recorded CAN frames ``/hexa/can/rx`` go through
   :class:`~hexa_hil_bridge.bridge_core.BridgeCore`'s decoder; each decoded feedback set is
   compared with the next recorded ``/hexa/drive_states`` (position, velocity, effort).
 * **controller**: :class:`~hexa_controller.supervisor.Controller` is stepped at the ``log_time``
   of every recorded ``/hexa/drive_commands`` with the newest recorded setpoint and drive state
-  (ages from their ``log_time``) and the recorded requests (``/hexa/controller/requests``);
-  compared: the efforts.
+  (ages from their ``log_time``; the setpoints' efforts fed forward) and the recorded requests
+  (``/hexa/controller/requests``); compared: the efforts.
 
 Messages are taken in file order (the order they were written). Bags from the lockstep rig
 (the golden bags) reproduce to float noise; bags recorded live carry the jitter of the real
@@ -46,6 +48,8 @@ from hexa_controller.config import ControllerConfig, ControllerConfigError
 from hexa_controller.supervisor import Controller, DriveStates, Setpoints
 from hexa_hil_bridge.bridge_core import BridgeCore
 from hexa_kinematics import Geometry
+from hexa_kinematics.dynamics import DynamicsModel, Inertia, Payload
+from hexa_kinematics.dynamics.feasibility import TorqueCheck
 from hexa_kinematics.goal_outcome import MeasuredGoals
 from hexa_kinematics.goal_stream import GoalStream, Waypoint
 from hexa_kinematics.motion import MotionError, MotionLimits
@@ -69,6 +73,7 @@ GOAL_KINDS = {"/hexa/goal_pose": "pose", "/hexa/goal_path": "path",
 DEFAULT_TOLERANCES: dict[str, float] = {
     "/hexa/drive_setpoints.position": 1e-9,  # rad
     "/hexa/drive_setpoints.velocity": 1e-7,  # rad/s
+    "/hexa/drive_setpoints.effort": 1e-8,  # N·m (the inverse dynamics of the plan)
     "/hexa/drive_states.position": 1e-9,  # rad
     "/hexa/drive_states.velocity": 1e-9,  # rad/s
     "/hexa/drive_states.effort": 1e-9,  # N·m
@@ -219,6 +224,7 @@ def _ik_stage(
     seen_setpoints = False
     st_pos = rep.stat("/hexa/drive_setpoints", "position", tol)
     st_vel = rep.stat("/hexa/drive_setpoints", "velocity", tol)
+    st_eff = rep.stat("/hexa/drive_setpoints", "effort", tol)
     st_goal = rep.stat("/hexa/goal_status", "mismatches", tol)
     # The statuses as ik_service publishes them (confirm_arrival): ends decided from the
     # recorded drive states' FK and the recorded controller state.
@@ -256,6 +262,9 @@ def _ik_stage(
             st_pos.add(t - t0, joint_values(m, "position") or [], sp.angles)
             rec_vel = joint_values(m, "velocity")
             st_vel.add(t - t0, rec_vel if rec_vel else [], sp.velocity if rec_vel else [])
+            rec_eff = joint_values(m, "effort")
+            if rec_eff or sp.effort:  # recorded efforts must come again, and only those
+                st_eff.add(t - t0, rec_eff or [], list(sp.effort))
         elif r.topic == "/hexa/goal_status":
             expected_status.append((t, m))
         while expected_status and produced_status:
@@ -281,6 +290,8 @@ def _ik_stage(
             rep.fields["/hexa/drive_setpoints.position"],
             rep.fields["/hexa/drive_setpoints.velocity"],
         )
+    if st_eff.n == 0:
+        del rep.fields["/hexa/drive_setpoints.effort"]
 
 
 def _bridge_stage(recs: list[Record], rep: Report, tol: dict[str, float], t0: float) -> None:
@@ -332,8 +343,10 @@ def _controller_stage(
 ) -> None:
     st = rep.stat("/hexa/drive_commands", "effort", tol)
     nominal = 1.0 / rate
-    # (positions, velocities, log time, header stamp or None)
-    setpoint: tuple[list[float], list[float] | None, float, float | None] | None = None
+    # (positions, velocities, log time, header stamp or None, efforts or None)
+    setpoint: (
+        tuple[list[float], list[float] | None, float, float | None, list[float] | None] | None
+    ) = None
     state: tuple[list[float], list[float], float, float | None] | None = None
     last_t: float | None = None
     for r in recs:
@@ -344,7 +357,10 @@ def _controller_stage(
         elif r.topic == "/hexa/drive_setpoints":
             pos = joint_values(m, "position")
             if pos:
-                setpoint = (pos, joint_values(m, "velocity") or None, t, _stamp_or_none(m))
+                setpoint = (
+                    pos, joint_values(m, "velocity") or None, t, _stamp_or_none(m),
+                    joint_values(m, "effort") or None,
+                )  # fmt: skip
         elif r.topic == "/hexa/drive_states":
             pos, vel = joint_values(m, "position"), joint_values(m, "velocity")
             if pos and vel:
@@ -357,7 +373,9 @@ def _controller_stage(
             sp = (
                 None
                 if setpoint is None
-                else Setpoints(setpoint[0], setpoint[1], None, t - setpoint[2], setpoint[3])
+                else Setpoints(
+                    setpoint[0], setpoint[1], None, t - setpoint[2], setpoint[3], setpoint[4]
+                )
             )
             ds = None if state is None else DriveStates(state[0], state[1], t - state[2], state[3])
             cmd = ctrl.update(sp, ds, dt)
@@ -405,7 +423,9 @@ def regress(
     rate = float(cfg.rate_hz)
     topics = {r.topic for r in recs}
     if topics & set(GOALS) or "/hexa/drive_setpoints" in topics:
-        _ik_stage(recs, GoalStream(g, limits, rate), rep, tol, t0)
+        model = _dynamics(meta, g)
+        torque = None if model is None else TorqueCheck.of(model)
+        _ik_stage(recs, GoalStream(g, limits, rate, torque=torque), rep, tol, t0)
     _bridge_stage(recs, rep, tol, t0)
     if "/hexa/drive_commands" in topics:
         _controller_stage(recs, Controller(cfg), rate, rep, tol, t0)
@@ -414,6 +434,28 @@ def regress(
     if not rep.fields:
         raise RegressError(f"{bag}: none of the suite's output topics is in the bag")
     return rep
+
+
+def _dynamics(meta: dict[str, str], g: Geometry) -> DynamicsModel | None:
+    """The IK core's dynamics as the bag was made: a lockstep bag's ``dynamics`` metadata, or
+    a live recording's ik_service ``payload_*`` parameters; None: the bag has no efforts."""
+    spec: dict[str, Any] | None = None
+    if "dynamics" in meta:
+        spec = json.loads(meta["dynamics"])
+    else:
+        live = recorded_parameters(meta, "/ik_service")
+        if "payload_mass" in live:
+            spec = {k: live[k] for k in ("payload_mass", "payload_com", "payload_inertia")
+                    if k in live}  # fmt: skip
+    if spec is None:
+        return None
+    try:
+        inertia = spec.get("payload_inertia") or (0.0,) * 6
+        pay = Payload(float(spec["payload_mass"]), tuple(spec.get("payload_com", (0, 0, 0))),
+                      tuple(inertia))  # fmt: skip
+        return DynamicsModel(g, Inertia.default()).with_payload(pay)
+    except (KeyError, TypeError, ValueError) as exc:
+        raise RegressError(f"the bag's dynamics ({spec}): {exc}") from None
 
 
 def default_controller_config() -> Path:
