@@ -69,7 +69,7 @@ test: $(BUILD_STAMP) uml
 bench: $(BUILD_STAMP)
 	$(ENV)
 	rc=0
-	for b in kinematics dynamics codec bridge host_cycle controller_loop ik_service actions recorder; do
+	for b in kinematics dynamics effort_feedforward codec bridge host_cycle controller_loop ik_service actions recorder; do
 	  echo "== python -m bench.$$b"
 	  python -m bench.$$b || rc=1
 	done

@@ -78,6 +78,7 @@ class Suite:
         params: dict[str, dict[str, Any]] | None = None,
         target_command_timeout: float | None = None,
         target_args: Sequence[str] = (),
+        payload: tuple[float, Sequence[float]] | None = None,
         ros_args: Sequence[str] | None = None,
         executor_per_node: bool = True,
         host_cycle: bool = True,
@@ -99,6 +100,16 @@ class Suite:
         self.params = params or {}
         self.target_command_timeout = target_command_timeout
         self.target_args = list(target_args)  #: more target_sim options (its own process only)
+        #: (kg, centre of mass in hexa_platform [m]): a point payload really on the simulated
+        #: platform (target_sim's mechanism) and what ik_service is told (payload_* parameters)
+        self.payload = payload
+        if payload is not None:
+            mass, com = float(payload[0]), [float(c) for c in payload[1]]
+            self.target_args += ["--payload-kg", repr(mass), "--payload-com", *map(repr, com)]
+            ik = dict(self.params.get("ik_service", {}))
+            ik.setdefault("payload_mass", mass)
+            ik.setdefault("payload_com", com)
+            self.params = {**self.params, "ik_service": ik}
         self.ros_args = list(ros_args or [])
         self.nodes: dict[str, Any] = {}
         self.sim: Any = None  #: the in-process TargetSim (virtual bus only)
@@ -155,7 +166,16 @@ class Suite:
             self._target_bus = can.Bus(
                 interface=bus_interface, channel=self.channel, preserve_timestamps=True
             )
-            config = TargetConfig()
+            from hexa_hil_bridge.target_config import default_config_path
+
+            config = TargetConfig.from_yaml(default_config_path())  # what target_sim runs
+            if self.payload is not None:
+                cx, cy, cz = (float(c) for c in self.payload[1])
+                mech = dataclasses.replace(
+                    config.mechanism, payload_mass=float(self.payload[0]),
+                    payload_com=(cx, cy, cz), payload_inertia=(0.0,) * 6,
+                )  # fmt: skip
+                config = dataclasses.replace(config, mechanism=mech)
             if self.target_command_timeout is not None:
                 fw = dataclasses.replace(
                     config.firmware, command_timeout=self.target_command_timeout

@@ -46,7 +46,7 @@ from pathlib import Path
 from typing import Any
 
 from .all_in_one import Suite, SuiteError
-from .demo_analysis import bag_counts, plot_run, track
+from .demo_analysis import bag_counts, plot_run, steady_torques, track
 from .demo_driver import make_driver
 from .demo_report import (
     ProcessCpu,
@@ -56,10 +56,12 @@ from .demo_report import (
     print_summary,
     target_stats,
 )
-from .lockstep import DEMO_IK_OVERRIDES, REQUESTS_TOPIC
+from .lockstep import DEMO_IK_OVERRIDES, DEMO_PAYLOAD, REQUESTS_TOPIC
 from .scenario import Step, demo_scenario
 
-__all__ = ["DEMO_IK_OVERRIDES", "DEMO_TOPICS", "Demo", "keeping_up", "main", "make_driver"]
+__all__ = [
+    "DEMO_IK_OVERRIDES", "DEMO_PAYLOAD", "DEMO_TOPICS", "Demo", "keeping_up", "main", "make_driver",
+]  # fmt: skip
 
 DEMO_TOPICS = [
     "/hexa/goal_pose",
@@ -77,9 +79,17 @@ DEMO_TOPICS = [
 
 class Demo:
     def __init__(
-        self, out: Path, interface: str, channel: str, target: str, host_cycle: bool = True
+        self,
+        out: Path,
+        interface: str,
+        channel: str,
+        target: str,
+        host_cycle: bool = True,
+        payload: tuple[float, tuple[float, float, float]] = DEMO_PAYLOAD,
     ) -> None:
         self.out = out
+        #: (kg, centre of mass [m] in hexa_platform): on the simulated platform and in ik_service
+        self.payload = payload
         self.host_cycle = host_cycle
         self.interface, self.channel, self.target = interface, channel, target
         self.steps = demo_scenario()
@@ -126,6 +136,7 @@ class Demo:
             # the C target keeps the firmware's 20 ms.
             target_command_timeout=0.1 if self.interface == "virtual" else None,
             target_args=["--stats-file", str(self.target_stats_file)],
+            payload=self.payload if self.target == "sim" else None,
             host_cycle=self.host_cycle,
         )
         t_start = time.monotonic()
@@ -402,6 +413,13 @@ class Demo:
             self.errors.append(f"FK of the measured drives failed for {tr.fk_failures} samples")
         summary["tracking"], summary["pose_error"] = tr.figures()
         summary["bag"] = bag_counts(self.bag_dir)
+        summary["payload"] = {"mass_kg": self.payload[0], "com_m": list(self.payload[1])}
+        back = [p for p in self.phases if p.get("phase") == "back" and "stamp_range" in p]
+        if back:  # at rest at home after the last goal: its settle time
+            hi = back[-1]["stamp_range"][1]
+            summary["steady_torque"] = steady_torques(
+                self.bag_dir / "demo_topics_0.mcap", hi - 0.4, hi, self.payload
+            )
         summary["controller_left_enabled"] = list(driver.left_enabled)
         summary["scenario_completed"] = bool(
             self.rejected_reason is not None
@@ -482,6 +500,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--channel", default=os.environ.get("CAN_CHANNEL") or "")
     ap.add_argument("--target", default=os.environ.get("TARGET") or "sim", choices=("sim", "none"))
     ap.add_argument(
+        "--payload-kg", type=float, default=DEMO_PAYLOAD[0],
+        help=f"payload on the simulated platform and in ik_service (default {DEMO_PAYLOAD[0]:g})",
+    )  # fmt: skip
+    ap.add_argument(
+        "--payload-com", type=float, nargs=3, default=DEMO_PAYLOAD[1], metavar="M",
+        help="its centre of mass in hexa_platform [m] (default 0 0 0.05)",
+    )  # fmt: skip
+    ap.add_argument(
         "--separate-loops",
         action="store_true",
         help="the nodes' own deadline threads, DDS between them (default: one host cycle)",
@@ -497,10 +523,13 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     use_loopback()  # DDS on this machine only, for the demo's processes too
     a.out.mkdir(parents=True, exist_ok=True)
-    demo = Demo(a.out, a.interface, channel, a.target, host_cycle=not a.separate_loops)
+    com = (float(a.payload_com[0]), float(a.payload_com[1]), float(a.payload_com[2]))
+    demo = Demo(a.out, a.interface, channel, a.target, host_cycle=not a.separate_loops,
+                payload=(float(a.payload_kg), com))  # fmt: skip
     print(
         f"demo: ik_service, controller, hil_bridge, recorder"
         f"{', target_sim' if a.target == 'sim' else ''} on {a.interface} {channel}; "
+        f"payload {a.payload_kg:g} kg at {tuple(com)} m; "
         f"ROS_DOMAIN_ID={os.environ.get('ROS_DOMAIN_ID', '0')}",
         flush=True,
     )

@@ -9,7 +9,7 @@ import numpy as np
 
 from hexa_recording.analysis import Tracking, bag_counts, drive_series, track
 
-__all__ = ["Tracking", "bag_counts", "drive_series", "plot_run", "track"]
+__all__ = ["Tracking", "bag_counts", "drive_series", "plot_run", "steady_torques", "track"]
 
 
 def plot_run(
@@ -88,3 +88,51 @@ def plot_run(
     fig.tight_layout()
     fig.savefig(out / "demo_loop_period.png", dpi=90)
     plt.close(fig)
+
+
+def steady_torques(bag: Path, t_lo: float, t_hi: float, payload: tuple[float, Any]) -> Any:
+    """The drives' torque measured at rest in ``[t_lo, t_hi]`` (stamps, s) beside the one the
+    inverse dynamics predicts to hold that pose with ``payload`` (kg, centre of mass [m]):
+    ``{"measured_nm", "reported_nm", "predicted_nm", "setpoint_effort_nm", "samples"}`` (N·m per
+    drive, averaged over the window): measured is the torque the motors apply (the controller's
+    command: at rest the current loop has settled on it), reported the target's own applied
+    torque in its TARGET_EFFORT frames (0.1 N·m resolution), or None without data."""
+    from hexa_kinematics import forward
+    from hexa_kinematics.dynamics import DynamicsModel, Payload, gravity_torques
+    from hexa_recording.bag_read import BagReadError, header_stamp, joint_values, read_bag
+
+    try:
+        recs, _ = read_bag(bag)
+    except BagReadError:
+        return None
+    eff: list[list[float]] = []
+    pos: list[list[float]] = []
+    sp_eff: list[list[float]] = []
+    cmd: list[list[float]] = []
+    for r in recs:
+        if r.topic not in ("/hexa/drive_states", "/hexa/drive_setpoints", "/hexa/drive_commands"):
+            continue
+        t = header_stamp(r.msg.header)
+        if not t_lo <= t <= t_hi:
+            continue
+        e = joint_values(r.msg, "effort")
+        q = joint_values(r.msg, "position")
+        if r.topic == "/hexa/drive_states" and e and q:
+            eff.append(e)
+            pos.append(q)
+        elif r.topic == "/hexa/drive_setpoints" and e:
+            sp_eff.append(e)
+        elif r.topic == "/hexa/drive_commands" and e:
+            cmd.append(e)
+    if not eff or not cmd:
+        return None
+    model = DynamicsModel.default().with_payload(Payload.point(payload[0], tuple(payload[1])))
+    q = np.mean(np.asarray(pos), axis=0)
+    pose = forward(model.geometry, tuple(q.tolist()))
+    return {
+        "measured_nm": np.mean(np.asarray(cmd), axis=0).tolist(),
+        "reported_nm": np.mean(np.asarray(eff), axis=0).tolist(),
+        "predicted_nm": list(gravity_torques(model, pose)),
+        "setpoint_effort_nm": np.mean(np.asarray(sp_eff), axis=0).tolist() if sp_eff else None,
+        "samples": len(eff),
+    }

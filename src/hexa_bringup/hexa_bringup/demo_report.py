@@ -142,6 +142,10 @@ def print_summary(s: dict[str, Any]) -> None:
     from hexa_hil_bridge.bridge_core import JOINT_NAMES
 
     print("\n=== hexa demo summary ===")
+    pay = s.get("payload")
+    if pay:
+        print(f"payload: {pay['mass_kg']:g} kg at {tuple(pay['com_m'])} m (hexa_platform) on the "
+              f"simulated platform and in ik_service; effort feedforward on")
     for p in [*s["phases"], *s.get("actions", [])]:
         print(f"  {p['phase']:7} {p.get('result', '?'):9} {p.get('status_text', '')[:90]}")
         if p.get("end_text"):
@@ -157,6 +161,17 @@ def print_summary(s: dict[str, Any]) -> None:
             f"(max {pe['position_max_mm']:.4f}), orientation RMS {pe['angle_rms_deg']:.5f}° "
             f"(max {pe['angle_max_deg']:.5f}°)"
         )
+    st = s.get("steady_torque")
+    if st:
+        print(f"steady-state torque at rest at home (N·m; {st['samples']} samples): applied in "
+              f"the simulation vs predicted by the inverse dynamics (dry friction may hold up to "
+              f"0.08 of it)")
+        sp = st.get("setpoint_effort_nm") or [float("nan")] * 6
+        rows = zip(JOINT_NAMES, st["measured_nm"], st["predicted_nm"], st["reported_nm"], sp,
+                   strict=True)  # fmt: skip
+        for name, m, p, r, e in rows:
+            print(f"  {name}: applied {m:+.4f}, predicted {p:+.4f} (difference {m - p:+.4f}); "
+                  f"target's report {r:+.1f}, setpoint effort {e:+.4f}")
     for name, d in s["loop"].items():
         print(
             f"loop {name}: period p50 {d['p50_us']} µs, p99 {d['p99_us']} µs, max {d['max_us']} µs"

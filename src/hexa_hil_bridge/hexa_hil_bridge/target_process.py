@@ -65,10 +65,16 @@ class TargetProcess:
             if value is not None
         }  # fmt: skip
         if firmware:
+            # the package's target_sim.yaml with these firmware values (the rest unchanged)
+            import yaml
+
+            from .target_config import default_config_path
+
+            data = yaml.safe_load(default_config_path().read_text(encoding="utf-8"))
+            data.setdefault("firmware", {}).update(firmware)
             self._dir = tempfile.TemporaryDirectory(prefix="hexa_target_")
             config = Path(self._dir.name) / "target_sim.yaml"
-            lines = "".join(f"  {k}: {v!r}\n" for k, v in firmware.items())
-            config.write_text(f"firmware:\n{lines}")
+            config.write_text(yaml.safe_dump(data, sort_keys=False))
             cmd += ["--config", str(config)]
         # A session of its own: a Ctrl-C reaches the caller only, which can send the host's
         # DISABLE before it stops the target.
