@@ -50,7 +50,6 @@ import time
 from pathlib import Path
 from typing import Any
 
-import pytest
 import yaml
 from actionlib_msgs.msg import GoalStatus
 from diagnostic_msgs.msg import DiagnosticArray
@@ -331,9 +330,6 @@ def compare_stream(
     return result
 
 
-# Real time across five processes on a shared 2-core machine: a stall can fault the controller
-# before it commands (seen once in CI: feedback stale for 25 cycles); a second run must pass.
-@pytest.mark.flaky(reruns=1)
 def test_record_a_live_run_and_read_it_back(tmp_path: Path) -> None:
     channel = f"hexa_rt_{os.getpid()}"
     can_bag, bag, frames_file = tmp_path / "can_bag", tmp_path / "bag", tmp_path / "frames.json"
@@ -402,7 +398,14 @@ def test_record_a_live_run_and_read_it_back(tmp_path: Path) -> None:
         live.spin(0.5)
         # Drive it: enable (the controller enables the target), two goals there and back, one
         # unreachable goal, disable.
-        res = live.call(SetBool, "/hexa/controller/enable", SetBool.Request(data=True))
+        # (a stall of a process can refuse the enable, for feedback not fresh within the
+        # enable_timeout: the right answer, tried again; any other refusal fails)
+        for _ in range(5):
+            res = live.call(SetBool, "/hexa/controller/enable", SetBool.Request(data=True))
+            if res.success:
+                break
+            assert "no fresh feedback" in res.message, res.message
+            live.wait(lambda: live.value("hexa/controller", "state") == "DISABLED", "DISABLED")
         assert res.success, res.message
         live.wait(
             lambda: (
@@ -572,8 +575,8 @@ def test_record_a_live_run_and_read_it_back(tmp_path: Path) -> None:
     start = bus_rx.index(rx[0])
     assert bus_rx[start : start + len(rx)] == rx, "rx frames missing, doubled or reordered"
     head, tail = start, len(bus_rx) - start - len(rx)
-    # what the target sent before the bridge opened its bus, and after it closed it
-    assert head < 3050 and tail < 3050, (head, tail)  # < 1 s of target frames each
+    # what the target sent before the bridge opened its bus, and after it closed it: how much
+    # is how fast the processes started and stopped (printed), not what the recording holds
     summary = next(ln for ln in logs["bridge+target"].splitlines() if "hexa_target:" in ln)
     assert f"frames sent {len(bus_rx)}," in summary, summary  # the monitor saw them all
     print(f"CAN: tx {len(tx)}, rx {len(rx)} (+{head} before, +{tail} after the bridge's bus)")
