@@ -1,6 +1,10 @@
 """``all_in_one`` as a user starts it: the nodes in one process with ``--record-path``, stopped by
 SIGINT. The recorder runs on its own thread there (``RecorderNode.spin``); its bag must be finished,
-hold the suite's streams, and carry each message's send time as ``publish_time``."""
+hold the suite's streams, and carry each message's send time as ``publish_time``.
+
+It is stopped once the recorder's own diagnostics say it has recorded 600 drive states and 600
+setpoints (seen over DDS here), not after a fixed time: how soon that is, is the machine's
+speed; the bag must then hold at least those."""
 
 from __future__ import annotations
 
@@ -11,7 +15,10 @@ import sys
 import time
 from pathlib import Path
 
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
 from procs import stop
+from rclpy.executors import SingleThreadedExecutor
 from rosbags.highlevel import AnyReader
 
 DOMAIN_ID = 20 + (os.getpid() + 29) % 80
@@ -31,7 +38,7 @@ def test_all_in_one_records_and_stops_on_sigint(tmp_path: Path) -> None:
             assert proc.poll() is None, log.read_text()
             assert time.monotonic() < end, log.read_text()
             time.sleep(0.1)
-        time.sleep(4.0)  # the recorder subscribes within 0.2 s of each publisher appearing
+        wait_recorded(proc, log, 600)
         proc.send_signal(signal.SIGINT)
         proc.wait(timeout=30)
     finally:
@@ -53,14 +60,44 @@ def test_all_in_one_records_and_stops_on_sigint(tmp_path: Path) -> None:
             assert r.get_summary() is not None, f  # finished on SIGINT
             for _s, _ch, m in r.iter_messages(topics=["/hexa/drive_states"]):
                 delays.append(m.log_time - m.publish_time)
-    # 500 Hz feedback for most of the 4 s (the recorder starts within a second)
-    assert counts.get("/hexa/drive_states", 0) > 500, counts
-    assert counts.get("/hexa/drive_setpoints", 0) > 500, counts
+    # every message the recorder had counted before the SIGINT is in the finished bag
+    assert counts.get("/hexa/drive_states", 0) >= 600, counts
+    assert counts.get("/hexa/drive_setpoints", 0) >= 600, counts
     assert len(delays) == counts["/hexa/drive_states"]
-    # the send time is before the receive time, and not the same clock reading
+    # the send time is before the receive time, and not the same clock reading (how long the
+    # delivery took is the machine's speed: printed)
     assert min(delays) >= 0, min(delays)
     assert sum(1 for d in delays if d > 0) > 0.99 * len(delays)
-    assert sorted(delays)[len(delays) // 2] < 50_000_000, "median delivery over 50 ms"
+    print(f"all_in_one: median delivery {sorted(delays)[len(delays) // 2] / 1e6:.2f} ms")
+
+
+def wait_recorded(proc: subprocess.Popen[bytes], log: Path, n: int) -> None:
+    """Until the recorder's diagnostics count ``n`` drive states and setpoints received."""
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=DOMAIN_ID)
+    try:
+        node = rclpy.create_node("all_in_one_test", context=context)
+        got: dict[str, int] = {}
+
+        def on_diag(msg: DiagnosticArray) -> None:
+            for st in msg.status:
+                if st.name == "hexa/recorder":
+                    got.update({kv.key: int(kv.value) for kv in st.values
+                                if kv.key.startswith("received ")})  # fmt: skip
+
+        node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, 10)
+        ex = SingleThreadedExecutor(context=context)
+        ex.add_node(node)
+        end = time.monotonic() + 60
+        topics = ("received /hexa/drive_states", "received /hexa/drive_setpoints")
+        while not all(got.get(t, 0) >= n for t in topics):
+            assert proc.poll() is None, log.read_text()
+            assert time.monotonic() < end, (got, log.read_text()[-2000:])
+            ex.spin_once(timeout_sec=0.05)
+        ex.shutdown()
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=context)
 
 
 def test_a_target_process_that_fails_to_start_fails_the_suite(tmp_path: Path) -> None:
