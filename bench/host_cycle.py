@@ -77,7 +77,7 @@ def run(seconds: float) -> dict[str, Any]:
 
     register()
     channel = f"hexa_bench_{os.getpid()}"
-    ref = reference_loop(3.0)
+    ref = reference_loop(min(3.0, seconds))
     steps = {s.phase: s for s in demo_scenario()}
     params: dict[str, dict[str, Any]] = {
         "ik_service": {**DEMO_IK_OVERRIDES, "platform_pose_rate": 50.0},
