@@ -107,3 +107,23 @@ def test_plots_and_bags_are_written(demo_run) -> None:
     assert abs(n["/hexa/can/rx"] - tg["frames_sent"]) <= tg["bus_dropped"], (n, tg)
     assert s["can"]["tx_frames"] <= n["/hexa/can/tx"], (n, s["can"])
     assert abs(n["/hexa/can/tx"] - tg["frames_received"]) <= 10, (n, tg)
+
+
+def test_the_demo_stops_in_order_and_leaves_the_target_disabled(demo_run) -> None:
+    """The drives are disabled, then the heartbeats stop: the target ends IDLE with no fault
+    (not HEARTBEAT_TIMEOUT), and the printout says so."""
+    out, proc = demo_run
+    s = json.loads((out / "demo_summary.json").read_text())
+    tg = s["target_sim"]
+    assert (tg["state"], tg["faults"]) == ("IDLE", 0), tg
+    assert "target left in state IDLE, faults 0x0000: an orderly stop" in proc.stdout
+
+
+def test_the_demo_shows_its_payload_and_the_torques(demo_run) -> None:
+    out, proc = demo_run
+    s = json.loads((out / "demo_summary.json").read_text())
+    assert s["payload"]["mass_kg"] == 3.0 and "payload: 3 kg" in proc.stdout
+    st = s["steady_torque"]
+    for applied, predicted in zip(st["measured_nm"], st["predicted_nm"], strict=True):
+        # at rest the motors hold the inverse dynamics' torque, less what dry friction holds
+        assert abs(predicted) > 0.5 and abs(applied - predicted) <= 0.09, st

@@ -190,6 +190,9 @@ class Demo:
             _stop_process(self.recorder_proc, "recorder")  # closes the bag (SIGINT)
             suite.stop()  # the host's DISABLE, then the target
             _stop_process(self.tap_proc, "can_tap")
+        if target_in_process and "target_sim" in keeping:  # how it was left, after the stop
+            fw = suite.sim.firmware
+            keeping["target_sim"].update(state=fw.state.name, faults=int(fw.faults_word))
         if not target_in_process and self.target_stats_file.is_file():
             keeping["target_sim"] = {
                 "process": True,

@@ -104,6 +104,13 @@ def keeping_up(k: dict[str, Any]) -> list[str]:
                 else ""
             )
         )
+    if tg and "state" in tg and "faults" in tg:
+        clean = tg["state"] == "IDLE" and not tg["faults"]
+        words.append(
+            f"target left in state {tg['state']}, faults 0x{int(tg['faults']):04x}: "
+            + ("an orderly stop (drives disabled, then the heartbeats stopped)" if clean
+               else "NOT an orderly stop")
+        )  # fmt: skip
     cpu = k.get("cpu_percent") or {}
     if cpu:
         words.append(

@@ -180,7 +180,10 @@ static uint32_t causes(const hexa_target_t *t)
     uint32_t c = 0u;
     int k;
 
-    if (t->has_hb_last && now - t->hb_last > t->hb_timeout) {
+    /* the heartbeat watchdog guards a host that asks for something: a host that disabled the
+     * drives (its last heartbeat DISABLE, the target not ENABLED) may go away without a fault */
+    if (t->has_hb_last && now - t->hb_last > t->hb_timeout
+        && !(t->hb_mode == HEXA_DISABLE && t->state != HEXA_ENABLED)) {
         c |= HEXA_F_HEARTBEAT_TIMEOUT;
     }
     for (k = 0; k < 3; k++) {

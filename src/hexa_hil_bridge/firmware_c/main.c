@@ -277,11 +277,11 @@ static int write_stats(const char *path, int ipc)
             "  \"lateness_p99_ms\": %.3f,\n  \"lateness_max_ms\": %.3f,\n  \"caught_up\": %lu,\n"
             "  \"missed\": %lu,\n  \"longest_step_ms\": %.3f,\n  \"frames_sent\": %lu,\n"
             "  \"frames_received\": %lu,\n  \"send_errors\": %lu,\n  \"bus_dropped\": %s,\n"
-            "  \"state\": \"%s\"\n}",
+            "  \"state\": \"%s\",\n  \"faults\": %lu\n}",
             app.scheduling, app.cycles, percentile(50.0) * 1e3, percentile(99.0) * 1e3,
             app.max_late * 1e3, app.caught_up, app.missed, app.max_step_time * 1e3,
             app.frames_sent, app.frames_received, app.send_errors, dropped,
-            STATE_NAMES[app.target.state]);
+            STATE_NAMES[app.target.state], (unsigned long)app.target.faults_word);
     return fclose(f) == 0 ? 0 : -1;
 }
 

@@ -357,6 +357,7 @@ class TargetSim:
             #: other buses)
             "bus_dropped": getattr(self.bus, "dropped", None),
             "state": self.firmware.state.name,
+            "faults": int(self.firmware.faults_word),  #: latched fault bits (st_faults)
         }
 
     def summary(self) -> str:

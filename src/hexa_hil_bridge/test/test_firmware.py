@@ -257,6 +257,22 @@ def test_command_watchdog_needs_both_groups():
     assert fw.state == S.FAULT and fw.faults_word & F.COMMAND_TIMEOUT
 
 
+def test_an_orderly_stop_leaves_the_target_idle_without_a_fault():
+    """The host disables the drives, then stops its heartbeats: no HEARTBEAT_TIMEOUT (the
+    watchdog guards a host that asks for something), from ENABLED as from IDLE."""
+    fw, host = enabled()
+    host.run(30)
+    host.heartbeat(M.DISABLE)
+    host.step()
+    assert fw.state == S.IDLE
+    host.step(200)  # 0.4 s of silence: more than twice the heartbeat timeout
+    assert fw.state == S.IDLE and fw.faults_word == 0 and fw.output == [0.0] * 6
+    host.heartbeat(M.ENABLE)  # the host is back: it can enable at once
+    host.command()
+    host.step()
+    assert fw.state == S.ENABLED
+
+
 def test_heartbeat_timeout_within_3_cycles_of_deadline():
     fw, host = enabled()
     host.run(30)
