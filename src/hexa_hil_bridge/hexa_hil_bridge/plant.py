@@ -48,7 +48,7 @@ Stepping is plain Python floats over the six axes (faster than numpy for six ele
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, fields
 from typing import Any
 
@@ -171,10 +171,19 @@ def home_angles() -> tuple[float, ...]:
     return tuple(Geometry.default().home_angles)
 
 
+def _sum(values: Iterable[float]) -> float:
+    """Left-to-right float sum, as the C plant adds: Python 3.12's ``sum()`` of floats is
+    compensated (Neumaier) and would give other bits than 3.10/3.11 and the C."""
+    total = 0.0
+    for v in values:
+        total += v
+    return total
+
+
 def _expm(a: list[list[float]]) -> list[list[float]]:
     """Matrix exponential (scaling and squaring of a Taylor series; small dense matrices)."""
     n = len(a)
-    norm = max(sum(abs(x) for x in row) for row in a)
+    norm = max(_sum(abs(x) for x in row) for row in a)
     s = 0
     while norm > 0.5:
         norm /= 2.0
@@ -183,7 +192,7 @@ def _expm(a: list[list[float]]) -> list[list[float]]:
     m = [[x * scale for x in row] for row in a]
 
     def mul(x: list[list[float]], y: list[list[float]]) -> list[list[float]]:
-        return [[sum(x[i][k] * y[k][j] for k in range(n)) for j in range(n)] for i in range(n)]
+        return [[_sum(x[i][k] * y[k][j] for k in range(n)) for j in range(n)] for i in range(n)]
 
     result = [[1.0 if i == j else 0.0 for j in range(n)] for i in range(n)]
     term = [row[:] for row in result]

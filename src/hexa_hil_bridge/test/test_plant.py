@@ -231,3 +231,55 @@ def test_parameters_are_validated():
     with pytest.raises(PlantConfigError, match="initial_positions"):
         Plant(PlantParams(), DT, [0.0] * 5)
     assert PlantParams.from_mapping({"gear_ratio": 30}).gear_ratio == 30
+
+
+def test_the_matrix_exponential_does_not_depend_on_the_pythons_sum(monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    """Python 3.12's sum() of floats is compensated; the plant's discretisation must give the
+    same bits on 3.10-3.12 (and as the C plant): it adds left to right itself."""
+    import builtins
+    import math as _math
+
+    from hexa_hil_bridge import plant as pl
+
+    a = [[-3.3333, 0.0, 0.0, 3.3333, 0.0], [0.02232, -0.001116, 0.0, 0.0, 0.02232],
+         [0.0, 0.001, 0.0, 0.0, 0.0], [0.0] * 5, [0.0] * 5]  # fmt: skip
+    want = repr(pl._expm(a))
+    monkeypatch.setattr(builtins, "sum", lambda it, start=0: _math.fsum(it) + start)
+    assert repr(pl._expm(a)) == want
+
+
+def test_the_discretisation_is_the_same_on_python_3_12() -> None:
+    """The same bits from a Python 3.12 interpreter, where there is one (pyenv's on these
+    machines); the map is also compared with the C plant's in test_c_target."""
+    import glob
+    import os
+    import shutil
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from hexa_hil_bridge import plant as pl
+
+    candidates = sorted(glob.glob(os.path.expanduser("~/.pyenv/versions/3.12*/bin/python3.12")))
+    candidates += [c for c in (shutil.which("python3.12"),) if c]
+    found = next(
+        (c for c in candidates
+         if subprocess.run([c, "-c", "pass"], capture_output=True).returncode == 0),
+        None,
+    )  # fmt: skip
+    if found is None or sys.version_info[:2] == (3, 12):
+        pytest.skip("no other Python 3.12 interpreter here")
+    src = Path(pl.__file__).resolve()
+    code = (
+        "import sys, types, importlib.util\n"
+        f"pkg = types.ModuleType('hb'); pkg.__path__ = [{str(src.parent)!r}]\n"
+        "sys.modules['hb'] = pkg\n"
+        f"sys.path.insert(0, {str(src.parents[2] / 'hexa_runtime')!r})\n"
+        f"spec = importlib.util.spec_from_file_location('hb.plant', {str(src)!r})\n"
+        "m = importlib.util.module_from_spec(spec); sys.modules['hb.plant'] = m\n"
+        "spec.loader.exec_module(m)\n"
+        "print(repr(m._expm([[-3.3333, 0.0, 3.3333], [0.02232, -0.001116, 0.0], [0.0] * 3])))\n"
+    )
+    out = subprocess.run([found, "-c", code], capture_output=True, text=True, check=True)
+    want = repr(pl._expm([[-3.3333, 0.0, 3.3333], [0.02232, -0.001116, 0.0], [0.0] * 3]))
+    assert out.stdout.strip() == want
