@@ -50,6 +50,15 @@ class TargetConfig:
             if len(values) != 6 or not all(math.isfinite(x) for x in values):
                 raise TargetConfigError("initial_positions_deg: need null or six finite angles")
             object.__setattr__(self, "initial_positions_deg", values)
+        if self.mechanism.enabled:  # one drive: the plant's motor and gear are the model's
+            drive = self.mechanism.model().inertia.drive
+            for name in ("gear_ratio", "torque_constant", "rotor_inertia"):
+                mine, model = getattr(self.plant, name), getattr(drive, name)
+                if mine != model:
+                    raise TargetConfigError(
+                        f"plant.{name} = {mine!r} but the mechanism's inertia file has "
+                        f"drive.{name} = {model!r}: they describe the same drive, make them equal"
+                    )
 
     @classmethod
     def from_mapping(cls, data: Mapping[str, Any] | None) -> TargetConfig:

@@ -241,3 +241,10 @@ def test_target_config_carries_the_mechanism_to_the_c_plant() -> None:
         TargetConfig.from_mapping({"mechanism": {"enabled": True, "payload_mass": -1}})
     with pytest.raises(ValueError, match="unknown keys"):
         TargetConfig.from_mapping({"mechanism": {"enable": True}})
+
+
+def test_the_plant_and_the_inertia_file_must_describe_the_same_drive() -> None:
+    with pytest.raises(ValueError, match="plant.gear_ratio = 25.0 but the mechanism's inertia"):
+        TargetConfig.from_mapping({"plant": {"gear_ratio": 25.0}, "mechanism": {"enabled": True}})
+    # without the mechanism the plant's drive stands alone
+    assert TargetConfig.from_mapping({"plant": {"gear_ratio": 25.0}}).plant.gear_ratio == 25.0
