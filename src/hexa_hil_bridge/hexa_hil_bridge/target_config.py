@@ -91,15 +91,7 @@ class TargetConfig:
 
 def default_config_path() -> Path:
     """The installed ``config/target_sim.yaml`` (share/ when installed, else the source)."""
-    candidates = [Path(__file__).resolve().parents[1] / "config" / "target_sim.yaml"]
-    try:
-        from ament_index_python.packages import get_package_share_directory
+    from hexa_runtime.yaml_config import package_config_path
 
-        share = Path(get_package_share_directory("hexa_hil_bridge"))
-        candidates.insert(0, share / "config" / "target_sim.yaml")
-    except Exception:  # noqa: BLE001 - no ament index outside a ROS workspace
-        pass
-    for c in candidates:
-        if c.is_file():
-            return c
-    return candidates[-1]
+    source = Path(__file__).resolve().parents[1] / "config"
+    return package_config_path("hexa_hil_bridge", "target_sim.yaml", source)

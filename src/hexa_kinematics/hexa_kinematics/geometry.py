@@ -288,17 +288,8 @@ def default_geometry_path() -> Path:
 
 def config_path(name: str) -> Path:
     """Path of the package's ``config/<name>`` (share/ when installed, else the source)."""
-    here = Path(__file__).resolve().parent
-    candidates = [here.parent / "config" / name]
-    try:
-        from ament_index_python.packages import get_package_share_directory
+    from hexa_runtime.yaml_config import package_config_path
 
-        candidates.insert(
-            0, Path(get_package_share_directory("hexa_kinematics")) / "config" / name
-        )
-    except Exception:  # noqa: BLE001 - no ament index outside a ROS workspace
-        pass
-    for c in candidates:
-        if c.is_file():
-            return c
-    return candidates[-1]
+    return package_config_path(
+        "hexa_kinematics", name, Path(__file__).resolve().parent.parent / "config"
+    )

@@ -46,3 +46,19 @@ def read_yaml(path: str | Path, error: type[Exception]) -> Any:
         raise error(f"{path}: cannot read: {exc.strerror}") from None
     except yaml.YAMLError as exc:
         raise error(f"{path}: not valid YAML: {exc}") from None
+
+
+def package_config_path(package: str, name: str, source_config_dir: Path) -> Path:
+    """``config/<name>`` of a ROS package: its installed share/ copy when the ament index has
+    the package, else the source tree's ``source_config_dir / name``."""
+    candidates = [source_config_dir / name]
+    try:
+        from ament_index_python.packages import get_package_share_directory
+
+        candidates.insert(0, Path(get_package_share_directory(package)) / "config" / name)
+    except Exception:  # noqa: BLE001 - no ament index outside a ROS workspace
+        pass
+    for c in candidates:
+        if c.is_file():
+            return c
+    return candidates[-1]

@@ -14,8 +14,9 @@ carriages' own inertia load the drives directly; the platform-side forces and th
 wrench are carried to the drives through the transposed Jacobian: ``J^T τ' = W``, solved as
 ``S f = W`` with ``S`` the six rod lines (Plücker columns) and ``τ'_k = R (u_k · t_k) f_k``.
 
-:func:`inverse_dynamics` is pure-Python float math for one point (the control cycle);
-:func:`inverse_dynamics_batch` the numpy version for many. Both are tested against MuJoCo.
+:func:`inverse_dynamics` is one point (the control cycle), :func:`inverse_dynamics_batch` many;
+both run the compiled ``hexa_dynamics.c`` when it is built, and :func:`inverse_dynamics_py` (pure
+Python float math) is the reference they are held to. All are tested against MuJoCo.
 """
 
 from __future__ import annotations
@@ -339,7 +340,6 @@ def inverse_dynamics_batch(
     accels: npt.ArrayLike | None = None,
     *,
     angles: npt.ArrayLike | None = None,
-    chunk: int = 8192,
 ) -> tuple[FloatArray, BoolArray]:
     """Vectorised :func:`inverse_dynamics` for ``N`` points.
 
@@ -363,16 +363,16 @@ def inverse_dynamics_batch(
             raise ValueError(f"angles must have shape ({n}, 6), got {q.shape}")
         valid = np.asarray(np.isfinite(q).all(axis=1))
     valid = np.asarray(valid & np.isfinite(T).all(axis=0) & np.isfinite(A).all(axis=0))
-    out = np.full((n, 6), np.nan)
     if compiled.COMPILED:
         return _batch_c(model, P, Qn, T, A, valid)
-    for s in range(0, n, chunk):
-        e = min(n, s + chunk)
-        tau, ok = _batch_chunk(model, P[s:e], Qn[s:e], T[:, s:e], A[:, s:e], q[s:e])
-        ok &= valid[s:e]
-        tau[~ok] = np.nan
-        out[s:e] = tau
-        valid[s:e] = ok
+    # Not built: the reference, row by row (~30 µs a row; the compiled loop is the batch path)
+    out = np.full((n, 6), np.nan)
+    for i in np.flatnonzero(valid):
+        try:
+            out[i] = inverse_dynamics_py(model, Pose(P[i], Qn[i]), T[:, i].tolist(),
+                                         A[:, i].tolist(), angles=q[i].tolist())  # fmt: skip
+        except ValueError:
+            valid[i] = False
     return out, valid
 
 
@@ -394,114 +394,3 @@ def _batch_c(
         ffi.from_buffer("unsigned char[]", ok),
     )
     return tau, ok.view(np.bool_)
-
-
-def _batch_chunk(
-    model: DynamicsModel, P: FloatArray, Qn: FloatArray, T: FloatArray, A: FloatArray,
-    q: FloatArray,
-) -> tuple[FloatArray, BoolArray]:
-    g = model.geometry
-    n = P.shape[0]
-    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
-        x, y, z, w = np.array(Qn.T, order="C", copy=True)
-        inv = 1.0 / np.sqrt(x * x + y * y + z * z + w * w)
-        x *= inv
-        y *= inv
-        z *= inv
-        w *= inv
-        rot = np.empty((3, 3, n))
-        rot[0, 0] = 1 - 2 * (y * y + z * z)
-        rot[0, 1] = 2 * (x * y - w * z)
-        rot[0, 2] = 2 * (x * z + w * y)
-        rot[1, 0] = 2 * (x * y + w * z)
-        rot[1, 1] = 1 - 2 * (x * x + z * z)
-        rot[1, 2] = 2 * (y * z - w * x)
-        rot[2, 0] = 2 * (x * z - w * y)
-        rot[2, 1] = 2 * (y * z + w * x)
-        rot[2, 2] = 1 - 2 * (x * x + y * y)
-        v, om = T[:3], T[3:]
-        a, al = A[:3], A[3:]
-        grav = np.asarray(model.inertia.gravity)[:, None]
-        R = g.ring_radius
-        m_aa, m_ac, m_cc = model.rod_mass_matrix
-        w_a, w_c = model.rod_gravity_share
-
-        def cross(u: FloatArray, b: FloatArray) -> FloatArray:
-            return np.stack((u[1] * b[2] - u[2] * b[1], u[2] * b[0] - u[0] * b[2],
-                             u[0] * b[1] - u[1] * b[0]))
-
-        c = np.einsum("ijn,j->in", rot, np.asarray(model.com))
-        F = model.mass * (a + cross(al, c) + cross(om, cross(om, c)) - grav)
-        Ic = np.asarray(model.inertia_com)
-        lw = np.einsum("jin,jn->in", rot, om)
-        lb = np.einsum("jin,jn->in", rot, al)
-        iw = np.einsum("ijn,jn->in", rot, Ic @ lw)
-        M = np.einsum("ijn,jn->in", rot, Ic @ lb) + cross(om, iw) + cross(c, F)
-        W = np.concatenate((F, M))
-        S = np.empty((6, 7, n))  # the rod lines as columns, then W: [S | W]
-        Qd = np.empty((6, n))
-        dens = np.empty((6, n))
-        ppos = np.ascontiguousarray(P.T)
-        cq, sq = np.cos(q.T), np.sin(q.T)
-        for i, (lx, ly) in enumerate(g.vertices_local):
-            arm = rot[:, 0] * lx + rot[:, 1] * ly
-            C = ppos + arm
-            vc = v + cross(om, arm)
-            acc = a + cross(al, arm) + cross(om, cross(om, arm))
-            fc = np.zeros((3, n))
-            for k in (2 * i, 2 * i + 1):
-                co, si = cq[k], sq[k]
-                u = np.stack((C[0] - R * co, C[1] - R * si, C[2]))
-                den = R * (u[1] * co - u[0] * si)
-                qd = (u * vc).sum(axis=0) / den
-                ud = vc - np.stack((-R * qd * si, R * qd * co, np.zeros(n)))
-                qdd = ((u * acc).sum(axis=0) + R * qd * qd * (u[0] * co + u[1] * si)
-                       + (ud * ud).sum(axis=0)) / den
-                aA = np.stack((-R * (qdd * si + qd * qd * co), R * (qdd * co - qd * qd * si),
-                               np.zeros(n)))
-                fa = m_aa * aA + m_ac * acc - w_a * grav
-                fc += m_ac * aA + m_cc * acc - w_c * grav
-                Qd[k] = (model.drive_inertia * qdd + R * (fa[1] * co - fa[0] * si)
-                         - model.inertia.carriage_mass * R * (grav[1] * co - grav[0] * si))
-                dens[k] = den
-                S[:3, k] = u
-                S[3:, k] = cross(arm, u)
-            W[:3] += fc
-            W[3:] += cross(arm, fc)
-        S[:, 6] = W
-        f, ok = _solve6_batch(S)
-        tau = Qd.T + dens.T * f.T
-        ok &= np.isfinite(tau).all(axis=1)
-    return tau, ok
-
-
-def _solve6_batch(M: FloatArray) -> tuple[FloatArray, BoolArray]:
-    """Solve ``N`` systems ``[S | W]`` (shape (6, 7, N), overwritten) by Gaussian elimination
-    with partial pivoting, as :func:`_solve6` does: ~10x faster than stacked ``linalg.solve``.
-    Returns ``(x (6, N), ok (N,))``; ``ok`` is False where a pivot is below
-    :data:`SINGULAR_PIVOT` of the largest entry (a parallel singularity) or anything is not finite.
-    """
-    n = M.shape[2]
-    scale = np.abs(M[:, :6]).max(axis=(0, 1))
-    ok = np.isfinite(M).all(axis=(0, 1))
-    for col in range(6):
-        piv = np.argmax(np.abs(M[col:, col]), axis=0) + col
-        swap = np.flatnonzero(piv != col)
-        if swap.size:
-            pr = piv[swap]
-            rows = M[pr, :, swap]  # (k, 7)
-            M[pr, :, swap] = M[col][:, swap].T
-            M[col][:, swap] = rows.T
-        p = M[col, col]
-        ok &= np.abs(p) > SINGULAR_PIVOT * scale
-        if col < 5:
-            factor = M[col + 1:, col] / p
-            M[col + 1:, col + 1:] -= factor[:, None, :] * M[col, None, col + 1:]
-    ok = np.asarray(ok)
-    x = np.empty((6, n))
-    for r in range(5, -1, -1):
-        acc = M[r, 6].copy()
-        for j in range(r + 1, 6):
-            acc -= M[r, j] * x[j]
-        x[r] = acc / M[r, r]
-    return x, ok
