@@ -47,6 +47,9 @@ lint: $(VENV_STAMP)
 # (pytest's exit code 5, "no tests collected", counts as a failure).
 test: $(BUILD_STAMP) uml
 	$(ENV)
+	# Every compiled path must be there: a missing extension is an ImportError naming it, not a
+	# silent fall-back to its Python reference (docs/testing.md); also inside UML below.
+	export HEXA_REQUIRE_COMPILED=1
 	rc=0
 	ruff check src test tools bench || rc=1
 	mypy || rc=1

@@ -120,6 +120,14 @@ def test_a_pure_switch_asks_for_the_reference_so_a_missing_build_is_no_error() -
     assert r.returncode == 0 and r.stdout.strip() == fallback, r.stdout + r.stderr
 
 
+def test_make_test_requires_every_compiled_path() -> None:
+    """`make test` exports the switch for all its steps, so a local run is CI's."""
+    target = (REPO / "Makefile").read_text().split("\ntest:", 1)[1].split("\n\n", 1)[0]
+    lines = [ln.strip() for ln in target.splitlines()]
+    assert "export HEXA_REQUIRE_COMPILED=1" in lines, target
+    assert lines.index("export HEXA_REQUIRE_COMPILED=1") < lines.index("pytest || rc=1"), target
+
+
 def test_ci_requires_every_compiled_path() -> None:
     """CI (.ci/run, which runs `make test`) exports the switch for every step of the run."""
     lines = (REPO / ".ci" / "run").read_text().splitlines()
