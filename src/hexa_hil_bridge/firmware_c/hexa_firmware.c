@@ -78,6 +78,16 @@ static void boot(hexa_target_t *t)
     hexa_plant_encoder_counts(&t->plant, t->counts);
 }
 
+/* The fault injection's probabilities as 32-bit thresholds (integer draws in the cycle). */
+static void set_chances(hexa_target_t *t)
+{
+    const hexa_faults_t *f = &t->cfg.faults;
+
+    t->rx_drop_chance = hexa_rng_threshold(f->rx_drop);
+    t->tx_drop_chance = hexa_rng_threshold(f->tx_drop);
+    t->tx_flip_chance = hexa_rng_threshold(f->tx_bit_flip);
+}
+
 int hexa_target_init(hexa_target_t *t, const hexa_config_t *cfg, const char **what)
 {
     const hexa_fw_config_t *f;
@@ -108,6 +118,7 @@ int hexa_target_init(hexa_target_t *t, const hexa_config_t *cfg, const char **wh
     t->jump_limit = f->encoder_max_speed * t->dt * (double)cfg->plant.counts_per_rev
                     / (2.0 * 3.14159265358979323846);
     hexa_rng_seed(&t->rng, cfg->faults.seed);
+    set_chances(t);
     t->cycle = 0;
     t->boot_count = 0u;
     t->tec = 0u;
@@ -145,6 +156,7 @@ int hexa_target_set_faults(hexa_target_t *t, const hexa_faults_t *f, const char 
         return -1;
     }
     t->cfg.faults = *f;
+    set_chances(t);
     return 0;
 }
 
@@ -450,7 +462,7 @@ static size_t inject_tx(hexa_target_t *t, hexa_frame_t *frames, int n, hexa_fram
 
     if (f->tx_drop > 0.0) {
         for (i = 0; i < n; i++) {
-            if (hexa_rng_random(&t->rng) >= f->tx_drop) {
+            if (!hexa_rng_chance(&t->rng, t->tx_drop_chance)) {
                 frames[kept++] = frames[i];
             }
         }
@@ -459,7 +471,7 @@ static size_t inject_tx(hexa_target_t *t, hexa_frame_t *frames, int n, hexa_fram
     }
     if (f->tx_bit_flip > 0.0) {
         for (i = 0; i < n; i++) {
-            if (frames[i].len > 0u && hexa_rng_random(&t->rng) < f->tx_bit_flip) {
+            if (frames[i].len > 0u && hexa_rng_chance(&t->rng, t->tx_flip_chance)) {
                 uint32_t bit = hexa_rng_below(&t->rng, 8u * frames[i].len);
                 frames[i].data[bit >> 3] = HEXA_OCTET(frames[i].data[bit >> 3] ^ (1u << (bit & 7u)));
             }

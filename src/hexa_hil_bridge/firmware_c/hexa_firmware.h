@@ -107,6 +107,7 @@ typedef struct {
     uint32_t boot_count, tec, rec;
     int32_t bus_error;
     uint32_t frames_received, frames_sent, rx_dropped, tx_dropped, ignored_in_boot;
+    uint32_t rx_drop_chance, tx_drop_chance, tx_flip_chance; /* hexa_rng_threshold of each */
     uint32_t accepted[3]; /* heartbeat, cmd_a, cmd_b */
     uint32_t mode_events_lost, tx_overflow;
     /* per boot */

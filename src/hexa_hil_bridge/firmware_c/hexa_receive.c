@@ -66,7 +66,7 @@ int hexa_target_receive(hexa_target_t *t, uint32_t id, unsigned flags,
     int64_t now, timeout;
 
     t->frames_received++;
-    if (f->rx_drop > 0.0 && hexa_rng_random(&t->rng) < f->rx_drop) {
+    if (f->rx_drop > 0.0 && hexa_rng_chance(&t->rng, t->rx_drop_chance)) {
         t->rx_dropped++;
         return HEXA_RX_DROPPED;
     }

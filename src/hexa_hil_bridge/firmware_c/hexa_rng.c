@@ -1,5 +1,7 @@
 #include "hexa_rng.h"
 
+#include <math.h>
+
 #define MT_M 397
 #define MT_MATRIX 0x9908B0DFul
 #define MT_UPPER 0x80000000ul
@@ -95,6 +97,18 @@ double hexa_rng_random(hexa_rng_t *r)
     uint32_t b = hexa_rng_u32(r) >> 6;
 
     return ((double)a * 67108864.0 + (double)b) * (1.0 / 9007199254740992.0);
+}
+
+uint32_t hexa_rng_threshold(double p)
+{
+    double x = ceil(p * 4294967296.0) - 1.0;
+
+    return x <= 0.0 ? 0u : (x >= 4294967295.0 ? 4294967295u : (uint32_t)x);
+}
+
+int hexa_rng_chance(hexa_rng_t *r, uint32_t threshold)
+{
+    return hexa_rng_u32(r) <= threshold;
 }
 
 /* getrandbits(k) for 1 <= k <= 32, then rejection: CPython's _randbelow_with_getrandbits. */

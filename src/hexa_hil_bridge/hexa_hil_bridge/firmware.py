@@ -89,6 +89,13 @@ _ERROR_FAULTS = {
 }
 
 
+def _threshold(p: float) -> int:
+    """A probability as the C firmware's 32-bit threshold (hexa_rng_threshold): a draw of
+    ``getrandbits(32) <= threshold`` has probability p; integers only in the cycle."""
+    x = math.ceil(p * 4294967296.0) - 1.0
+    return 0 if x <= 0.0 else (4294967295 if x >= 4294967295.0 else int(x))
+
+
 class Firmware:
     """The target's firmware around a :class:`~hexa_hil_bridge.plant.Plant`.
 
@@ -214,7 +221,7 @@ class Firmware:
         """
         self.frames_received += 1
         f = self.faults
-        if f.rx_drop > 0.0 and self._rng.random() < f.rx_drop:
+        if f.rx_drop > 0.0 and self._rng.getrandbits(32) <= _threshold(f.rx_drop):
             self.rx_dropped += 1
             return "dropped"
         if self.state == p.State.BOOT:
@@ -450,13 +457,14 @@ class Firmware:
     def _inject_tx(self, frames: list[tuple[int, bytes]]) -> list[tuple[int, bytes]]:
         f, rng = self.faults, self._rng
         if f.tx_drop > 0.0:
-            kept = [fr for fr in frames if rng.random() >= f.tx_drop]
+            drop = _threshold(f.tx_drop)
+            kept = [fr for fr in frames if not rng.getrandbits(32) <= drop]
             self.tx_dropped += len(frames) - len(kept)
             frames = kept
         if f.tx_bit_flip > 0.0:
             flipped = []
             for arbitration_id, data in frames:
-                if data and rng.random() < f.tx_bit_flip:
+                if data and rng.getrandbits(32) <= _threshold(f.tx_bit_flip):
                     b = bytearray(data)
                     bit = rng.randrange(8 * len(b))
                     b[bit >> 3] ^= 1 << (bit & 7)

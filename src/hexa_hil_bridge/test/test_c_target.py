@@ -254,6 +254,23 @@ def _fuzz_frames(seed: int, command_ids_only: bool) -> list[tuple[int, bytes]]:
     return frames
 
 
+def test_fault_probabilities_are_32_bit_thresholds_alike(paths: c_target.BuildPaths) -> None:
+    """The fault injection draws 32-bit integers against a threshold (no 53-bit doubles in the
+    firmware's path): the C threshold of every probability is the Python firmware's."""
+    import ctypes
+    import random
+
+    from hexa_hil_bridge.firmware import _threshold
+
+    lib = ctypes.CDLL(str(paths.library))
+    lib.hexa_rng_threshold.argtypes = [ctypes.c_double]
+    lib.hexa_rng_threshold.restype = ctypes.c_uint32
+    rng = random.Random(5)
+    probs = [0.0, 1.0, 0.5, 2.0**-32, 1.0 - 2.0**-40, *(rng.random() for _ in range(2000))]
+    assert [lib.hexa_rng_threshold(x) for x in probs] == [_threshold(x) for x in probs]
+    assert _threshold(1.0) == 2**32 - 1 and _threshold(0.5) == 2**31 - 1
+
+
 @pytest.mark.parametrize(("seed", "command_ids_only"), [(0xC0FFEE, False), (0xBADC0DE, True)])
 def test_fuzz_100k_frames_same_rejections(
     paths: c_target.BuildPaths, seed: int, command_ids_only: bool
