@@ -88,6 +88,17 @@ class Suite(Client):
         self.wait(future.done, "the goal result", timeout=timeout)
         return future.result()
 
+    def setpoint_pose(self) -> hk.Pose:
+        """FK of the newest setpoint this test received."""
+        return hk.forward(G, list(self.setpoints[-1]), G.home_pose())
+
+    def wait_moving(self, axis: int, start: float, beyond: float) -> None:
+        """Until the setpoints have moved ``beyond`` (m, signed) along ``axis`` from ``start``:
+        the motion has started (when is the planner's and the machine's speed)."""
+        sign = 1.0 if beyond > 0 else -1.0
+        self.wait(lambda: sign * (self.setpoint_pose().position[axis] - start) > abs(beyond),
+                  "the motion under way", detail=lambda: self.setpoint_pose().position)  # fmt: skip
+
     def measured_pose(self) -> hk.Pose:
         """FK of the newest drive state this test received."""
         return hk.forward(G, list(self.states[-1]), G.home_pose())
@@ -185,10 +196,10 @@ def test_a_topic_goal_succeeds_only_after_measured_arrival(suite: Suite) -> None
 def test_cancel_stops_smoothly_and_ends_canceled(suite: Suite) -> None:
     suite.ensure_enabled()
     first = len(suite.setpoints)
+    x0 = suite.setpoint_pose().position[0]
     handle = suite.send(suite.move, move_goal(home_plus(dx=-0.03), velocity_scaling=0.3))
-    suite.spin(1.0)
-    x_cancel = hk.forward(G, list(suite.setpoints[-1]), G.home_pose()).position[0]
-    assert x_cancel < -0.0005, "not moving yet"
+    suite.wait_moving(0, x0, -0.001)
+    x_cancel = suite.setpoint_pose().position[0]
     cancel = handle.cancel_goal_async()
     suite.wait(cancel.done, "the cancel response")
     res = suite.result(handle)
@@ -207,8 +218,9 @@ def test_cancel_stops_smoothly_and_ends_canceled(suite: Suite) -> None:
 
 def test_a_new_goal_preempts_the_running_one(suite: Suite) -> None:
     suite.ensure_enabled()
+    y0 = suite.setpoint_pose().position[1]
     first = suite.send(suite.move, move_goal(home_plus(dy=0.02), velocity_scaling=0.3))
-    suite.spin(0.4)
+    suite.wait_moving(1, y0, 0.001)
     target = home_plus(dy=-0.005)
     second = suite.send(suite.move, move_goal(target))
     res1, res2 = suite.result(first), suite.result(second)
@@ -289,8 +301,9 @@ def test_malformed_goals_are_all_refused(suite: Suite) -> None:
 
 def test_an_estop_during_a_motion_aborts_it_with_zero_commands(suite: Suite) -> None:
     suite.ensure_enabled()
+    x0 = suite.setpoint_pose().position[0]
     handle = suite.send(suite.move, move_goal(home_plus(dx=0.03), velocity_scaling=0.3))
-    suite.spin(0.5)
+    suite.wait_moving(0, x0, 0.001)
     res_estop = suite.call(Trigger, "/hexa/controller/estop", Trigger.Request())
     assert res_estop.success, res_estop.message
     res = suite.result(handle)
