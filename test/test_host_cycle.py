@@ -84,7 +84,9 @@ class FakeController:
         self.log.append("feed_state")
         self.states.append((q, v, stamp))
 
-    def feed_setpoint(self, q: list[float], v: list[float], stamp: float) -> None:
+    def feed_setpoint(
+        self, q: list[float], v: list[float], stamp: float, efforts: list[float] | None = None
+    ) -> None:
         self.log.append("feed_setpoint")
         self.setpoints.append((q, v, stamp))
 

@@ -26,6 +26,12 @@ def _test_functions(path: Path) -> set[str]:
     return {n.name for n in funcs if n.name.startswith("test_")}
 
 
+def _imports_rosproc(rel: str) -> bool:
+    """``from rosproc import ...`` anywhere in the file (in a function too)."""
+    tree = ast.parse((ROOT / rel).read_text())
+    return any(isinstance(n, ast.ImportFrom) and n.module == "rosproc" for n in ast.walk(tree))
+
+
 def test_every_live_entry_names_a_test_that_exists() -> None:
     files, tests = _marks()
     for rel in files:
@@ -42,9 +48,7 @@ def test_every_test_of_a_ros_session_is_live() -> None:
     sessions = {
         rel
         for rel in listed
-        if Path(rel).name.startswith("test_")
-        and rel.endswith(".py")
-        and "from rosproc import" in (ROOT / rel).read_text()
+        if Path(rel).name.startswith("test_") and rel.endswith(".py") and _imports_rosproc(rel)
     }
     assert sessions, "no test file uses rosproc: the check checks nothing"
     for rel in sorted(sessions - files):  # a file of both kinds: each session's test is listed
@@ -52,7 +56,8 @@ def test_every_test_of_a_ros_session_is_live() -> None:
         tree = ast.parse(source)
         for node in tree.body:
             if isinstance(node, ast.FunctionDef) and node.name.startswith("test_"):
-                if "session(" in (ast.get_source_segment(source, node) or ""):
+                if any(isinstance(c, ast.Call) and getattr(c.func, "id", "") == "session"
+                       for c in ast.walk(node)):  # fmt: skip
                     assert (rel, node.name) in tests, f"{rel}::{node.name} runs a session"
 
 
