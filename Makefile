@@ -43,7 +43,7 @@ lint: $(VENV_STAMP)
 	mypy || rc=1
 	exit $$rc
 
-# Everything CI checks. Runs all three steps, then fails if any failed
+# Everything CI checks. Runs every step, then fails if any failed
 # (pytest's exit code 5, "no tests collected", counts as a failure).
 test: $(BUILD_STAMP) uml
 	$(ENV)
@@ -53,7 +53,18 @@ test: $(BUILD_STAMP) uml
 	rc=0
 	ruff check src test tools bench || rc=1
 	mypy || rc=1
-	pytest || rc=1
+	# Every pytest test, in two parts side by side (docs/testing.md): the deterministic ones
+	# (CPU-bound, nothing on the wall clock; a ROS domain of their own) in the background,
+	# beside the live ones (processes on the wall clock, mostly waiting; they stand a busy
+	# core). The deterministic part's output comes after the live part's.
+	mkdir -p build
+	ROS_DOMAIN_ID=11 pytest -p no:cacheprovider -m "not live" --basetemp=build/pytest-not-live \
+	  > build/pytest-not-live.log 2>&1 &
+	not_live=$$!
+	pytest -m live || rc=1
+	wait $$not_live || rc=1
+	echo "make test: pytest -m 'not live', which ran beside the live tests:"
+	cat build/pytest-not-live.log
 	# Bag regression: the current code against every golden bag (tables printed; also in pytest).
 	python -m hexa_bringup.regress test/data/golden_*.mcap --json build/regress.json || rc=1
 	# The SocketCAN tests (test/uml) need a vcan0. This kernel has none: run them inside

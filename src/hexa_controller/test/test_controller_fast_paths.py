@@ -152,7 +152,9 @@ def node(tmp_path_factory):  # type: ignore[no-untyped-def]
     use_loopback()
     os.environ["ROS_LOG_DIR"] = str(tmp_path_factory.mktemp("ros_log"))
     ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=20 + (os.getpid() + 17) % 80)
+    # a domain of its own, outside the live tests' 20..99: this deterministic test may run
+    # beside them (make test runs the two kinds side by side: docs/testing.md)
+    rclpy.init(context=ctx, domain_id=10 + os.getpid() % 10)
     n = ControllerNode(
         context=ctx,
         parameter_overrides=[
