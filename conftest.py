@@ -56,7 +56,10 @@ LIVE_TESTS = {
         "src/hexa_hil_bridge/test/test_target_sim.py",
         "test_after_skipping_the_next_cycle_has_the_time_it_runs_at",
     ),
-    ("src/hexa_recording/test/test_mcap_writer.py", "test_sigkill_loses_at_most_one_second"),
+    (
+        "src/hexa_recording/test/test_mcap_writer.py",
+        "test_a_sigkilled_recording_reads_back_and_is_recovered",
+    ),
     ("test/test_host_cycle.py", "test_all_in_one_runs_the_suite_on_the_host_cycle"),
     (
         "test/test_host_cycle.py",
