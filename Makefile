@@ -53,29 +53,34 @@ test: $(BUILD_STAMP) uml
 	rc=0
 	ruff check src test tools bench || rc=1
 	mypy || rc=1
-	# Every pytest test, in two parts side by side (docs/testing.md): the deterministic ones
-	# (CPU-bound, nothing on the wall clock; a ROS domain of their own) in the background,
-	# beside the live ones (processes on the wall clock, mostly waiting; they stand a busy
-	# core). The deterministic part's output comes after the live part's.
+	# Two lines of work side by side (docs/testing.md). In the background, its output printed
+	# after: the deterministic tests (CPU-bound, nothing on the wall clock; a ROS domain of
+	# their own), regress, the SocketCAN tests. In front: the live tests (processes on the wall
+	# clock, mostly waiting; they stand the load, as they stand a busy core).
 	mkdir -p build
-	ROS_DOMAIN_ID=11 pytest -p no:cacheprovider -m "not live" --basetemp=build/pytest-not-live \
-	  > build/pytest-not-live.log 2>&1 &
-	not_live=$$!
+	(
+	  brc=0
+	  ROS_DOMAIN_ID=11 pytest -p no:cacheprovider -m "not live" \
+	    --basetemp=build/pytest-not-live || brc=1
+	  # Bag regression: the current code against every golden bag (tables; also in pytest).
+	  python -m hexa_bringup.regress test/data/golden_*.mcap --json build/regress.json || brc=1
+	  # The SocketCAN tests (test/uml) need a vcan0. This kernel has none: run them inside
+	  # User-Mode Linux. HEXA_REQUIRE_VCAN=1 makes "no vcan0" an error: they cannot be skipped.
+	  if [[ -e /sys/class/net/vcan0 ]]; then
+	    echo "make test: vcan0 exists here, test/uml ran natively with the live tests"
+	  else
+	    echo "make test: test/uml inside User-Mode Linux (vcan0)"
+	    tools/uml_vcan_run.sh -- bash -c \
+	      'source tools/env.sh && HEXA_REQUIRE_VCAN=1 pytest -p no:cacheprovider test/uml' \
+	      || brc=1
+	  fi
+	  exit $$brc
+	) > build/make-test-background.log 2>&1 &
+	background=$$!
 	pytest -m live || rc=1
-	wait $$not_live || rc=1
-	echo "make test: pytest -m 'not live', which ran beside the live tests:"
-	cat build/pytest-not-live.log
-	# Bag regression: the current code against every golden bag (tables printed; also in pytest).
-	python -m hexa_bringup.regress test/data/golden_*.mcap --json build/regress.json || rc=1
-	# The SocketCAN tests (test/uml) need a vcan0. This kernel has none: run them inside
-	# User-Mode Linux. HEXA_REQUIRE_VCAN=1 makes "no vcan0" an error, so they cannot be skipped.
-	if [[ -e /sys/class/net/vcan0 ]]; then
-	  echo "make test: vcan0 exists here, test/uml ran natively above"
-	else
-	  echo "make test: test/uml inside User-Mode Linux (vcan0)"
-	  tools/uml_vcan_run.sh -- bash -c \
-	    'source tools/env.sh && HEXA_REQUIRE_VCAN=1 pytest -p no:cacheprovider test/uml' || rc=1
-	fi
+	wait $$background || rc=1
+	echo "make test: the deterministic tests, regress and test/uml (they ran beside the above):"
+	cat build/make-test-background.log
 	exit $$rc
 
 # Every benchmark in bench/ (each prints its goals and the CPU it ran on); all run, then the

@@ -125,7 +125,8 @@ def test_make_test_requires_every_compiled_path() -> None:
     target = (REPO / "Makefile").read_text().split("\ntest:", 1)[1].split("\n\n", 1)[0]
     lines = [ln.strip() for ln in target.splitlines()]
     assert "export HEXA_REQUIRE_COMPILED=1" in lines, target
-    assert lines.index("export HEXA_REQUIRE_COMPILED=1") < lines.index("pytest || rc=1"), target
+    first_pytest = next(i for i, ln in enumerate(lines) if "pytest " in ln and "#" not in ln)
+    assert lines.index("export HEXA_REQUIRE_COMPILED=1") < first_pytest, target
 
 
 def test_ci_requires_every_compiled_path() -> None:
