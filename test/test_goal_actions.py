@@ -193,16 +193,36 @@ def test_a_topic_goal_succeeds_only_after_measured_arrival(suite: Suite) -> None
     assert dp < 2 * TOL_POS and da < 2 * TOL_ANG, (dp, da)
 
 
+#: Motions a test acts on while they run (cancel, preempt, e-stop) go at a tenth of the speed
+#: limit: 30 mm take 6 s, so the test's request comes while they run. Should a stall of a
+#: process delay it past the motion's end (the goal then ends REACHED), the test says so and
+#: acts on a new motion, three times at most: when a request arrives is the machine's speed.
+SLOW = 0.1
+
+
+def _stopped_before(res: Any, what: str, attempt: int) -> bool:
+    """True when the goal ended REACHED: the request came after the motion's end."""
+    if res.status == 4 and res.result.code == MoveToPose.Result.REACHED:
+        print(f"{what}, attempt {attempt}: the motion ended before the request: again")
+        return True
+    return False
+
+
 def test_cancel_stops_smoothly_and_ends_canceled(suite: Suite) -> None:
-    suite.ensure_enabled()
-    first = len(suite.setpoints)
-    x0 = suite.setpoint_pose().position[0]
-    handle = suite.send(suite.move, move_goal(home_plus(dx=-0.03), velocity_scaling=0.3))
-    suite.wait_moving(0, x0, -0.001)
-    x_cancel = suite.setpoint_pose().position[0]
-    cancel = handle.cancel_goal_async()
-    suite.wait(cancel.done, "the cancel response")
-    res = suite.result(handle)
+    for attempt in range(1, 4):
+        suite.ensure_enabled()
+        first = len(suite.setpoints)
+        x0 = suite.setpoint_pose().position[0]
+        sign = -1.0 if attempt % 2 else 1.0  # away and back
+        handle = suite.send(suite.move, move_goal(home_plus(dx=x0 + sign * 0.03),
+                                                  velocity_scaling=SLOW))  # fmt: skip
+        suite.wait_moving(0, x0, sign * 0.001)
+        x_cancel = suite.setpoint_pose().position[0]
+        cancel = handle.cancel_goal_async()
+        suite.wait(cancel.done, "the cancel response")
+        res = suite.result(handle)
+        if not _stopped_before(res, "cancel", attempt):
+            break
     assert res.status == 5, res.result.message  # CANCELED
     assert res.result.code == MoveToPose.Result.CANCELED
     assert res.result.message.startswith("canceled"), res.result.message
@@ -213,20 +233,25 @@ def test_cancel_stops_smoothly_and_ends_canceled(suite: Suite) -> None:
     assert max_step(tail) < 1e-12, "the setpoints did not come to rest"
     x = hk.forward(G, list(tail[-1]), G.home_pose()).position[0]
     # braking goes on a little in the direction it moved, and stops well before the goal
-    assert -0.029 < x <= x_cancel + 1e-6, f"stopped at x = {x}, canceled at {x_cancel}"
+    assert sign * (x_cancel - x0) - 1e-6 <= sign * (x - x0) < 0.029, (x0, x_cancel, x)
 
 
 def test_a_new_goal_preempts_the_running_one(suite: Suite) -> None:
-    suite.ensure_enabled()
-    y0 = suite.setpoint_pose().position[1]
-    first = suite.send(suite.move, move_goal(home_plus(dy=0.02), velocity_scaling=0.3))
-    suite.wait_moving(1, y0, 0.001)
-    target = home_plus(dy=-0.005)
-    second = suite.send(suite.move, move_goal(target))
-    res1, res2 = suite.result(first), suite.result(second)
+    for attempt in range(1, 4):
+        suite.ensure_enabled()
+        y0 = suite.setpoint_pose().position[1]
+        sign = 1.0 if attempt % 2 else -1.0
+        first = suite.send(suite.move, move_goal(home_plus(dy=y0 + sign * 0.02),
+                                                 velocity_scaling=SLOW))  # fmt: skip
+        suite.wait_moving(1, y0, sign * 0.001)
+        target = home_plus(dy=y0 - sign * 0.005)
+        second = suite.send(suite.move, move_goal(target))
+        res1, res2 = suite.result(first), suite.result(second)
+        assert res2.status == 4 and res2.result.code == MoveToPose.Result.REACHED, res2.result
+        if not _stopped_before(res1, "preemption", attempt):
+            break
     assert res1.status == 6 and res1.result.code == MoveToPose.Result.PREEMPTED, res1.result
     assert "preempted by" in res1.result.message
-    assert res2.status == 4 and res2.result.code == MoveToPose.Result.REACHED, res2.result
 
 
 @pytest.mark.parametrize("timed", [False, True])
@@ -300,13 +325,18 @@ def test_malformed_goals_are_all_refused(suite: Suite) -> None:
 
 
 def test_an_estop_during_a_motion_aborts_it_with_zero_commands(suite: Suite) -> None:
-    suite.ensure_enabled()
-    x0 = suite.setpoint_pose().position[0]
-    handle = suite.send(suite.move, move_goal(home_plus(dx=0.03), velocity_scaling=0.3))
-    suite.wait_moving(0, x0, 0.001)
-    res_estop = suite.call(Trigger, "/hexa/controller/estop", Trigger.Request())
-    assert res_estop.success, res_estop.message
-    res = suite.result(handle)
+    for attempt in range(1, 4):
+        suite.ensure_enabled()  # (after an e-stop: reset, then enable)
+        x0 = suite.setpoint_pose().position[0]
+        sign = 1.0 if attempt % 2 else -1.0
+        handle = suite.send(suite.move, move_goal(home_plus(dx=x0 + sign * 0.03),
+                                                  velocity_scaling=SLOW))  # fmt: skip
+        suite.wait_moving(0, x0, sign * 0.001)
+        res_estop = suite.call(Trigger, "/hexa/controller/estop", Trigger.Request())
+        assert res_estop.success, res_estop.message
+        res = suite.result(handle)
+        if not _stopped_before(res, "e-stop", attempt):
+            break
     assert res.status == 6 and res.result.code == MoveToPose.Result.CONTROLLER, res.result
     assert "ESTOP" in res.result.message, res.result.message
     # Commands published before the e-stop can still wait in this client's queue behind the
