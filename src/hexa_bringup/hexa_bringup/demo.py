@@ -63,6 +63,11 @@ __all__ = [
     "DEMO_IK_OVERRIDES", "DEMO_PAYLOAD", "DEMO_TOPICS", "Demo", "keeping_up", "main", "make_driver",
 ]  # fmt: skip
 
+#: s: how long the script waits for an event (an answer, a subscriber, the first status of a
+#: goal) before it gives up: a bound for a slow or loaded machine, not a measure of it (the
+#: outcomes are checked when the events come; docs/testing.md)
+WAIT_S = 30.0
+
 DEMO_TOPICS = [
     "/hexa/goal_pose",
     "/hexa/goal_path",
@@ -231,9 +236,9 @@ class Demo:
         t0 = time.monotonic()
         try:
             self._say(t0, "start", "waiting for drive feedback")
-            _wait(lambda: driver.feedback > 10, 10.0, "drive feedback from the target")
-            _wait(lambda: driver.enable_client.service_is_ready(), 10.0, "the controller")
-            _wait(lambda: driver.reset_client.service_is_ready(), 10.0, "the controller")
+            _wait(lambda: driver.feedback > 10, WAIT_S, "drive feedback from the target")
+            _wait(lambda: driver.enable_client.service_is_ready(), WAIT_S, "the controller")
+            _wait(lambda: driver.reset_client.service_is_ready(), WAIT_S, "the controller")
             # The topic recorder (its own process) must hear the one-off messages: the
             # controller's request log (the enable) and the goals. Wait until it subscribes
             # (the goals also have ik_service as a subscriber).
@@ -246,18 +251,18 @@ class Demo:
                         for pub in (driver.pub_pose, driver.pub_path, driver.pub_traj)
                     )
                 ),
-                15.0,
+                WAIT_S,
             ):
-                self.errors.append("the recorder did not subscribe within 15 s")
+                self.errors.append(f"the recorder did not subscribe within {WAIT_S:g} s")
             time.sleep(0.2)  # start-up settles (DDS discovery)
             for attempt in range(5):
                 state = driver.diag.get("hexa/controller", {}).get("state", "")
                 if state in ("FAULT", "ESTOP"):  # e.g. feedback stale while starting up
                     fut = driver.reset_client.call_async(Trigger.Request())
-                    _wait(fut.done, 5.0, "the reset service")
+                    _wait(fut.done, WAIT_S, "the reset service")
                     time.sleep(0.3)
                 fut = driver.enable_client.call_async(SetBool.Request(data=True))
-                _wait(fut.done, 5.0, "the enable service")
+                _wait(fut.done, WAIT_S, "the enable service")
                 res = fut.result()
                 for _ in range(20):
                     time.sleep(0.1)
@@ -294,10 +299,10 @@ class Demo:
         begin = time.monotonic()
         wall_begin = time.time()
         driver.publish_goal(step)
-        first = driver.wait_status(start_index, {1, 5}, 5.0)  # ACTIVE or REJECTED
+        first = driver.wait_status(start_index, {1, 5}, WAIT_S)  # ACTIVE or REJECTED
         phase: dict[str, Any] = {"phase": step.phase, "kind": step.kind}
         if first is None:
-            raise RuntimeError(f"{step.phase}: no goal status within 5 s")
+            raise RuntimeError(f"{step.phase}: no goal status within {WAIT_S:g} s")
         phase["goal_id"], phase["status_text"] = first[1], first[3]
         if step.expect == "reject":
             phase["result"] = "rejected" if first[2] == 5 else "ACCEPTED (wrong)"
@@ -344,11 +349,11 @@ class Demo:
         p.x, p.y, p.z = home.position[0], home.position[1], home.position[2] + dz
         q.x, q.y, q.z, q.w = home.orientation
         name = "action"
-        _wait(lambda: driver.move.server_is_ready(), 10.0, "the /hexa/move_to_pose action")
+        _wait(lambda: driver.move.server_is_ready(), WAIT_S, "the /hexa/move_to_pose action")
         feedback: list[Any] = []
         begin, wall_begin = time.monotonic(), time.time()
         sent = driver.move.send_goal_async(goal, feedback_callback=lambda m: feedback.append(m))
-        _wait(sent.done, 5.0, "the action's goal response")
+        _wait(sent.done, WAIT_S, "the action's goal response")
         done = sent.result().get_result_async()
         shown = 0.0
         while not done.done():
