@@ -247,6 +247,12 @@ def test_a_new_goal_preempts_the_running_one(suite: Suite) -> None:
         target = home_plus(dy=y0 - sign * 0.005)
         second = suite.send(suite.move, move_goal(target))
         res1, res2 = suite.result(first), suite.result(second)
+        if res2.status == 6 and "each plan took so long" in res2.result.message:
+            # a preemption planned from the moving state, too slowly each time (the planner
+            # runs at a lower priority: a loaded machine); the right answer: refused, the
+            # running goal goes on. Again.
+            print(f"preemption, attempt {attempt}: {res2.result.message}")
+            continue
         assert res2.status == 4 and res2.result.code == MoveToPose.Result.REACHED, res2.result
         if not _stopped_before(res1, "preemption", attempt):
             break

@@ -195,18 +195,30 @@ def test_enable_commands_reach_the_bus_then_malformed_are_refused_and_the_watchd
     )
     # With no valid command the bridge stops commanding and the target's watchdog brakes: a
     # status frame says FAULT with COMMAND_TIMEOUT (if a stall of this process tripped it
-    # before, that frame is there already: the same fault, as it should be).
-    client.wait(lambda: client.fresh_diag().get("target_state") == "FAULT", "target FAULT")
-    assert "COMMAND_TIMEOUT" in client.diag["target_faults"], client.diag
-    assert client.diag["commanding"] == "False", client.diag
-    faults = [(t, s) for t, s in _status(client.rx[:]) if s.state == p.State.FAULT]
-    assert faults and faults[0][1].faults & p.Fault.COMMAND_TIMEOUT, faults[:1]
+    # before, that frame is there already: the same fault, as it should be). A stall of the
+    # bridge's own process is answered first by the bridge (TARGET_SILENT: it asks DISABLE),
+    # and the target leaves ENABLED for IDLE instead: also right, and named.
+    def left_enabled() -> bool:
+        d = client.fresh_diag()
+        return d.get("target_state") in ("FAULT", "IDLE") and d.get("commanding") == "False"
+
+    client.wait(left_enabled, "the target out of ENABLED", detail=lambda: client.diag)
+    d = client.diag
+    if d["target_state"] == "FAULT":
+        assert "COMMAND_TIMEOUT" in d["target_faults"], d
+    else:
+        assert d["bridge_faults"] != "none" and d["mode_request"] == "DISABLE", d
+    said = _status(client.rx[:])
+    on = next(i for i, (_t, s) in enumerate(said) if s.state == p.State.ENABLED)
+    off = next((t, s) for t, s in said[on:] if s.state != p.State.ENABLED)
+    assert off[1].state in (p.State.FAULT, p.State.IDLE), off
+    assert off[1].state != p.State.FAULT or off[1].faults & p.Fault.COMMAND_TIMEOUT, off
     # every command frame since is one the PD sent (the last, until it aged out): none of the
     # malformed ones reached the bus
     assert all(pd for _cmd, pd in _commands(client)), [c for c, pd in _commands(client) if not pd]
-    # Braked: the positions stand still, in the states received from 0.1 s after the fault on
-    # (by their stamps, the bus's receive times, whenever this process gets to them).
-    t_fault = faults[0][0]
+    # Braked: the positions stand still, in the states received from 0.1 s after it left
+    # ENABLED on (by their stamps, the bus's receive times, whenever this process gets to them).
+    t_fault = off[0]
     client.wait(lambda: _stamp(client.states[-1]) > t_fault + 0.1, "a state after the fault")
     first = client.states[-1]
     client.wait(lambda: _stamp(client.states[-1]) > _stamp(first) + 0.3, "0.3 s of states more")

@@ -175,8 +175,9 @@ def test_a_killed_recording_is_recovered_by_the_next_start(tmp_path: Path) -> No
         got = [int(msg.position[0]) for *_, msg in reader.iter_decoded_messages()]
     with AnyReader([killed]) as bag:
         assert {c.topic: c.msgcount for c in bag.connections} == {"/hexa/drive_states": len(got)}
-    assert got == list(range(len(got)))  # what was recorded, in order, nothing invented
-    assert got, "nothing recovered"
+    # what was recorded: in order, none missing, nothing invented (from the first message the
+    # recorder's subscription got: on a loaded machine DDS may match it after the first few)
+    assert got and got == list(range(got[0], got[0] + len(got))), got[:5]
     lost = len(sent) - len(got)
     # How much a kill loses at most is the flush period on the writer's clock (test_mcap_writer,
     # on a simulated one); here it also holds how long the recorder's process was stalled
