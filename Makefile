@@ -53,10 +53,10 @@ test: $(BUILD_STAMP) uml
 	rc=0
 	ruff check src test tools bench || rc=1
 	mypy || rc=1
-	# Two lines of work side by side (docs/testing.md). In the background, its output printed
-	# after: the deterministic tests (CPU-bound, nothing on the wall clock; a ROS domain of
-	# their own), regress, the SocketCAN tests. In front: the live tests (processes on the wall
-	# clock, mostly waiting; they stand the load, as they stand a busy core).
+	# The deterministic tests (CPU-bound, nothing on the wall clock; a ROS domain of their own)
+	# and regress in the background, beside the live tests (processes on the wall clock, mostly
+	# waiting; they stand the load, as they stand a busy core): docs/testing.md. Their output
+	# is printed after the live tests'.
 	mkdir -p build
 	(
 	  brc=0
@@ -64,23 +64,24 @@ test: $(BUILD_STAMP) uml
 	    --basetemp=build/pytest-not-live || brc=1
 	  # Bag regression: the current code against every golden bag (tables; also in pytest).
 	  python -m hexa_bringup.regress test/data/golden_*.mcap --json build/regress.json || brc=1
-	  # The SocketCAN tests (test/uml) need a vcan0. This kernel has none: run them inside
-	  # User-Mode Linux. HEXA_REQUIRE_VCAN=1 makes "no vcan0" an error: they cannot be skipped.
-	  if [[ -e /sys/class/net/vcan0 ]]; then
-	    echo "make test: vcan0 exists here, test/uml ran natively with the live tests"
-	  else
-	    echo "make test: test/uml inside User-Mode Linux (vcan0)"
-	    tools/uml_vcan_run.sh -- bash -c \
-	      'source tools/env.sh && HEXA_REQUIRE_VCAN=1 pytest -p no:cacheprovider test/uml' \
-	      || brc=1
-	  fi
 	  exit $$brc
 	) > build/make-test-background.log 2>&1 &
 	background=$$!
 	pytest -m live || rc=1
 	wait $$background || rc=1
-	echo "make test: the deterministic tests, regress and test/uml (they ran beside the above):"
+	echo "make test: the deterministic tests and regress (they ran beside the live tests):"
 	cat build/make-test-background.log
+	# The SocketCAN tests (test/uml) need a vcan0. This kernel has none: run them inside
+	# User-Mode Linux, alone (its one slow CPU: a stall of a process there is long enough to
+	# lose frames in a socket's buffer). HEXA_REQUIRE_VCAN=1 makes "no vcan0" an error, so
+	# they cannot be skipped.
+	if [[ -e /sys/class/net/vcan0 ]]; then
+	  echo "make test: vcan0 exists here, test/uml ran natively with the live tests"
+	else
+	  echo "make test: test/uml inside User-Mode Linux (vcan0)"
+	  tools/uml_vcan_run.sh -- bash -c \
+	    'source tools/env.sh && HEXA_REQUIRE_VCAN=1 pytest -p no:cacheprovider test/uml' || rc=1
+	fi
 	exit $$rc
 
 # Every benchmark in bench/ (each prints its goals and the CPU it ran on); all run, then the
