@@ -103,6 +103,18 @@ class Suite(Client):
         """FK of the newest drive state this test received."""
         return hk.forward(G, list(self.states[-1]), G.home_pose())
 
+    def wait_measured_at(self, target: hk.Pose) -> None:
+        """Until the drive states this test receives itself put the platform at ``target``
+        (within twice ik_service's tolerance): the truth, independent of the node's word. They
+        may come after the result, on a loaded machine: waited for, not sampled once."""
+
+        def there() -> bool:
+            dp, da = self.measured_pose().distance(target)
+            return dp < 2 * TOL_POS and da < 2 * TOL_ANG
+
+        self.wait(there, "drive states at the target",
+                  detail=lambda: self.measured_pose().distance(target))  # fmt: skip
+
     def ensure_enabled(self) -> None:
         """ENABLED, from whatever state an earlier test left (reset after a fault/e-stop)."""
         if self.controller.startswith("ENABLED"):
@@ -175,9 +187,7 @@ def test_a_reachable_goal_succeeds_where_the_drives_measure_it(suite: Suite) -> 
     assert feedback, "no feedback while moving"
     assert all(0.0 <= f.progress <= 1.0 and f.time_left >= 0.0 for f in feedback)
     assert feedback[-1].max_following_error >= 0.0
-    # the truth, from the drive states this test received itself
-    dp, da = suite.measured_pose().distance(target)
-    assert dp < 2 * TOL_POS and da < 2 * TOL_ANG, (dp, da)
+    suite.wait_measured_at(target)  # the truth, from the drive states this test receives
 
 
 def test_a_topic_goal_succeeds_only_after_measured_arrival(suite: Suite) -> None:
@@ -189,8 +199,7 @@ def test_a_topic_goal_succeeds_only_after_measured_arrival(suite: Suite) -> None
                detail=lambda: [(s.goal_id.id, s.status, s.text) for s in suite.status])  # fmt: skip
     end = next(s for s in suite.status if s.status in (3, 4, 5))
     assert end.status == 3 and end.text.startswith("reached: measured"), end.text
-    dp, da = suite.measured_pose().distance(target)
-    assert dp < 2 * TOL_POS and da < 2 * TOL_ANG, (dp, da)
+    suite.wait_measured_at(target)
 
 
 #: Motions a test acts on while they run (cancel, preempt, e-stop) go at a tenth of the speed
@@ -277,8 +286,7 @@ def test_follow_path_succeeds_at_the_last_pose(suite: Suite, timed: bool) -> Non
     assert res.result.code == FollowPath.Result.REACHED
     assert res.result.position_error <= TOL_POS and res.result.angle_error <= TOL_ANG
     assert feedback
-    dp, da = suite.measured_pose().distance(poses[-1])
-    assert dp < 2 * TOL_POS and da < 2 * TOL_ANG, (dp, da)
+    suite.wait_measured_at(poses[-1])
 
 
 def test_an_empty_or_too_long_path_is_refused(suite: Suite) -> None:

@@ -132,7 +132,12 @@ def test_every_goal_gets_a_status(tmp_path) -> None:  # type: ignore[no-untyped-
                 assert s.status == GoalStatus.REJECTED and "at most 10000" in s.text, s.text
         busy = sum(1 for s in first.values() if s.text.startswith("busy"))
         planned = sum(1 for s in first.values() if s.status == GoalStatus.ACTIVE)
-        assert planned >= 1, planned  # the queue did take goals in, and they were planned
+        # (or planned and refused as too slow to start where a moving stream had got to: the
+        # right answer of a loaded machine to a preemption; it was taken from the queue too)
+        slow = sum(1 for s in first.values() if s.text.startswith("not started: planned"))
+        paths = [(i, first[i].status, first[i].text[:60]) for i, w in sent.items() if "path" in w]
+        # the queue did take goals in, and they were planned
+        assert planned + slow >= 1, (planned, slow, paths)
         # after the flood, a good goal is planned as usual
         pub_pose.publish(stamped(100_000, 0.005, 0.0, H, (0.0, 0.0, 0.0, 1.0), "hexa_base"))
 

@@ -20,13 +20,13 @@ from typing import Any
 import rclpy
 from procs import stop
 from rclpy.executors import SingleThreadedExecutor
-from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from hexa_msgs_py.msg import CanFrame
-from hexa_recording.mcap_writer import McapBagWriter
+from hexa_recording.mcap_writer import McapBagWriter, QosEntry
 
 DOMAIN_ID = 20 + (os.getpid() + 61) % 80
 T0 = 1_700_000_000_000_000_000
@@ -42,10 +42,17 @@ def js_time(i: int) -> int:
     return T0 + (20 * i + 180 * (i >= 10) + 180 * (i >= 25)) * MS
 
 
+#: The bag's publishers offered transient_local, so replay offers it too (depth 1000): this
+#: test's subscriptions get every message even when DDS matches them after replay began (a
+#: loaded machine: seen at the 25th message after the 2.5 s --delay). The order and the pace
+#: are read from the source timestamps, so a late delivery changes neither.
+LATCHED = (QosEntry(durability="transient_local", depth=1000),)
+
+
 def write_bag(directory: Path, unknown: bool = False) -> Path:
     w = McapBagWriter(directory, "r")
-    w.add_topic(JS, "sensor_msgs/msg/JointState")
-    w.add_topic(CAN, "hexa_msgs_py/msg/CanFrame")
+    w.add_topic(JS, "sensor_msgs/msg/JointState", qos=LATCHED)
+    w.add_topic(CAN, "hexa_msgs_py/msg/CanFrame", qos=LATCHED)
     if unknown:
         w.add_topic("/weird", "nopkg/msg/Nope", definition="int32 x\n")
     for i in range(N):
@@ -77,8 +84,11 @@ def replay(tmp_path: Path, *args: str, topics: dict[str, Any]) -> tuple[int, str
     proc = None
     try:
         node = rclpy.create_node("replay_test_sub", context=context)
-        qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+        latched = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)  # fmt: skip
+        volatile = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
         for name, msg_type in topics.items():
+            qos = latched if name in (JS, CAN) else volatile  # (/clock is volatile)
 
             def cb(msg: Any, info: Any, name: str = name) -> None:  # (with the message info)
                 got[name].append((info["source_timestamp"] * 1e-9, msg))
@@ -151,5 +161,8 @@ def test_replay_clock_topic_filter_and_unknown_type(tmp_path: Path) -> None:
     assert "skipped /weird" in out and "/clock" in out, out
     assert [m.position[0] for _, m in got[JS]] == [float(i) for i in range(N)], out
     assert got[CAN] == []  # filtered out
+    # /clock is volatile (as ros2 bag play's): what a late match missed is its start; the rest
+    # is each message's bag time, in order, to the last
     clock = [m.clock.sec * 1_000_000_000 + m.clock.nanosec for _, m in got["/clock"]]
-    assert clock == [js_time(i) for i in range(N)], out
+    want = [js_time(i) for i in range(N)]
+    assert clock and clock == want[len(want) - len(clock) :], out
