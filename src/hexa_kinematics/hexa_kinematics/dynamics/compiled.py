@@ -1,7 +1,8 @@
 """The compiled inverse dynamics (``hexa_dynamics.c`` through cffi), if it is built.
 
 ``lib`` is None when the extension is missing or ``HEXA_KINEMATICS_PURE=1`` turns the compiled
-paths off; the pure-Python reference then runs (results agree to a few ulps).
+paths off; the pure-Python reference then runs (results agree to a few ulps). Missing is an
+ImportError instead under ``HEXA_REQUIRE_COMPILED=1`` (:mod:`hexa_runtime.compiled`).
 """
 
 from __future__ import annotations
@@ -13,14 +14,15 @@ from .model import DynamicsModel
 
 ffi: Any = None
 lib: Any = None
-try:
-    from . import _cdyn  # type: ignore[attr-defined,unused-ignore]
+if os.environ.get("HEXA_KINEMATICS_PURE", "") in ("", "0"):
+    try:
+        from . import _cdyn  # type: ignore[attr-defined,unused-ignore]
 
-    ffi, lib = _cdyn.ffi, _cdyn.lib
-except ImportError:  # pragma: no cover - the extension is optional
-    pass
-if os.environ.get("HEXA_KINEMATICS_PURE", "") not in ("", "0"):
-    ffi = lib = None
+        ffi, lib = _cdyn.ffi, _cdyn.lib
+    except ImportError as exc:  # pragma: no cover - the extension is optional
+        from hexa_runtime.compiled import missing
+
+        missing("hexa_kinematics.dynamics._cdyn", exc)  # an error under HEXA_REQUIRE_COMPILED=1
 
 #: True when the compiled inverse dynamics is in use.
 COMPILED = lib is not None
