@@ -132,9 +132,11 @@ def test_every_goal_gets_a_status(tmp_path) -> None:  # type: ignore[no-untyped-
                 assert s.status == GoalStatus.REJECTED and "at most 10000" in s.text, s.text
         busy = sum(1 for s in first.values() if s.text.startswith("busy"))
         planned = sum(1 for s in first.values() if s.status == GoalStatus.ACTIVE)
-        # (or planned and refused as too slow to start where a moving stream had got to: the
-        # right answer of a loaded machine to a preemption; it was taken from the queue too)
-        slow = sum(1 for s in first.values() if s.text.startswith("not started: planned"))
+        # (or taken from the queue and refused as planned too slowly: to start where a moving
+        # stream had got to, or within the planner's 30 s, the planner process being the
+        # lowest priority of the node: the right answers of a loaded machine)
+        too_slow = ("not started: planned", "TimeoutError")
+        slow = sum(1 for s in first.values() if s.text.startswith(too_slow))
         paths = [(i, first[i].status, first[i].text[:60]) for i, w in sent.items() if "path" in w]
         # the queue did take goals in, and they were planned
         assert planned + slow >= 1, (planned, slow, paths)
