@@ -118,17 +118,29 @@ def rig(tmp_path_factory):  # type: ignore[no-untyped-def]
         state = {"states": [], "diag": {}, "hold": None, "sent": set()}
         pub = node.create_publisher(JointState, "/hexa/drive_commands", 10)
 
+        def command(msg: JointState) -> None:
+            cmd = JointState()
+            cmd.name = list(msg.name)
+            cmd.effort = [
+                max(-5.0, min(5.0, KP * (t - q) - KD * v))
+                for t, q, v in zip(state["hold"], msg.position, msg.velocity, strict=True)
+            ]
+            pub.publish(cmd)
+            state["sent"].add(tuple(round(e / 0.001) for e in cmd.effort))
+
         def on_state(msg: JointState) -> None:
             state["states"].append(msg)
             if state["hold"] is not None:
-                cmd = JointState()
-                cmd.name = list(msg.name)
-                cmd.effort = [
-                    max(-5.0, min(5.0, KP * (t - q) - KD * v))
-                    for t, q, v in zip(state["hold"], msg.position, msg.velocity, strict=True)
-                ]
-                pub.publish(cmd)
-                state["sent"].add(tuple(round(e / 0.001) for e in cmd.effort))
+                command(msg)
+
+        def on_timer() -> None:
+            # also every 0.1 s from the newest state: when UML's one slow CPU makes the bridge
+            # skip late drive states (as it should), the commands still come (within the
+            # bridge's command_timeout of 0.5 s)
+            if state["hold"] is not None and state["states"]:
+                command(state["states"][-1])
+
+        node.create_timer(0.1, on_timer)
 
         def on_diag(msg: DiagnosticArray) -> None:
             for s in msg.status:
@@ -230,10 +242,18 @@ def test_enable_and_command_over_socketcan_in_sequence_with_candump(rig) -> None
         wait(lambda: fresh().get("target_faults") == "none", "REBOOTED acknowledged")
         st["hold"] = list(st["states"][-1].position)
         assert call(SetBool, "/hexa/hil_bridge/enable", SetBool.Request(data=True)).success
-        # the PD's commands flow for a while: 50 drive states answered (whatever the target's
-        # state meanwhile), then none: the target's watchdog must brake
-        n0 = len(st["states"])
-        wait(lambda: len(st["states"]) > n0 + 50, "50 drive states under the PD")
+        # the PD's commands flow for a while: 20 command frames on the wire (whatever the
+        # target's state meanwhile; the bridge may skip late drive states, so they are counted
+        # where they end up), then none: the target's watchdog must brake
+        seen = {"n": 0, "at": 0.0}
+
+        def commands_on_the_wire() -> int:  # (read every 0.5 s: a file on hostfs is dear)
+            if time.monotonic() - seen["at"] > 0.5:
+                seen["at"] = time.monotonic()
+                seen["n"] = dump[1].read_text().count(" vcan0 100#")
+            return seen["n"]
+
+        wait(lambda: commands_on_the_wire() >= 20, "20 command frames under the PD")
         st["hold"] = None
         wait(lambda: fresh().get("target_state") == "FAULT", "target FAULT")
         d = fresh()
@@ -271,21 +291,41 @@ def test_cansend_malformed_frames_are_counted_and_fault(rig) -> None:  # type: i
     st["hold"] = None  # the test's PD stops; disable first so the target is not left enabled
     assert call(SetBool, "/hexa/hil_bridge/enable", SetBool.Request(data=False)).success
     wait(lambda: fresh().get("target_state") in ("IDLE", "FAULT"), "target disabled")
+    # A frame the kernel delivers while the bridge's process is stalled waits in its socket's
+    # buffer; one that finds the buffer full is dropped (UML's one slow CPU, on a loaded host:
+    # seen). So what is sent again until counted, a few times at most: the count, not the
+    # delivery, is this test's business.
     before = int(fresh()["rx_malformed"])
-    for _ in range(3):  # a feedback id with the wrong length: malformed for the bridge
-        subprocess.run(["cansend", "vcan0", "200#01"], check=True)
-    wait(lambda: int(fresh().get("rx_malformed", before)) >= before + 3, "3 malformed counted")
+    for _ in range(5):  # a feedback id with the wrong length: malformed for the bridge
+        missing = before + 3 - int(fresh()["rx_malformed"])
+        if missing <= 0:
+            break
+        for _ in range(missing):
+            subprocess.run(["cansend", "vcan0", "200#01"], check=True)
+        try:
+            wait(lambda: int(fresh().get("rx_malformed", 0)) >= before + 3, "3 malformed", 10.0)
+        except AssertionError:
+            continue
+    assert int(fresh()["rx_malformed"]) >= before + 3
     # a few bad frames are counted, not a burst (a stall of the bridge's process inside UML can
     # latch TARGET_SILENT meanwhile: not this test's business)
     assert "MALFORMED_BURST" not in fresh()["bridge_faults"]
-    # A burst: 40 such frames 2 ms apart (cangen, can-utils) -> MALFORMED_BURST.
-    subprocess.run(
-        ["cangen", "vcan0", "-I", "200", "-L", "1", "-D", "01", "-g", "2", "-n", "40"], check=True
-    )
-    wait(lambda: "MALFORMED_BURST" in fresh().get("bridge_faults", ""), "MALFORMED_BURST")
+    # A burst: 40 such frames 2 ms apart (cangen, can-utils) -> MALFORMED_BURST (more than 20
+    # in a second); again if too many were dropped
+    burst = int(fresh()["rx_malformed"])
+    for _ in range(3):
+        subprocess.run(
+            ["cangen", "vcan0", "-I", "200", "-L", "1", "-D", "01", "-g", "2", "-n", "40"],
+            check=True,
+        )
+        try:
+            wait(lambda: "MALFORMED_BURST" in fresh().get("bridge_faults", ""), "the burst", 10.0)
+            break
+        except AssertionError:
+            continue
     d = fresh()
-    assert d["commanding"] == "False"
-    assert int(d["rx_malformed"]) >= before + 43
+    assert "MALFORMED_BURST" in d["bridge_faults"] and d["commanding"] == "False", d
+    assert int(d["rx_malformed"]) > burst + 20, d
     # Enabling is refused until an explicit reset.
     res = call(SetBool, "/hexa/hil_bridge/enable", SetBool.Request(data=True))
     assert not res.success and "reset" in res.message
